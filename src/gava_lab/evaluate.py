@@ -9,7 +9,6 @@ same split. Writes ``metrics.json`` into this invocation's output directory.
 
 from __future__ import annotations
 
-import logging
 from pathlib import Path
 from typing import Any
 
@@ -17,8 +16,6 @@ from omegaconf import DictConfig, OmegaConf
 
 from gava_lab.runs import load_run, save_config, save_metrics
 from gava_lab.train import build_datamodule, eval_trainer, report, route_lightning_logs_to_root, test_baselines
-
-log = logging.getLogger(__name__)
 
 DATA_KEYS = ("dataset", "preprocessing", "data")
 

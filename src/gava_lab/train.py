@@ -62,9 +62,11 @@ def build_datamodule(cfg: DictConfig) -> L.LightningDataModule:
     return instantiate(cfg.data, store_dir=prepare_store(cfg))
 
 
-def eval_trainer(cfg: DictConfig) -> L.Trainer:
+def eval_trainer(cfg: DictConfig, progress_bar: bool = True) -> L.Trainer:
     """A trainer from ``cfg.trainer`` for testing only: no loggers, callbacks or checkpoints."""
-    return instantiate(cfg.trainer, logger=False, callbacks=[], enable_checkpointing=False)
+    return instantiate(
+        cfg.trainer, logger=False, callbacks=[], enable_checkpointing=False, enable_progress_bar=progress_bar
+    )
 
 
 def test_baselines(cfg: DictConfig, datamodule: L.LightningDataModule, results: dict[str, dict]) -> None:
@@ -75,7 +77,7 @@ def test_baselines(cfg: DictConfig, datamodule: L.LightningDataModule, results: 
         if name in results:
             log.info("baseline %s is the trained model itself; skipped", name)
             continue
-        eval_trainer(cfg).test(baseline, datamodule=datamodule, verbose=False)
+        eval_trainer(cfg, progress_bar=False).test(baseline, datamodule=datamodule, verbose=False)
         results[name] = baseline.test_results
 
 
