@@ -14,78 +14,77 @@
 # ---
 
 # %% [markdown]
-# # Fig. 1: the speed-adaptive visual sector and the visual matrix V
+# # Fig. 1: the speed-adaptive visual sector, how much it acts on the data, and what training learns
 #
 # Liao et al. (ICRA 2024, Fig. 1 and Sec. III-C) divide the driver's view into central, fringe
 # and peripheral fields; the central sector is wide and short at low speed (r = 30 m, 90°) and
 # narrow and long at high speed (r = 90 m, 45°), with speed thresholds at 30, 60 and 90 km/h.
 # Here the sectors of our `AdaptiveVisualMatrix` are drawn over a real scene of a sample store
 # (the target and its neighbours at the present frame, top view, ahead up), once per speed
-# bin, and V on the 13 x 3 grid is shown as a heat map. Every V value is computed by the module
-# itself (`gava_lab.reporting.sector.visual_weights` calls its `forward`).
+# bin, with the lanes and the detection area (the neighbours the store holds) drawn; V on the
+# detection area's cells is shown as a heat map. Every V value is computed by the module itself
+# (`gava_lab.reporting.sector.visual_weights` calls its `forward`). Then: the share of
+# neighbours per field and speed bin and the speed sensitivity (what `gava-lab sector-stats`
+# prints), and the sector a `visual_matrix=learned` run learned, beside the hand-set one.
 
 # %% tags=["parameters"]
-RESULTS_ROOT = "../logs"  # runs whose metrics.json names their sample store
-QUICK = False  # coarser raster, fewer samples searched
+RESULTS_ROOT = "../logs"  # searched for runs (their stores; learned visual sectors)
+QUICK = False  # coarser raster, fewer samples
 OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
-STORE_DIR = None  # a sample store to draw the scene from; None: a SUMO run's store, else DATA_DIR's newest
-DATA_DIR = "../data"  # searched for cache/sumo-* when no run names a store
-RUN_DIR = None  # take the visual matrix config from this run; None: conf/model/net/visual_matrix/adaptive.yaml
+STORE_DIR = None  # a sample store to draw the scene from; None: DATA_DIR's newest store of DETECTION_AREA
+DATA_DIR = "../data"  # searched for cache/sumo-*
+DETECTION_AREA = "wide"  # the detection area of the store to use when STORE_DIR is None (GAVA's default)
+RUN_DIR = None  # a run with visual_matrix=learned; None: the newest such run under RESULTS_ROOT or ../results
 SPLITS = ["test", "val", "train"]  # searched in this order for a scene with MIN_NEIGHBOURS neighbours
-MIN_NEIGHBOURS = 3
-LANE_WIDTH_M = 3.66  # grid cell centres for the heat map (12 ft lanes)
+MIN_NEIGHBOURS = 8
+LANE_WIDTH_M = 3.66  # lane width for drawing (12 ft lanes)
+STATS_SAMPLES = 20000  # samples of the test split for the field shares (seeded random subset)
 
 # %%
+import json
 from pathlib import Path
 
 from hydra.utils import instantiate
 from IPython.display import display
 
-from gava_lab import results
+from gava_lab.data.datamodule import store_detection_area
+from gava_lab.data.store import SampleStore
 from gava_lab.models.gava import compose_net_config
-from gava_lab.modules.vision import AdaptiveVisualMatrix
-from gava_lab.reporting import commands, runinfo, scenes, sector
+from gava_lab.reporting import commands, scenes, sector
 from gava_lab.reporting.outputs import NotebookOutputs
 
 out = NotebookOutputs("01_visual_sector", Path(OUT_DIR), dpi=80 if QUICK else 150)
-resolution, search = (120, 1024) if QUICK else (300, 8192)
+resolution, search = (90, 1024) if QUICK else (240, 8192)
+stats_samples = 2000 if QUICK else STATS_SAMPLES
 
-if RUN_DIR is not None:
-    vm_cfg = runinfo.run_config(RUN_DIR)["model"]["net"]["visual_matrix"]
-    source = f"run {RUN_DIR}"
-else:
-    vm_cfg = compose_net_config()["visual_matrix"]
-    source = "conf/model/net/visual_matrix/adaptive.yaml"
-vm = instantiate(vm_cfg)
-if not isinstance(vm, AdaptiveVisualMatrix):
-    raise TypeError(f"{source} builds {type(vm).__name__}, not an AdaptiveVisualMatrix: no sector to draw")
+vm = instantiate(compose_net_config()["visual_matrix"])
 parameters = sector.sector_parameters(vm)
-out.table(parameters, "fig1_sector_parameters", floatfmt=".1f", title=f"Visual sector per speed bin ({source})")
+out.table(parameters, "fig1_sector_parameters", floatfmt=".1f",
+          title="Visual sector per speed bin (conf/model/net/visual_matrix/adaptive.yaml)")
 display(parameters)
 
 # %% [markdown]
 # ## A scene from the data
 
 # %%
-def find_store() -> Path | None:
-    if STORE_DIR is not None:
-        return Path(STORE_DIR) if Path(STORE_DIR).is_dir() else None
-    if Path(RESULTS_ROOT).exists():
-        runs = results.collect(RESULTS_ROOT)
-        for run_dir in runs.loc[runs["dataset"] == "sumo", "run_dir"] if len(runs) else []:
-            store = runinfo.run_store_dir(run_dir)
-            if store is not None:
-                return store
-    stores = sorted((Path(DATA_DIR) / "cache").glob("sumo-*/meta.json"), key=lambda p: p.stat().st_mtime)
-    return stores[-1].parent if stores else None
+def stores_by_area(data_dir: str) -> dict[str, Path]:
+    """The newest cached SUMO store of each detection area."""
+    found: dict[str, tuple[float, Path]] = {}
+    for meta in (Path(data_dir) / "cache").glob("sumo-*/meta.json"):
+        area = json.loads(meta.read_text()).get("settings", {}).get("detection_area", {}).get("name", "cslstm")
+        if area not in found or meta.stat().st_mtime > found[area][0]:
+            found[area] = (meta.stat().st_mtime, meta.parent)
+    return {area: path for area, (_, path) in found.items()}
 
 
-store_dir = find_store()
-scene = None
-if store_dir is None:
-    out.missing("a SUMO sample store", commands.SAMPLE_STORE,
-                f"None given (STORE_DIR), named by a run under {RESULTS_ROOT} or cached in {DATA_DIR}/cache.")
+stores = stores_by_area(DATA_DIR)
+store_dir = Path(STORE_DIR) if STORE_DIR is not None else stores.get(DETECTION_AREA)
+scene = area = None
+if store_dir is None or not (store_dir / "meta.json").is_file():
+    out.missing(f"a SUMO sample store with the {DETECTION_AREA} detection area", commands.SAMPLE_STORE,
+                f"None given (STORE_DIR) or cached in {DATA_DIR}/cache.")
 else:
+    area = store_detection_area(SampleStore.load(store_dir))
     best = None
     for split in SPLITS:
         dataset = scenes.load_split(store_dir, split)
@@ -102,32 +101,88 @@ else:
         out.missing(f"samples in the store {store_dir}", commands.SAMPLE_STORE, f"Its splits {SPLITS} are empty.")
     else:
         count, split, scene = best
-        print(f"store {store_dir}: {split} sample {scene.index}, {count} neighbours, "
+        print(f"{split} sample {scene.index}: {count} neighbours in the {area.name} detection area "
+              f"({area.n_lanes} lanes, {area.reach_ahead_m:.0f} m ahead, {area.reach_behind_m:.0f} m behind), "
               f"target at {scene.speed * 3.6:.1f} km/h")
-        if count < MIN_NEIGHBOURS:
-            print(f"note: no scene with {MIN_NEIGHBOURS} neighbours in the first {search} samples of {SPLITS}")
 
 # %% [markdown]
-# ## Sectors per speed bin and V on the 13 x 3 grid
+# ## Sectors per speed bin and V on the detection area
 #
 # Each column evaluates the module at a representative speed of one bin (the bin's midpoint),
 # with the scene's positions held fixed: the same neighbours fall into other fields as the
-# sector narrows and reaches further. The column of the scene's own speed bin is marked.
-# Background: V over the plane (central 1.0, fringe 0.6, peripheral 0.3 by default); red:
-# central sector, white dashed: fringe sector; neighbours coloured by their V.
+# sector narrows and reaches further. Background: V over the road (central 1.0, fringe 0.6,
+# peripheral 0.3); red: central sector, white dashed: fringe sector; gold dotted: the detection
+# area, whose vehicles are all the model sees; lanes in grey. The lateral axis is stretched.
 
 # %%
 if scene is not None:
-    fig, grid = sector.sector_figure(vm, scene, LANE_WIDTH_M, resolution,
-                                     scene_label=f"{split} sample {scene.index} of {store_dir.name}")
+    fig, grid = sector.sector_figure(vm, scene, LANE_WIDTH_M, resolution, area=area,
+                                     scene_label=f"{split} sample {scene.index}")
     out.figure(fig, "fig1_visual_sector")
     out.table(grid, "fig1_visual_matrix_grid", floatfmt=".2f",
-              title="V at the 13 x 3 grid cell centres per speed bin (lane 0 left, row 0 behind)")
-    pivot = grid.pivot_table(index=["speed_bin", "row"], columns="lane", values="V", sort=False)
-    display(pivot)
+              title=f"V at the {area.name} detection area's cell centres per speed bin (lane 0 leftmost, row 0 behind)")
+
+# %% [markdown]
+# ## How much the sector acts on the data
+#
+# For a seeded random subset of the test split: the share of neighbours in each field at the
+# target's real speed, per speed bin, and the speed sensitivity, the share of neighbours whose V
+# differs between the lowest and the highest bin's sector (each at its real position). On
+# CS-LSTM's 13 x 3 grid (+-27 m) nearly every neighbour sits inside even the smallest sector,
+# so V barely depends on speed; the wide area reaches the fringe of the largest sector. The same
+# numbers: `gava-lab sector-stats [preprocessing/detection_area=cslstm]`.
 
 # %%
-fig = sector.sector_parameter_figure(vm)
+import pandas as pd
+
+sensitivity = []
+for name, path in sorted(stores.items()):
+    stats = sector.sector_statistics(scenes.load_split(path, "test"), vm, [float(v) for v in vm.thresholds_kmh],
+                                     max_samples=stats_samples)
+    table = stats.per_bin.assign(detection_area=name)
+    out.table(table, f"fig1_fields_{name}", floatfmt=".3f",
+              title=f"Neighbours per field and speed bin, {name} detection area ({stats.samples:,} test samples, "
+                    f"farthest neighbour {stats.farthest_m:.0f} m)")
+    display(table)
+    sensitivity.append({"detection_area": name, "speed_sensitivity_pct": 100 * stats.speed_sensitivity,
+                        "neighbours": stats.neighbours, "samples": stats.samples})
+if sensitivity:
+    sensitivity = pd.DataFrame(sensitivity)
+    out.table(sensitivity, "fig1_speed_sensitivity", floatfmt=".1f",
+              title="Share of neighbours whose V changes between the lowest and highest speed bin (%)")
+    display(sensitivity)
+
+# %% [markdown]
+# ## The learned sector
+#
+# `visual_matrix=learned` makes the radius and half-angle smooth functions of speed, initialised
+# at the hand-set values and trained with the rest of the network. Does the data make the
+# driver's focus narrow and lengthen with speed? The curves below answer it for one run
+# (`gava-lab train experiment=table2_learned_vm`).
+
+# %%
+def newest_learned_run() -> Path | None:
+    candidates = []
+    for root in (Path(RESULTS_ROOT), Path("../results")):
+        if root.exists():
+            candidates += [c.parent for c in root.rglob("config.yaml")
+                           if "LearnedVisualMatrix" in c.read_text() and (c.parent / "checkpoints").is_dir()]
+    return max(candidates, key=lambda d: d.stat().st_mtime) if candidates else None
+
+
+learned_run = Path(RUN_DIR) if RUN_DIR is not None else newest_learned_run()
+curves = {"hand-set (paper at the ends, linear between)": vm}
+if learned_run is None:
+    out.missing("a run with the learned visual sector", "gava-lab train experiment=table2_learned_vm",
+                f"No run under {RESULTS_ROOT} or ../results has visual_matrix=learned and a checkpoint.")
+else:
+    learned = sector.learned_visual_matrix(learned_run)
+    curves[f"learned ({learned_run.name})"] = learned
+    learned_table = sector.sector_parameters(learned)
+    out.table(learned_table, "fig1_learned_sector", floatfmt=".1f",
+              title=f"Learned visual sector per speed bin (run {learned_run.name})")
+    display(learned_table)
+fig = sector.sector_parameter_figure(curves)
 out.figure(fig, "fig1_sector_vs_speed")
 
 # %%

@@ -40,7 +40,8 @@ def one_thread():
 
 
 def compose_train(tmp_path, *overrides):
-    return compose("train", overrides=[f"paths.output_dir={tmp_path}", *overrides])
+    # synthetic batches hold CS-LSTM's 13 x 3 grid
+    return compose("train", overrides=[f"paths.output_dir={tmp_path}", "preprocessing/detection_area=cslstm", *overrides])
 
 
 def build_net(tmp_path, variant, *overrides):

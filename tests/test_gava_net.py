@@ -17,14 +17,15 @@ from gava_lab.config import CONF_DIR, register_resolvers
 from gava_lab.data.batch import DEFAULT_FEATURES, synthetic_batch
 from gava_lab.models.gava import GAVA, compose_net_config
 from gava_lab.modules.interaction import InteractionAwareModule, OwnHistoryNodeEncoder
-from gava_lab.modules.nodes import SceneNodes
 from gava_lab.modules.vision import AdaptiveVisualMatrix, FilteredPlusRawNodes, UniformVisualMatrix
 
 SMALL = ["d_model=16", "n_heads=2", "priority.decoder_size=16"]
 HISTORY_KEYS = ("hist", "hist_mask", "nbrs", "nbrs_mask", "nbrs_cell_mask", "speed", "automation", "nbrs_automation")
 VARIANTS = {
     "gava": [],
-    "-IaM": ["interaction=own_history"],
+    "-IaM": ["interaction=own_history", "use_neighbours=false"],
+    "-pairwise": ["interaction=own_history"],
+    "learned": ["visual_matrix=learned"],
     "-VM": ["visual_matrix=uniform"],
     "+NVM": ["node_features=filtered_plus_raw"],
     "lon3": ["n_lon=3"],
@@ -70,7 +71,9 @@ def test_variant_builds_from_config_and_trains(name: str) -> None:
     check_contract(out, 4, n_lon)
     loss = out["traj"].square().mean() - out["lat_prob"].log().mean() - out["lon_prob"].log().mean()
     loss.backward()
-    assert all(p.grad is not None for p in net.parameters() if p.requires_grad)
+    # -IaM sees no neighbour, so the social attention over neighbours gets no gradient
+    unused = ("context.social_",) if name == "-IaM" else ()
+    assert all(p.grad is not None for n, p in net.named_parameters() if p.requires_grad and not n.startswith(unused))
 
 
 def test_variant_parts_are_the_configured_modules() -> None:
@@ -139,22 +142,6 @@ def test_samples_are_independent_of_the_batch() -> None:
             assert torch.allclose(alone[key][0], out[key][i], atol=1e-4), key
 
 
-def test_packed_nodes_equal_the_full_40_slots() -> None:
-    """GAVA packs the present nodes first; running the parts on all 40 slots gives the same."""
-    net = build()
-    net(synthetic_batch(16, seed=3))
-    net.eval()
-    batch = synthetic_batch(5, seed=2)
-    nodes = SceneNodes.from_batch(batch)
-    context = net.context(nodes.states, nodes.step_mask, nodes.node_mask, nodes.automation)
-    h_conv = net.interaction(nodes.states, nodes.step_mask, nodes.node_mask)
-    visual = net.vision(h_conv, nodes.positions, batch["speed"], nodes.node_mask)
-    full = net.priority(visual, nodes.node_mask, context, nodes.step_mask[:, 0])
-    packed = net(batch)
-    for key in full:
-        assert torch.allclose(full[key], packed[key], atol=1e-5), key
-
-
 def test_all_ones_adaptive_matrix_equals_minus_vm() -> None:
     ones = ["visual_matrix.central_weight=1", "visual_matrix.fringe_weight=1", "visual_matrix.peripheral_weight=1"]
     adaptive, uniform = build(ones).eval(), build(VARIANTS["-VM"]).eval()
@@ -191,6 +178,7 @@ def test_overrides_from_an_app_root(tmp_path: Path) -> None:
     (tmp_path / "model" / "gava.yaml").write_text("defaults:\n  - net: gava\n  - _self_\n")
     (tmp_path / "app.yaml").write_text(
         "defaults:\n  - model: gava\n  - _self_\ndata:\n  features: [x, y, speed, accel]\n"
+        "preprocessing:\n  detection_area: {lanes_each_side: 1, cells_behind: 6, cells_ahead: 6, cell_m: 4.572}\n"
     )
     register_resolvers()
     GlobalHydra.instance().clear()

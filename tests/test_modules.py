@@ -9,6 +9,7 @@ import torch
 import torch.nn.functional as F
 
 from gava_lab.data.batch import DEFAULT_FEATURES, synthetic_batch
+from gava_lab.data.grid import DetectionArea
 from gava_lab.layers import GLU, DenseGATLayer, MaskedMultiHeadAttention
 from gava_lab.modules.context import ContextAwareModule
 from gava_lab.modules.interaction import InteractionAwareModule, OwnHistoryNodeEncoder, backward_difference
@@ -146,13 +147,21 @@ def test_compact_gather_scatter_roundtrip() -> None:
     assert torch.equal(back, x * mask[..., None])
 
 
-def test_scene_nodes_reads_history_only() -> None:
+def test_scene_nodes_pack_the_present_vehicles_with_their_slots() -> None:
+    area = DetectionArea()
     batch = synthetic_batch(3)
-    nodes = SceneNodes.from_batch(batch)
-    assert nodes.states.shape == (3, 40, 16, 4)
-    assert nodes.node_mask[:, 0].all()
-    assert torch.equal(nodes.node_mask[:, 1:], batch["nbrs_cell_mask"])
-    assert torch.equal(nodes.positions[:, 1:], batch["nbrs"][:, :, -1, :2])
+    nodes = SceneNodes.from_batch(batch, area)
+    counts = batch["nbrs_cell_mask"].sum(1)
+    assert nodes.states.shape == (3, 1 + int(counts.max()), 16, 4)
+    assert nodes.node_mask[:, 0].all() and nodes.node_mask.sum(1).tolist() == (1 + counts).tolist()
+    assert (nodes.slots[:, 0] == area.ego_cell).all()
+    for i in range(3):
+        cells = torch.nonzero(batch["nbrs_cell_mask"][i]).flatten()
+        assert nodes.slots[i, 1:1 + cells.numel()].tolist() == cells.tolist()  # grid order kept
+        assert torch.equal(nodes.positions[i, 1:1 + cells.numel()], batch["nbrs"][i, cells, -1, :2])
+    assert (nodes.slots[~nodes.node_mask] == -1).all()
+    alone = SceneNodes.from_batch({k: v for k, v in batch.items() if not k.startswith("nbrs")}, area, neighbours=False)
+    assert alone.states.shape == (3, 1, 16, 4) and torch.equal(alone.states[:, 0], nodes.states[:, 0])
 
 
 # --- vision ---------------------------------------------------------------------------------
@@ -291,27 +300,8 @@ def test_interaction_matrices() -> None:
     assert torch.equal(d[0, 0, :, 2], torch.zeros(3, 3)) and not valid[0, 0, 2]  # invalid step
 
 
-def explicit_row_features(module: InteractionAwareModule, d: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
-    pair = (valid[:, :, None] & valid[:, None, :])[:, None]
-    y = module.conv(module.expand(d) * pair)
-    mean = (y * pair).sum(-1) / pair.sum(-1).clamp(min=1)
-    return torch.cat([mean, y[..., 0]], 1)
-
-
-@pytest.mark.parametrize("width", [1, 2, 7])
-def test_row_features_equal_the_two_convolutions(width: int) -> None:
-    torch.manual_seed(width)
-    module = InteractionAwareModule(DEFAULT_FEATURES, conv_channels=5)
-    valid = torch.rand(6, width) < 0.7
-    valid[:, 0] = True
-    d = torch.randn(6, 3, width, width) * (valid[:, :, None] & valid[:, None, :])[:, None]
-    got, ref = module.row_features(d, valid), explicit_row_features(module, d, valid)
-    rows = valid[:, None, :].expand_as(ref)
-    assert torch.allclose(got[rows], ref[rows], atol=1e-5)
-
-
 def node_inputs(batch_size: int = 4, seed: int = 0) -> SceneNodes:
-    return SceneNodes.from_batch(synthetic_batch(batch_size, seed=seed))
+    return SceneNodes.from_batch(synthetic_batch(batch_size, seed=seed), DetectionArea())
 
 
 @pytest.mark.parametrize("cls", [InteractionAwareModule, OwnHistoryNodeEncoder])
@@ -320,18 +310,20 @@ def test_node_encoders_ignore_absent_nodes_and_batch_width(cls: type) -> None:
     module = cls(DEFAULT_FEATURES, d_model=8, dropout=0.0)
     module.train()
     nodes = node_inputs(6)
-    module(nodes.states, nodes.step_mask, nodes.node_mask)  # BN statistics
+    module(nodes.states, nodes.step_mask, nodes.node_mask, nodes.slots)  # BN statistics
     module.eval()
-    out = module(nodes.states, nodes.step_mask, nodes.node_mask)
-    assert out.shape == (6, 40, 8)
+    out = module(nodes.states, nodes.step_mask, nodes.node_mask, nodes.slots)
+    assert out.shape == (6, nodes.node_mask.shape[1], 8)
     assert torch.equal(out[~nodes.node_mask], torch.zeros_like(out[~nodes.node_mask]))
     changed = nodes.states.clone()
     changed[~nodes.node_mask] = 123.0
-    assert torch.allclose(module(changed, nodes.step_mask, nodes.node_mask), out, atol=1e-6)
-    # the sample with the fewest neighbours gives the same output alone as in the batch
+    assert torch.allclose(module(changed, nodes.step_mask, nodes.node_mask, nodes.slots), out, atol=1e-6)
+    # the sample with the fewest neighbours gives the same output alone (and unpadded) as in the batch
     i = int(nodes.node_mask.sum(1).argmin())
-    alone = module(nodes.states[i:i + 1], nodes.step_mask[i:i + 1], nodes.node_mask[i:i + 1])
-    assert torch.allclose(alone[0], out[i], atol=1e-5)
+    p = int(nodes.node_mask[i].sum())
+    alone = module(nodes.states[i:i + 1, :p], nodes.step_mask[i:i + 1, :p], nodes.node_mask[i:i + 1, :p],
+                   nodes.slots[i:i + 1, :p])
+    assert torch.allclose(alone[0], out[i, :p], atol=1e-5)
 
 
 def test_interaction_rejects_features_without_xy() -> None:

@@ -85,9 +85,9 @@ def _same(left: pd.DataFrame, right: pd.DataFrame, keys, columns):
 def test_01_visual_sector(tiny_results):
     out, manifest = execute("01_visual_sector", tiny_results, DATA_DIR=str(tiny_results / "data"))
     expect(manifest, "fig1_visual_sector.png", "fig1_sector_vs_speed.png", "fig1_visual_matrix_grid.csv",
-           "fig1_sector_parameters.csv")
+           "fig1_sector_parameters.csv", "fig1_speed_sensitivity.csv", "fig1_fields_wide.csv")
     grid = pd.read_csv(out / "fig1_visual_matrix_grid.csv")
-    assert len(grid) == 4 * 39 and grid["V"].between(0, 1).all()
+    assert len(grid) == 4 * 190 and grid["V"].between(0, 1).all()  # 4 speed bins x the wide area's cells
 
 
 def test_02_main_results_match_the_registry(tiny_results):

@@ -147,3 +147,47 @@ def test_rows_split_convention_of_stdan(tracks):
     twin = np.flatnonzero(vid[1:] == vid[:-1])[0]
     assert by_rows.veh_offset[twin] == by_rows.veh_offset[twin + 1]
     assert by_rows.veh_split[twin] != by_rows.veh_split[twin + 1]
+
+
+def brute_force_grid(tracks: pd.DataFrame, store, area) -> np.ndarray:
+    """Each sample's neighbours found one by one: every vehicle of the same recording and frame
+    within the lane offsets and the longitudinal reach, in the cell of its offset; the larger
+    vehicle index wins a shared cell."""
+    veh_of = {(r, v): k for k, (r, v) in enumerate(zip(np.asarray(store.veh_recording), np.asarray(store.veh_id)))}
+    rows = tracks.assign(veh=[veh_of[(r, v)] for r, v in zip(tracks.recording, tracks.vehicle_id)])
+    by_frame = {key: g for key, g in rows.groupby(["recording", "frame"])}
+    out = np.full((store.num_samples, area.n_cells), -1)
+    for s, (veh, frame) in enumerate(zip(np.asarray(store.sample_vehicle), np.asarray(store.sample_frame))):
+        rec = int(store.veh_recording[veh])
+        scene = by_frame[(rec, frame)]
+        me = scene[scene.veh == veh].iloc[0]
+        for other in scene.itertuples():
+            if other.veh == veh:
+                continue
+            offset, dy = int(other.lane - me.lane), other.y - me.y
+            if abs(offset) > area.lanes_each_side or not -area.reach_behind_m < dy < area.reach_ahead_m:
+                continue
+            if offset == 0 and dy == 0:
+                continue
+            cell = (offset + area.lanes_each_side) * area.n_rows + int(matlab_round((dy + area.reach_behind_m) / area.cell_m))
+            if cell != area.ego_cell:
+                out[s, cell] = max(out[s, cell], other.veh)
+    return out
+
+
+def test_wide_detection_area_finds_every_neighbour_in_reach(tracks):
+    from gava_lab.data.grid import DETECTION_AREAS
+
+    area = DETECTION_AREAS["wide"]
+    store = build_store(tracks, PreprocessSettings(detection_area=area), progress=False)
+    grid = np.asarray(store.sample_grid)
+    assert grid.shape == (store.num_samples, area.n_cells)
+    pick = np.random.default_rng(0).choice(store.num_samples, size=min(300, store.num_samples), replace=False)
+    sub = type("Sub", (), {})()
+    sub.veh_recording, sub.veh_id = store.veh_recording, store.veh_id
+    sub.sample_vehicle, sub.sample_frame = np.asarray(store.sample_vehicle)[pick], np.asarray(store.sample_frame)[pick]
+    sub.num_samples = pick.size
+    expected = brute_force_grid(tracks, sub, area)
+    assert np.array_equal(grid[pick], expected)
+    assert (expected >= 0).sum(1).max() > (np.asarray(build_store(tracks, progress=False).sample_grid) >= 0).sum(1).max()
+    assert store.meta["detection_area"]["name"] == "wide"

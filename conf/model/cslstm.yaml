@@ -5,12 +5,10 @@
 # The default keeps GAVA's 1 pre-training epoch so the short default trainer reaches the NLL phase.
 defaults:
   - net: cslstm
+  - output_form: kinematic_prior   # or published (Table I "as published")
   - _self_
 
 _target_: gava_lab.models.lit.TrajectoryPredictor
-# the same output parametrisation as GAVA (docs/model.md); the published one: output_scale=1, kinematic_prior=false
-output_scale: 10.0
-kinematic_prior: true
 name: CS-LSTM
 net:
   n_lon: ${data.lon_classes}

@@ -1,14 +1,11 @@
 # GAVA (Liao et al., ICRA 2024) trained as CS-LSTM/STDAN are: MSE pre-training, then NLL + CE.
 defaults:
   - net: gava
+  - output_form: kinematic_prior   # or published (Table I "as published")
   - _self_
 
 _target_: gava_lab.models.lit.TrajectoryPredictor
 name: GAVA
-# the network's means/sigmas are read in units of 10 m (see gava_lab.models.lit): faster training
-output_scale: 10.0
-# means are offsets from a constant-velocity rollout of the target (docs/model.md, output parametrisation)
-kinematic_prior: true
 net:
   n_lon: ${data.lon_classes}
 optimizer:

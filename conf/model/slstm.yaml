@@ -3,12 +3,10 @@
 # trainer.max_epochs=8). The default keeps GAVA's 1 pre-training epoch for the short trainer.
 defaults:
   - net: slstm
+  - output_form: kinematic_prior   # or published (Table I "as published")
   - _self_
 
 _target_: gava_lab.models.lit.TrajectoryPredictor
-# the same output parametrisation as GAVA (docs/model.md); the published one: output_scale=1, kinematic_prior=false
-output_scale: 10.0
-kinematic_prior: true
 name: S-LSTM
 net:
   n_lon: ${data.lon_classes}

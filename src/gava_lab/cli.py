@@ -7,6 +7,7 @@ Commands and their primary configs in ``conf/``:
 - ``train``      (train.yaml)      train a model, test it beside constant velocity
 - ``eval``       (eval.yaml)       evaluate a run directory or checkpoint
 - ``demo``       (train.yaml)      the README's main job: preprocess + train + evaluate on the default data
+- ``sector-stats`` (train.yaml)    the visual sector on a store: field shares per speed bin, speed sensitivity
 - ``sweep``      (sweeps/*.yaml)   run or resume an Optuna study (see :mod:`gava_lab.sweep`)
 - ``results``    (a runs root)     Table I / Table II style summaries over run directories
 
@@ -51,6 +52,32 @@ def _evaluate(cfg: DictConfig):
     return evaluate(cfg)
 
 
+def _sector_stats(cfg: DictConfig) -> None:
+    from hydra.utils import instantiate
+
+    from gava_lab.data.datamodule import TrajectoryDataModule
+    from gava_lab.data.pipeline import prepare_store
+    from gava_lab.reporting.sector import sector_statistics
+
+    vm_cfg = cfg.model.get("net", {}).get("visual_matrix")
+    if vm_cfg is None:
+        raise SystemExit(f"gava-lab sector-stats: model {cfg.model.get('name')!r} has no visual matrix")
+    vm = instantiate(vm_cfg)
+    if not hasattr(vm, "fields"):
+        raise SystemExit(f"gava-lab sector-stats: {type(vm).__name__} has no visual sector (e.g. -VM)")
+    store_dir = prepare_store(cfg)
+    split = cfg.get("split", "test")
+    dataset = TrajectoryDataModule(store_dir, features=list(cfg.data.features)).dataset(split)
+    thresholds = cfg.metrics.speed_thresholds_kmh or [30.0, 60.0, 90.0]
+    stats = sector_statistics(dataset, vm, thresholds, max_samples=int(cfg.get("samples", 20000)), seed=int(cfg.seed))
+    area = dataset.detection_area
+    print(stats.format(
+        f"store {store_dir.name}, {split} split; detection area {area.name}: {area.n_lanes} lanes x "
+        f"{area.n_rows} cells, {area.reach_ahead_m:.0f} m ahead, {area.reach_behind_m:.0f} m behind; "
+        f"visual matrix {type(vm).__name__}"
+    ))
+
+
 def _demo(cfg: DictConfig):
     _preprocess(cfg)
     return _train(cfg)
@@ -62,6 +89,9 @@ COMMANDS: dict[str, tuple[str, Callable[[DictConfig], object], str]] = {
     "train": ("train", _train, "train a model and test it beside constant velocity"),
     "eval": ("eval", _evaluate, "evaluate a run directory or checkpoint"),
     "demo": ("train", _demo, "the main job: simulate, preprocess, train and evaluate on the default data"),
+    "sector-stats": ("train", _sector_stats,
+                     "how the visual sector acts on a store's neighbours: fields per speed bin, speed sensitivity "
+                     "[+split=test +samples=20000]"),
 }
 
 
@@ -74,7 +104,7 @@ PLAIN_COMMANDS: dict[str, tuple[str, str]] = {
 
 def usage() -> str:
     lines = ["usage: gava-lab <command> [hydra overrides ...]", "", "commands:"]
-    lines += [f"  {name:<11} {help_}" for name, (_, _, help_) in COMMANDS.items()]
+    lines += [f"  {name:<12} {help_}" for name, (_, _, help_) in COMMANDS.items()]
     lines += [f"  {name:<11} {help_}" for name, (_, help_) in PLAIN_COMMANDS.items()]
     lines += ["", "e.g. gava-lab train experiment=table2_no_vm seed=2   |   gava-lab train --cfg job"]
     return "\n".join(lines)

@@ -150,6 +150,7 @@ def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None) -> dict[str
         "train_time_s": round(train_time, 2),
         "validation": best_validation(model, checkpoint),
         "store_dir": str(datamodule.store_dir) if hasattr(datamodule, "store_dir") else None,
+        "detection_area": datamodule.dataset("test").detection_area.to_dict() if hasattr(datamodule, "dataset") else None,
         "models": results,
     }
     if trainer.is_global_zero:

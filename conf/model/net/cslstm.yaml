@@ -2,6 +2,7 @@
 # conv-social-pooling hyper-parameters; see docs/baselines.md.
 _target_: gava_lab.models.cslstm.CSLSTM
 in_features: ${len:${data.features}}
+detection_area: ${preprocessing.detection_area}  # the store's neighbourhood
 n_lon: 2
 use_maneuvers: true     # false: the uni-modal CS-LSTM (no maneuver heads, one trajectory)
 position_only: true     # the public code encodes x, y only; false: every data.features column

@@ -36,3 +36,7 @@ priority:
   n_layers: 1
   ff_factor: 2
   decoder_size: 64
+
+# the store's neighbourhood (conf/preprocessing/detection_area); false = the target alone (-IaM)
+detection_area: ${preprocessing.detection_area}
+use_neighbours: true

@@ -2,6 +2,7 @@
 # (gava_lab.models.slstm.SLSTM); see docs/baselines.md.
 _target_: gava_lab.models.slstm.SLSTM
 in_features: ${len:${data.features}}
+detection_area: ${preprocessing.detection_area}  # the store's neighbourhood
 n_lon: 2
 use_maneuvers: true     # false: uni-modal (no maneuver heads, one trajectory)
 position_only: true     # x, y only, as CS-LSTM's public code; false: every data.features column

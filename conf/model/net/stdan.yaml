@@ -2,6 +2,7 @@
 # + GAVA's maneuver generator. Defaults from the public xbchen82/stdan config; see docs/baselines.md.
 _target_: gava_lab.models.stdan.STDAN
 in_features: ${len:${data.features}}
+detection_area: ${preprocessing.detection_area}  # the store's neighbourhood
 n_lon: 2                # the public code uses 3 on NGSIM (data.lon_classes=3)
 d_model: 64
 n_heads: 4

@@ -2,8 +2,9 @@
 
 A batch is a ``dict[str, torch.Tensor]``; with B samples, ``T_h = 16`` history steps (3 s at
 5 Hz, the present included, oldest first), ``T_f = 25`` future steps (5 s at 5 Hz),
-``G = 39`` grid cells (13 longitudinal x 3 lanes, CS-LSTM order: left lane cells 0-12,
-own lane 13-25, right lane 26-38, each lane from behind to ahead; cell 19 is the target's own)
+``G`` grid cells of the store's detection area (:mod:`gava_lab.data.grid`; lane-major from the
+leftmost lane, each lane from behind to ahead; CS-LSTM's 13 x 3 grid: G = 39, left lane cells
+0-12, own lane 13-25, right lane 26-38, cell 19 the target's own)
 and ``F`` state features (``feature_names``; ``x`` and ``y`` always first):
 
 ==================  ================  =====================================================
@@ -63,10 +64,15 @@ def synthetic_batch(
     n_features: int = len(DEFAULT_FEATURES),
     n_lon: int = LON_CLASSES,
     seed: int = 0,
+    area: "DetectionArea | None" = None,
 ) -> dict[str, torch.Tensor]:
-    """A random batch that satisfies the contract, for unit tests of models and losses."""
+    """A random batch that satisfies the contract, for unit tests of models and losses
+    (``area``: the detection area, CS-LSTM's 13 x 3 grid by default)."""
+    from gava_lab.data.grid import DetectionArea
+
+    area = area or DetectionArea()
     g = torch.Generator().manual_seed(seed)
-    b, th, tf, gc = batch_size, HIST_STEPS, FUT_STEPS, GRID_CELLS
+    b, th, tf, gc = batch_size, HIST_STEPS, FUT_STEPS, area.n_cells
     t = torch.arange(-th + 1, 1, dtype=torch.float32) * 0.2
     speed = 5 + 25 * torch.rand(b, generator=g)
     hist = torch.randn(b, th, n_features, generator=g) * 0.1
@@ -74,12 +80,11 @@ def synthetic_batch(
     if n_features > 2:
         hist[..., 2] += speed[:, None]
     nbr_cell = torch.rand(b, gc, generator=g) < 0.3
-    nbr_cell[:, EGO_CELL] = False
+    nbr_cell[:, area.ego_cell] = False
     nbrs = torch.randn(b, gc, th, n_features, generator=g)
-    row = torch.arange(gc) % GRID_ROWS
-    lane = torch.arange(gc) // GRID_ROWS
-    nbrs[..., 0] += ((lane - 1) * 3.7)[None, :, None]
-    nbrs[..., 1] += ((row - 6) * 4.572)[None, :, None]
+    centres = torch.as_tensor(area.cell_centres(), dtype=torch.float32)
+    nbrs[..., 0] += centres[None, :, 0, None]
+    nbrs[..., 1] += centres[None, :, 1, None]
     nbrs = nbrs * nbr_cell[..., None, None]
     fut_t = torch.arange(1, tf + 1, dtype=torch.float32) * 0.2
     fut = torch.stack([0.05 * torch.randn(b, tf, generator=g), speed[:, None] * fut_t], -1)

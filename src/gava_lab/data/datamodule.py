@@ -16,6 +16,7 @@ import torch
 from torch.utils.data import BatchSampler, DataLoader, Dataset, RandomSampler, SequentialSampler
 
 from gava_lab.data.batch import DEFAULT_FEATURES, STATE_FEATURES
+from gava_lab.data.grid import DetectionArea
 from gava_lab.data.store import FEAT_COLUMNS, SPLITS, SampleStore
 
 
@@ -49,6 +50,18 @@ def fill_kinematics(store: SampleStore) -> np.ndarray:
         unknown = np.isnan(feat[:, col])
         feat[unknown, col] = derived[unknown]
     return feat
+
+
+def store_detection_area(store: SampleStore) -> DetectionArea:
+    """The store's detection area (stores from before it was a setting hold CS-LSTM's grid)."""
+    area = DetectionArea.from_config(store.meta.get("settings", {}).get("detection_area"))
+    cells = int(np.asarray(store.sample_grid).shape[1])
+    if cells != area.n_cells:
+        raise ValueError(
+            f"sample store: sample_grid has {cells} cells per sample but its detection area "
+            f"{area.name!r} has {area.n_cells}; rebuild the store (gava-lab preprocess force=true)"
+        )
+    return area
 
 
 class StoreBatches(Dataset):
@@ -89,6 +102,7 @@ class StoreBatches(Dataset):
         self.hist_offsets = np.arange(-t_h, 1, d_s, dtype=np.int64)
         self.fut_offsets = np.arange(d_s, t_f + 1, d_s, dtype=np.int64)
         self.restrict_neighbours = store.meta.get("split", {}).get("restrict_neighbours_to_split", True)
+        self.detection_area = store_detection_area(store)
 
         # One float32 gather table (x, y, selected features) with a trailing all-zero row that
         # invalid steps point to: a single np.take per batch part, no masking pass afterwards.
@@ -152,12 +166,19 @@ class StoreBatches(Dataset):
 
         hist, hist_ok = self._gather(veh, frame, self.hist_offsets, ref[:, None, :])
 
-        grid = np.asarray(st.sample_grid[idx], dtype=np.int64)  # (B, 39)
+        grid = np.asarray(st.sample_grid[idx], dtype=np.int64)  # (B, G)
         occupied = grid >= 0
         if self.restrict_neighbours:
             occupied &= self.veh_split[np.maximum(grid, 0)] == self.split
         grid = np.where(occupied, grid, -1)
-        nbrs, nbr_ok = self._gather(grid, frame[:, None], self.hist_offsets, ref[:, None, None, :])
+        # Gather the occupied cells only (a few of the G cells) and scatter them into the grid.
+        sample_of, cell_of = np.nonzero(occupied)
+        occ_states, occ_ok = self._gather(grid[sample_of, cell_of], frame[sample_of], self.hist_offsets,
+                                          ref[sample_of, None, :])
+        nbrs = np.zeros(grid.shape + occ_states.shape[1:], dtype=np.float32)
+        nbr_ok = np.zeros(grid.shape + occ_ok.shape[1:], dtype=bool)
+        nbrs[sample_of, cell_of] = occ_states
+        nbr_ok[sample_of, cell_of] = occ_ok
 
         fut, fut_ok = self._gather(veh, frame, self.fut_offsets, ref[:, None, :])
         fut = fut[..., :2]

@@ -12,8 +12,10 @@ and GAVA inherit, so that results can sit beside the published ones:
 - longitudinal maneuver from the mean speed over the next ``lon_future`` rows and the past
   ``lon_past`` rows (from Local_Y displacements): braking (1) if their ratio < 0.8, else
   normal (0); ``sample_lon3`` adds STDAN's accelerating (2) for a ratio > 1.25;
-- a 13 x 3 grid of 15 ft cells over +-90 ft in the left, own and right lanes; cell
-  ``round((dy + 90 ft) / 15 ft)`` within each lane block, the target's own cell left empty
+- a neighbour grid over the detection area (:mod:`gava_lab.data.grid`; CS-LSTM's 13 x 3 grid
+  of 15 ft cells over +-90 ft in the left, own and right lanes by default, ``wide`` for GAVA's
+  sectors); row ``cells_behind + round(dy / cell)`` within each lane block (CS-LSTM's
+  ``round((dy + 90 ft) / 15 ft)``), the target's own cell left empty
   (CS-LSTM only skips the target itself; another vehicle within 7.5 ft in the same lane would be
   an overlap in real data, and SUMO's or NGSIM's tracks have none); when two
   vehicles fall in one cell the larger vehicle id wins (as the MATLAB loop's last write does);
@@ -37,12 +39,11 @@ import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
-from gava_lab.data.batch import EGO_CELL, GRID_CELLS, GRID_ROWS
-from gava_lab.data.ngsim_format import METRES_PER_FOOT
+from gava_lab.data.grid import DetectionArea
 from gava_lab.data.store import FEAT_COLUMNS, SPLITS, SampleStore
 from gava_lab.data.tracks import TRACK_COLUMNS
 
-PREPROCESS_VERSION = 1
+PREPROCESS_VERSION = 2
 SPLIT_CONVENTIONS = {
     "vehicle_id": "by vehicle id within each recording (CS-LSTM): id <= round(0.7 max) train, "
     "<= round(0.8 max) val, else test; neighbours restricted to the sample's own split",
@@ -63,7 +64,7 @@ class PreprocessSettings:
     lon_past: int = 30
     braking_ratio: float = 0.8
     accelerating_ratio: float = 1.25
-    grid_cell: float = 15 * METRES_PER_FOOT
+    detection_area: DetectionArea = field(default_factory=DetectionArea)
     split: str = "vehicle_id"
     split_fractions: tuple[float, float, float] = (0.7, 0.1, 0.2)
     version: int = field(default=PREPROCESS_VERSION)
@@ -75,6 +76,8 @@ class PreprocessSettings:
             )
         if len(self.split_fractions) != 3 or abs(sum(self.split_fractions) - 1) > 1e-9:
             raise ValueError(f"preprocessing.split_fractions must be 3 numbers summing to 1, got {self.split_fractions}")
+        if not isinstance(self.detection_area, DetectionArea):
+            object.__setattr__(self, "detection_area", DetectionArea.from_config(self.detection_area))
         if self.t_h % self.d_s or self.t_f % self.d_s:
             raise ValueError("preprocessing.t_h and t_f must be multiples of d_s")
 
@@ -155,53 +158,55 @@ def _grid(
     y: np.ndarray,
     row_vehicle: np.ndarray,
     samples: np.ndarray,
-    cell: float,
+    area: DetectionArea,
 ) -> np.ndarray:
-    """(S, 39) vehicle index of each grid cell's occupant for the sample rows, -1 if empty."""
-    half_rows = GRID_ROWS // 2
-    reach = cell * half_rows
-    lane_span = int(lane.max()) + 3
+    """(S, area.n_cells) vehicle index of each grid cell's occupant for the sample rows, -1 if empty."""
+    cell, n_cells, n_rows = area.cell_m, area.n_cells, area.n_rows
+    behind, ahead = area.reach_behind_m, area.reach_ahead_m
+    k = area.lanes_each_side
+    lane_key = lane.astype(np.int64) - int(lane.min()) + k  # >= k: lane offsets never leave a frame's block
+    lane_span = int(lane_key.max()) + k + 1
     frame_span = int(frame.max()) + 1
-    gkey = (rec.astype(np.int64) * frame_span + frame) * lane_span + (lane.astype(np.int64) + 1)
+    gkey = (rec.astype(np.int64) * frame_span + frame) * lane_span + lane_key
     order = np.lexsort((y, gkey))
     gk, sy, sv = gkey[order], y[order], row_vehicle[order]
     groups, group_start = np.unique(gk, return_index=True)
     rank = np.repeat(np.arange(groups.size), np.diff(np.append(group_start, gk.size)))
     y0 = float(y.min())
-    span = float(y.max()) - y0 + 4 * reach + 1.0
+    span = float(y.max()) - y0 + 2 * (behind + ahead) + 1.0
     combined = rank * span + (sy - y0)
 
     n = samples.size
-    grid = np.full(n * GRID_CELLS, -1, dtype=np.int64)
+    grid = np.full(n * n_cells, -1, dtype=np.int64)
     ys = y[samples]
     own = row_vehicle[samples]
-    for block, offset in enumerate((-1, 0, 1)):  # left lane, own lane, right lane
+    for block, offset in enumerate(range(-k, k + 1)):  # lanes from the leftmost to the rightmost
         qkey = gkey[samples] + offset
         r = np.searchsorted(groups, qkey)
         rc = np.minimum(r, groups.size - 1)
         present = groups[rc] == qkey
         base = rc * span + (ys - y0)
-        lo = np.searchsorted(combined, base - reach, side="right")
-        hi = np.searchsorted(combined, base + reach, side="left")
+        lo = np.searchsorted(combined, base - behind, side="right")
+        hi = np.searchsorted(combined, base + ahead, side="left")
         hi = np.where(present, hi, lo)
         n_cand = hi - lo
         targets, values = [], []
-        for k in range(int(n_cand.max(initial=0))):
-            sel = np.flatnonzero(n_cand > k)
-            j = lo[sel] + k
+        for c in range(int(n_cand.max(initial=0))):
+            sel = np.flatnonzero(n_cand > c)
+            j = lo[sel] + c
             dy = sy[j] - ys[sel]
-            keep = np.abs(dy) < reach
+            keep = (dy > -behind) & (dy < ahead)
             if offset == 0:
                 keep &= (dy != 0) & (sv[j] != own[sel])
             sel, j, dy = sel[keep], j[keep], dy[keep]
-            idx = block * GRID_ROWS + matlab_round((dy + reach) / cell).astype(np.int64)
+            idx = block * n_rows + matlab_round((dy + behind) / cell).astype(np.int64)
             if offset == 0:
-                sel, j, idx = sel[idx != EGO_CELL], j[idx != EGO_CELL], idx[idx != EGO_CELL]
-            targets.append(sel * GRID_CELLS + idx)
+                sel, j, idx = sel[idx != area.ego_cell], j[idx != area.ego_cell], idx[idx != area.ego_cell]
+            targets.append(sel * n_cells + idx)
             values.append(sv[j])
         if targets:
             np.maximum.at(grid, np.concatenate(targets), np.concatenate(values))
-    return grid.reshape(n, GRID_CELLS).astype(np.int32)
+    return grid.reshape(n, n_cells).astype(np.int32)
 
 
 def _vehicle_splits(veh_rec: np.ndarray, veh_id: np.ndarray, fractions: tuple[float, float, float]) -> np.ndarray:
@@ -293,7 +298,7 @@ def build_store(tracks: pd.DataFrame, settings: PreprocessSettings | None = None
     bar.update()
 
     rec = v["rec"]
-    grid = _grid(rec, frame, lane, y, row_vehicle, samples, s.grid_cell)
+    grid = _grid(rec, frame, lane, y, row_vehicle, samples, s.detection_area)
     bar.update()
 
     veh_rec = rec[start].astype(np.int16)
@@ -326,6 +331,7 @@ def build_store(tracks: pd.DataFrame, settings: PreprocessSettings | None = None
     store.meta = {
         "settings": s.to_dict(),
         "units": "metres, seconds; frames at 10 Hz",
+        "detection_area": s.detection_area.to_dict(),
         "split": {
             "convention": s.split,
             "description": SPLIT_CONVENTIONS[s.split],

@@ -26,7 +26,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from gava_lab.data.batch import FUT_STEPS, GRID_CELLS, GRID_LANES, GRID_ROWS, LAT_CLASSES
+from gava_lab.data.batch import FUT_STEPS, LAT_CLASSES
+from gava_lab.data.grid import DetectionArea
 
 
 def maneuver_codes(n_lat: int, n_lon: int) -> torch.Tensor:
@@ -41,18 +42,29 @@ def bivariate_gaussian_output(raw: torch.Tensor) -> torch.Tensor:
 
 
 class ConvSocialPooling(nn.Module):
-    """Convolutional social pooling: grid (B, lanes=3, rows=13, C) -> (B, out_features)."""
+    """Convolutional social pooling: grid (B, lanes, rows, C) -> (B, out_features).
+
+    On CS-LSTM's 13 x 3 grid the 3x3 and 3x1 convolutions and the (2, 1) max pool leave 16 x 5
+    features, as in the public code; a wider area keeps the same layers (more features)."""
 
     def __init__(
-        self, encoder_size: int = 64, conv_channels: int = 64, conv_3x1_channels: int = 16, leaky_slope: float = 0.1
+        self,
+        encoder_size: int = 64,
+        conv_channels: int = 64,
+        conv_3x1_channels: int = 16,
+        leaky_slope: float = 0.1,
+        area: DetectionArea | None = None,
     ) -> None:
         super().__init__()
         self.conv_3x3 = nn.Conv2d(encoder_size, conv_channels, kernel_size=3)
         self.conv_3x1 = nn.Conv2d(conv_channels, conv_3x1_channels, kernel_size=(3, 1))
         self.pool = nn.MaxPool2d((2, 1), padding=(1, 0))
         self.leaky_slope = leaky_slope
-        rows_after_convs = GRID_ROWS - 4
-        self.out_features = conv_3x1_channels * (rows_after_convs // 2 + 1)
+        area = area or DetectionArea()
+        if area.n_rows < 5 or area.n_lanes < 3:
+            raise ValueError(f"convolutional social pooling needs >= 5 rows and >= 3 lanes, got {area}")
+        rows_after_convs = area.n_rows - 4
+        self.out_features = conv_3x1_channels * (rows_after_convs // 2 + 1) * (area.n_lanes - 2)
 
     def forward(self, grid: torch.Tensor) -> torch.Tensor:
         x = grid.permute(0, 3, 2, 1)  # (B, C, rows, lanes): rows along the road, as in the public code
@@ -62,9 +74,10 @@ class ConvSocialPooling(nn.Module):
 
 
 class SocialPoolingLSTM(nn.Module):
-    """LSTM encoder-decoder with social pooling of the neighbours' encodings on the 13 x 3 grid.
+    """LSTM encoder-decoder with social pooling of the neighbours' encodings on the grid of the
+    detection area (CS-LSTM's 13 x 3 by default).
 
-    ``pooling`` maps the grid (B, 3, 13, encoder_size) to (B, pooling.out_features); CS-LSTM pools
+    ``pooling`` maps the grid (B, lanes, rows, encoder_size) to (B, pooling.out_features); CS-LSTM pools
     with convolutions (:class:`ConvSocialPooling`), S-LSTM with a fully connected layer.
 
     ``forward(batch)`` reads hist, hist_mask, nbrs, nbrs_mask and nbrs_cell_mask only and returns
@@ -77,6 +90,7 @@ class SocialPoolingLSTM(nn.Module):
         self,
         pooling: nn.Module,
         in_features: int,
+        area: DetectionArea | None = None,
         n_lon: int = 2,
         use_maneuvers: bool = True,
         position_only: bool = True,
@@ -92,6 +106,7 @@ class SocialPoolingLSTM(nn.Module):
         if in_features < 2:
             raise ValueError(f"in_features must be >= 2 (x, y first), got {in_features}")
         self.in_features = in_features
+        self.area = area or DetectionArea()
         self.encoder_features = 2 if position_only else in_features
         self.n_lat, self.n_lon, self.fut_steps = n_lat, n_lon, fut_steps
         self.use_maneuvers = use_maneuvers
@@ -121,8 +136,11 @@ class SocialPoolingLSTM(nn.Module):
                 f"batch['hist'] has {batch['hist'].shape[-1]} features, "
                 f"the model expects in_features={self.in_features}"
             )
-        if batch["nbrs"].shape[1] != GRID_CELLS:
-            raise ValueError(f"batch['nbrs'] must have {GRID_CELLS} grid cells, got {tuple(batch['nbrs'].shape)}")
+        if batch["nbrs"].shape[1] != self.area.n_cells:
+            raise ValueError(
+                f"batch['nbrs'] has {batch['nbrs'].shape[1]} grid cells; the model's detection area "
+                f"{self.area.name!r} has {self.area.n_cells} (the store and the model must use the same area)"
+            )
 
     def encode(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
         """-> context (B, pooling.out_features + dyn_embedding): [social; target dynamics]."""
@@ -137,8 +155,8 @@ class SocialPoolingLSTM(nn.Module):
         _, (h_last, _) = self.encoder(emb)
         h_last = h_last[0]
         target, nbr_enc = h_last[:b], h_last[b:]
-        grid = h_last.new_zeros(b, GRID_CELLS, self.encoder_size).index_put((cells,), nbr_enc)
-        social = self.pooling(grid.view(b, GRID_LANES, GRID_ROWS, self.encoder_size))
+        grid = h_last.new_zeros(b, self.area.n_cells, self.encoder_size).index_put((cells,), nbr_enc)
+        social = self.pooling(grid.view(b, self.area.n_lanes, self.area.n_rows, self.encoder_size))
         dynamics = F.leaky_relu(self.dyn_embed(target), self.leaky_slope)
         return torch.cat([social, dynamics], dim=-1)
 
@@ -171,6 +189,7 @@ class CSLSTM(SocialPoolingLSTM):
     def __init__(
         self,
         in_features: int,
+        detection_area: DetectionArea | dict | None = None,
         n_lon: int = 2,
         use_maneuvers: bool = True,
         position_only: bool = True,
@@ -182,9 +201,11 @@ class CSLSTM(SocialPoolingLSTM):
         conv_3x1_channels: int = 16,
         leaky_slope: float = 0.1,
     ) -> None:
+        area = DetectionArea.from_config(detection_area)
         super().__init__(
-            ConvSocialPooling(encoder_size, conv_channels, conv_3x1_channels, leaky_slope),
+            ConvSocialPooling(encoder_size, conv_channels, conv_3x1_channels, leaky_slope, area),
             in_features=in_features,
+            area=area,
             n_lon=n_lon,
             use_maneuvers=use_maneuvers,
             position_only=position_only,

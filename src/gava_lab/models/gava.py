@@ -15,8 +15,9 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from torch import nn
 
-from gava_lab.data.batch import DEFAULT_FEATURES, GRID_CELLS
-from gava_lab.modules.nodes import SceneNodes, compact_index, gather_nodes
+from gava_lab.data.batch import DEFAULT_FEATURES
+from gava_lab.data.grid import DetectionArea
+from gava_lab.modules.nodes import SceneNodes
 
 NET_CONF_SUBDIR = ("model", "net")
 
@@ -39,18 +40,22 @@ class GAVA(nn.Module):
     Parts (configs with a ``_target_``), each given the shared sizes below when built:
 
     - ``context``: ``(in_features, d_model, n_heads, dropout)`` -> H (B, T_h, d)
-    - ``interaction``: ``(feature_names, d_model, dropout)`` -> H_conv (B, N, d); has
-      ``out_features``
+    - ``interaction``: ``(feature_names, detection_area, d_model, dropout)`` -> H_conv (B, N, d);
+      has ``out_features``
     - ``visual_matrix``: ``()`` -> V (B, N); ``node_features``: ``()`` -> N from H_conv and V
     - ``vision``: ``(visual_matrix, node_features, in_features=interaction.out_features,
       d_model, n_heads, dropout)`` -> Z (B, N, d)
-    - ``priority``: ``(d_model, n_heads, dropout, n_lon)`` -> the model output dict
+    - ``priority``: ``(d_model, n_heads, dropout, n_lon, n_nodes)`` -> the model output dict
+
+    ``detection_area`` (:class:`~gava_lab.data.grid.DetectionArea` or its config) must be the
+    store's. ``use_neighbours: false`` is GAVA (-IaM) as the paper defines it ("solely on each
+    vehicle's independent historical data"): the scene is the target alone, no neighbour tensor
+    is read, so no path leads from any neighbour to the prediction.
 
     ``forward(batch) -> {"traj": (B, M, 25, 5), "lat_prob": (B, 3), "lon_prob": (B, n_lon)}``
-    reads only the history keys of the batch (never fut, fut_mask or the labels). The graph
-    parts run on the present nodes packed first (N = the most present in the batch, <= 40;
-    node 0 the target), which gives the same numbers as the full 40 slots with absent ones
-    masked, at a fraction of the cost.
+    reads only the history keys of the batch (never fut, fut_mask or the labels). Every module
+    runs on the present vehicles only, packed (N = 1 + the most neighbours in the batch; node 0
+    the target), each node carrying its grid slot (:class:`~gava_lab.modules.nodes.SceneNodes`).
     """
 
     def __init__(
@@ -61,6 +66,8 @@ class GAVA(nn.Module):
         node_features: Mapping[str, Any],
         vision: Mapping[str, Any],
         priority: Mapping[str, Any],
+        detection_area: Mapping[str, Any] | DetectionArea | None = None,
+        use_neighbours: bool = True,
         in_features: int = len(DEFAULT_FEATURES),
         feature_names: Sequence[str] = DEFAULT_FEATURES,
         d_model: int = 64,
@@ -77,10 +84,12 @@ class GAVA(nn.Module):
             )
         self.feature_names = feature_names
         self.n_lon = n_lon
+        self.area = DetectionArea.from_config(detection_area)
+        self.use_neighbours = use_neighbours
         self.context = _build(context, "context", in_features=in_features, d_model=d_model,
                               n_heads=n_heads, dropout=dropout)
         self.interaction = _build(interaction, "interaction", feature_names=list(feature_names),
-                                  d_model=d_model, dropout=dropout)
+                                  detection_area=self.area, d_model=d_model, dropout=dropout)
         self.vision = _build(
             vision,
             "vision",
@@ -92,44 +101,47 @@ class GAVA(nn.Module):
             dropout=dropout,
         )
         self.priority = _build(priority, "priority", d_model=d_model, n_heads=n_heads,
-                               dropout=dropout, n_lon=n_lon)
+                               dropout=dropout, n_lon=n_lon, n_nodes=self.area.n_cells + 1)
 
     def forward(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        if batch["nbrs"].shape[1] != GRID_CELLS:
-            raise ValueError(f"batch['nbrs'] must have {GRID_CELLS} grid cells, got {tuple(batch['nbrs'].shape)}")
         if batch["hist"].shape[-1] != len(self.feature_names):
             raise ValueError(
                 f"batch['hist'] has {batch['hist'].shape[-1]} features, the model expects "
                 f"{len(self.feature_names)} ({', '.join(self.feature_names)})"
             )
-        nodes = SceneNodes.from_batch(batch)
+        nodes = SceneNodes.from_batch(batch, self.area, neighbours=self.use_neighbours)
         context = self.context(nodes.states, nodes.step_mask, nodes.node_mask, nodes.automation)
-        # The graph modules see the present nodes only, packed first (target at 0): N = P <= 40.
-        slots, present = compact_index(nodes.node_mask)
-        states = gather_nodes(nodes.states, slots)
-        step_mask = gather_nodes(nodes.step_mask, slots) & present[..., None]
-        h_conv = self.interaction(states, step_mask, present)
-        visual = self.vision(h_conv, gather_nodes(nodes.positions, slots), batch["speed"], present)
-        return self.priority(visual, present, context, nodes.step_mask[:, 0], slots)
+        h_conv = self.interaction(nodes.states, nodes.step_mask, nodes.node_mask, nodes.slots)
+        visual = self.vision(h_conv, nodes.positions, batch["speed"], nodes.node_mask)
+        # padding nodes (slot -1) take the extra, last slot embedding; they are masked anyway
+        slots = torch.where(nodes.node_mask, nodes.slots, self.area.n_cells)
+        return self.priority(visual, nodes.node_mask, context, nodes.step_mask[:, 0], slots)
 
 
 def compose_net_config(
-    overrides: Sequence[str] = (), features: Sequence[str] = DEFAULT_FEATURES
+    overrides: Sequence[str] = (),
+    features: Sequence[str] = DEFAULT_FEATURES,
+    detection_area: str = "cslstm",
 ) -> DictConfig:
     """The network config ``conf/model/net/gava.yaml`` composed on its own, for tests,
     benchmarks and notebooks. Overrides are relative to the net group, e.g.
-    ``["visual_matrix=uniform", "d_model=32"]``; ``data.features`` is set to ``features``.
+    ``["visual_matrix=uniform", "d_model=32"]``; ``data.features`` is set to ``features`` and
+    ``preprocessing.detection_area`` to the preset ``detection_area``.
     Returns the resolved net config (instantiate it with ``hydra.utils.instantiate``)."""
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
     from gava_lab.config import CONF_DIR, register_resolvers
+    from gava_lab.data.grid import DETECTION_AREAS
 
     register_resolvers()
     GlobalHydra.instance().clear()
     with initialize_config_dir(config_dir=str(CONF_DIR.joinpath(*NET_CONF_SUBDIR)), version_base="1.3"):
         net = compose(config_name="gava", overrides=list(overrides))
     GlobalHydra.instance().clear()
-    root = OmegaConf.create({"data": {"features": list(features)}, "net": net})
+    area = DETECTION_AREAS[detection_area].to_dict()
+    root = OmegaConf.create(
+        {"data": {"features": list(features)}, "preprocessing": {"detection_area": area}, "net": net}
+    )
     OmegaConf.resolve(root)
     return root.net

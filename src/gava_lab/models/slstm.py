@@ -14,16 +14,18 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from gava_lab.data.batch import GRID_CELLS
+from gava_lab.data.grid import DetectionArea
 from gava_lab.models.cslstm import SocialPoolingLSTM
 
 
 class FCSocialPooling(nn.Module):
-    """Fully connected social pooling: grid (B, 3, 13, C) -> (B, out_features)."""
+    """Fully connected social pooling: grid (B, lanes, rows, C) -> (B, out_features)."""
 
-    def __init__(self, encoder_size: int = 64, out_features: int = 80, leaky_slope: float = 0.1) -> None:
+    def __init__(
+        self, encoder_size: int = 64, out_features: int = 80, leaky_slope: float = 0.1, n_cells: int = 39
+    ) -> None:
         super().__init__()
-        self.linear = nn.Linear(GRID_CELLS * encoder_size, out_features)
+        self.linear = nn.Linear(n_cells * encoder_size, out_features)
         self.out_features = out_features
         self.leaky_slope = leaky_slope
 
@@ -37,6 +39,7 @@ class SLSTM(SocialPoolingLSTM):
     def __init__(
         self,
         in_features: int,
+        detection_area: DetectionArea | dict | None = None,
         n_lon: int = 2,
         use_maneuvers: bool = True,
         position_only: bool = True,
@@ -47,9 +50,11 @@ class SLSTM(SocialPoolingLSTM):
         social_embedding: int = 80,
         leaky_slope: float = 0.1,
     ) -> None:
+        area = DetectionArea.from_config(detection_area)
         super().__init__(
-            FCSocialPooling(encoder_size, social_embedding, leaky_slope),
+            FCSocialPooling(encoder_size, social_embedding, leaky_slope, area.n_cells),
             in_features=in_features,
+            area=area,
             n_lon=n_lon,
             use_maneuvers=use_maneuvers,
             position_only=position_only,

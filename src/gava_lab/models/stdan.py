@@ -25,7 +25,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from gava_lab.data.batch import FUT_STEPS, GRID_CELLS, HIST_STEPS, LAT_CLASSES
+from gava_lab.data.batch import FUT_STEPS, HIST_STEPS, LAT_CLASSES
+from gava_lab.data.grid import DetectionArea
 from gava_lab.modules.context import ContextAwareModule
 from gava_lab.modules.nodes import SceneNodes
 from gava_lab.modules.priority import ManeuverGenerator
@@ -39,6 +40,7 @@ class STDAN(nn.Module):
     def __init__(
         self,
         in_features: int,
+        detection_area: DetectionArea | dict | None = None,
         n_lon: int = 2,
         d_model: int = 64,
         n_heads: int = 4,
@@ -50,6 +52,7 @@ class STDAN(nn.Module):
         super().__init__()
         self.in_features = in_features
         self.n_lon = n_lon
+        self.area = DetectionArea.from_config(detection_area)
         self.context = ContextAwareModule(
             in_features, d_model, n_heads, dropout, embed_features=embed_features, n_automation_types=n_automation_types
         )
@@ -61,8 +64,6 @@ class STDAN(nn.Module):
                 f"batch['hist'] has {batch['hist'].shape[-1]} features, "
                 f"the model expects in_features={self.in_features}"
             )
-        if batch["nbrs"].shape[1] != GRID_CELLS:
-            raise ValueError(f"batch['nbrs'] must have {GRID_CELLS} grid cells, got {tuple(batch['nbrs'].shape)}")
-        nodes = SceneNodes.from_batch(batch)
+        nodes = SceneNodes.from_batch(batch, self.area)
         context = self.context(nodes.states, nodes.step_mask, nodes.node_mask, nodes.automation)
         return self.generator(context, nodes.step_mask[:, 0])

@@ -1,7 +1,7 @@
 """Interaction-aware module (GAVA Sec. III-B) and its -IaM replacement.
 
-Both map the node tensors of a scene (node 0 = target, nodes 1..39 = grid cells) to one
-feature vector per node, H_conv (B, N, out_features), zero for absent nodes;
+Both map the packed node tensors of a scene (node 0 = target, then the present neighbours with
+their grid slots, see :class:`gava_lab.modules.nodes.SceneNodes`) to one feature vector per node, H_conv (B, N, out_features), zero for absent nodes;
 ``out_features`` is ``hidden_size`` (default: ``d_model``).
 """
 
@@ -13,7 +13,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from gava_lab.modules.nodes import compact_index, gather_nodes, scatter_nodes
+from gava_lab.data.grid import DetectionArea
 
 
 def backward_difference(values: torch.Tensor, valid: torch.Tensor, lag: int, dt: float) -> torch.Tensor:
@@ -34,39 +34,78 @@ def backward_difference(values: torch.Tensor, valid: torch.Tensor, lag: int, dt:
     return torch.where(ok, rate, torch.zeros_like(rate))
 
 
-def _conv_rows(x: torch.Tensor, kernel: torch.Tensor) -> torch.Tensor:
-    """Zero-padded correlation along rows: x (M, K, P, B), kernel (C, K, 3, B) ->
-    (M, C, P) with out[:, c, i] = sum_{k, a, b} kernel[c, k, a, b] x[:, k, i + a - 1, b].
+def node_kinematics(
+    states: torch.Tensor,
+    step_mask: torch.Tensor,
+    speed_index: int | None,
+    accel_index: int | None,
+    dt: float,
+    maneuver_window: int,
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Speed, acceleration and lateral speed of each node, each (..., T), zero at invalid steps.
 
-    A plain matmul over three shifted copies: for these small inputs much cheaper than a
-    library convolution call."""
-    p = x.shape[2]
-    padded = F.pad(x, (0, 0, 1, 1))
-    windows = torch.stack([padded[:, :, a:a + p] for a in range(3)], dim=2)  # (M, K, 3, P, B)
-    return torch.einsum("mkapb,ckab->mcp", windows, kernel)
+    Speed and acceleration are the ``speed``/``accel`` state features when present (their
+    column indices), else finite differences of the past positions; the lateral speed is
+    measured over ``maneuver_window`` steps (negative: moving left)."""
+    x, y = states[..., 0], states[..., 1]
+    if speed_index is not None:
+        speed = states[..., speed_index]
+    else:
+        vx = backward_difference(x, step_mask, 1, dt)
+        vy = backward_difference(y, step_mask, 1, dt)
+        speed = torch.hypot(vx, vy)
+    accel = states[..., accel_index] if accel_index is not None else backward_difference(speed, step_mask, 1, dt)
+    lateral = backward_difference(x, step_mask, maneuver_window, dt)
+    zero = torch.zeros_like(speed)
+    return tuple(torch.where(step_mask, v, zero) for v in (speed, accel, lateral))
+
+
+def slot_neighbours(slots: torch.Tensor, node_mask: torch.Tensor, area: DetectionArea) -> torch.Tensor:
+    """(B, P, 3) packed index of the node in the grid slot behind, the node itself and the node in
+    the slot ahead, within the same lane; ``P`` (one past the last node) where that slot is empty
+    or outside the lane, and for absent nodes. The 3 x 3 kernel of the interaction module reads
+    D at these rows and columns: the spatial neighbourhood of the detection area."""
+    b, p = slots.shape
+    pad = p
+    lookup = slots.new_full((b, area.n_cells + 1), pad)  # last column: the slot of absent nodes
+    safe = torch.where(node_mask, slots, area.n_cells)
+    lookup.scatter_(1, safe, torch.arange(p, device=slots.device).expand(b, p))
+    lookup[:, area.n_cells] = pad
+    row = slots % area.n_rows
+    out = []
+    for offset in (-1, 0, 1):
+        target = slots + offset
+        inside = node_mask & (row + offset >= 0) & (row + offset < area.n_rows)
+        out.append(torch.where(inside, torch.gather(lookup, 1, torch.where(inside, target, area.n_cells)), pad))
+    return torch.stack(out, dim=-1)
 
 
 class InteractionAwareModule(nn.Module):
-    """Pairwise interaction matrices -> 1x1 conv -> 3x3 conv -> row reduction -> GRU.
+    """Pairwise interaction matrices -> 1x1 conv -> ELU -> 3x3 conv over the grid slots -> row
+    reduction -> GRU.
 
-    At each (strided) history step the matrices over the N nodes are
+    At each (strided) history step the matrices over the P present nodes are
     ``A_vel[i, j] = (v_j - v_i) / speed_scale``, ``A_acc[i, j] = (a_j - a_i) / accel_scale`` and
     ``A_man[i, j]`` in [0, 1], the agreement of the lateral-motion states
     ``tanh(lateral speed / lateral_speed_scale)`` and the acceleration/braking states
     ``tanh(a / accel_scale)`` of i and j (1: same behaviour), all from the observed history.
-    Speed and acceleration come from the ``speed``/``accel`` features when ``feature_names``
-    has them, else from finite differences of past positions. D (B, T', 3, P, P) is built over
-    the P present nodes only (absent nodes cannot change anything); after the convolutions each
-    row i is reduced to its masked mean over j and its entry with the target (j = 0), then batch
-    norm (over valid rows), ELU, dropout, and a GRU over the steps gives node i's feature.
+    D's rows and columns are indexed by the vehicles' grid slots (lane, then longitudinal cell;
+    the target in the ego cell), so the 3 x 3 kernel at (i, j) reads the pairs of the vehicles in
+    the cells behind and ahead of i and of j in their lanes; empty cells are zero, like the
+    kernel's padding. This equals a 3 x 3 convolution of D laid out over all grid slots with a
+    zero row/column between lanes (tested against that computation), without forming it.
+    Each row i is then reduced to its mean over the valid j and its entry with the target
+    (j = 0); batch norm (over valid rows), ELU, dropout, and a GRU over the steps gives node i's
+    feature.
 
-    ``forward(states (B, N, T, F), step_mask (B, N, T), node_mask (B, N))
-    -> (B, N, out_features)``.
+    ``forward(states (B, P, T, F), step_mask (B, P, T), node_mask (B, P), slots (B, P))
+    -> (B, P, out_features)``, packed nodes (node 0 the target) as :class:`SceneNodes` gives them.
     """
 
     def __init__(
         self,
         feature_names: Sequence[str],
+        detection_area: DetectionArea | dict | None = None,
         d_model: int = 64,
         dropout: float = 0.1,
         conv_channels: int = 16,
@@ -84,6 +123,7 @@ class InteractionAwareModule(nn.Module):
             raise ValueError(f"feature_names must start with ('x', 'y'), got {names}")
         if time_stride < 1 or maneuver_window < 1:
             raise ValueError("time_stride and maneuver_window must be >= 1")
+        self.area = DetectionArea.from_config(detection_area)
         self.out_features = hidden_size or d_model
         self.speed_index = names.index("speed") if "speed" in names else None
         self.accel_index = names.index("accel") if "accel" in names else None
@@ -101,24 +141,12 @@ class InteractionAwareModule(nn.Module):
 
     def kinematics(self, states: torch.Tensor, step_mask: torch.Tensor) -> tuple[torch.Tensor, ...]:
         """Speed, acceleration and lateral speed, each (..., T), zero at invalid steps."""
-        x, y = states[..., 0], states[..., 1]
-        if self.speed_index is not None:
-            speed = states[..., self.speed_index]
-        else:
-            vx = backward_difference(x, step_mask, 1, self.dt)
-            vy = backward_difference(y, step_mask, 1, self.dt)
-            speed = torch.hypot(vx, vy)
-        if self.accel_index is not None:
-            accel = states[..., self.accel_index]
-        else:
-            accel = backward_difference(speed, step_mask, 1, self.dt)
-        lateral = backward_difference(x, step_mask, self.maneuver_window, self.dt)
-        zero = torch.zeros_like(speed)
-        return tuple(torch.where(step_mask, v, zero) for v in (speed, accel, lateral))
+        return node_kinematics(states, step_mask, self.speed_index, self.accel_index, self.dt, self.maneuver_window)
 
-    def interaction_tensor(self, states: torch.Tensor, step_mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """D (B, T', 3, P, P), zero at invalid pairs, and the node validity (B, T', P) from node
-        tensors (B, P, T, F) / (B, P, T); T' = the strided steps ending at the present."""
+    def node_states(self, states: torch.Tensor, step_mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Per node and strided step, the four quantities D compares: (B, T', P, 4) speed,
+        acceleration, lateral-motion state, acceleration state (zero where invalid), and the
+        validity (B, T', P); T' = the strided steps ending at the present."""
         speed, accel, lateral = self.kinematics(states, step_mask)
         t = states.shape[2]
         steps = torch.arange(t - 1, -1, -self.time_stride, device=states.device).flip(0)
@@ -126,96 +154,134 @@ class InteractionAwareModule(nn.Module):
         valid = step_mask[..., steps].transpose(1, 2)  # (B, T', P)
         lat_state = torch.tanh(lateral / self.lateral_speed_scale)
         lon_state = torch.tanh(accel / self.accel_scale)
+        return torch.stack([speed, accel, lat_state, lon_state], dim=-1), valid
 
-        def pairwise(v: torch.Tensor) -> torch.Tensor:  # [i, j] = v_j - v_i
-            return v[..., None, :] - v[..., :, None]
+    def pair_features(self, first: torch.Tensor, second: torch.Tensor) -> torch.Tensor:
+        """The three channels of D for pairs (i, j): node states (..., 4) of i and of j -> (..., 3):
+        ``(v_j - v_i) / speed_scale``, ``(a_j - a_i) / accel_scale`` and the behavioural agreement
+        ``1 - (|s_lat,i - s_lat,j| + |s_lon,i - s_lon,j|) / 4``."""
+        diff = second - first
+        return torch.stack(
+            [diff[..., 0] / self.speed_scale, diff[..., 1] / self.accel_scale,
+             1 - (diff[..., 2].abs() + diff[..., 3].abs()) / 4],
+            dim=-1,
+        )
 
-        a_vel = pairwise(speed) / self.speed_scale
-        a_acc = pairwise(accel) / self.accel_scale
-        a_man = 1 - (pairwise(lat_state).abs() + pairwise(lon_state).abs()) / 4
+    def interaction_tensor(self, states: torch.Tensor, step_mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """D (B, T', 3, P, P), zero at invalid pairs, and the node validity (B, T', P) from node
+        tensors (B, P, T, F) / (B, P, T): the dense form, for inspection and tests (the forward
+        pass computes D at the valid pairs only)."""
+        node, valid = self.node_states(states, step_mask)
+        d = self.pair_features(node[..., :, None, :], node[..., None, :, :])  # [.., i, j, :]
         pair_valid = valid[..., :, None] & valid[..., None, :]
-        d = torch.stack([a_vel, a_acc, a_man], dim=2) * pair_valid[:, :, None]
-        return d, valid
+        return (d * pair_valid[..., None]).permute(0, 1, 4, 2, 3), valid
 
-    def composed_conv_weight(self) -> torch.Tensor:
-        """The 1x1 conv followed by the 3x3 conv as one 3x3 conv of [D, pair validity]:
-        (C, 4, 3, 3). The validity channel carries the 1x1 conv's bias, which is zeroed at
-        invalid pairs so that the 3x3 conv sees them exactly like its zero padding (a sample's
-        output then does not depend on the batch's width P)."""
-        w1 = self.expand.weight[:, :, 0, 0]  # (C1, 3)
-        w3 = self.conv.weight  # (C, C1, 3, 3)
-        from_d = torch.einsum("ocyx,ci->oiyx", w3, w1)
-        from_valid = torch.einsum("ocyx,c->oyx", w3, self.expand.bias)[:, None]
-        return torch.cat([from_d, from_valid], dim=1)
+    def row_features(self, node: torch.Tensor, valid: torch.Tensor, neighbours: torch.Tensor) -> torch.Tensor:
+        """Rows of Y = conv3x3(ELU(conv1x1(D)) at valid pairs) over the grid slots.
 
-    def row_features(self, d: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
-        """Rows of Y = conv3x3(conv1x1(D) at valid pairs): D (M, 3, P, P) zero at invalid pairs,
-        node validity (M, P) -> (M, 2C, P): for each row i, the mean of Y[:, i, j] over the
-        valid j and Y[:, i, 0], the pair with the target.
-
-        No nonlinearity sits between the convs and these row reductions (the paper names none),
-        so the mean over j is taken first and the 3x3 kernel applied to the shifted row sums: the
-        same numbers without ever forming the (M, C, P, P) tensor (checked in the tests).
+        Node states (M, P, 4) of :meth:`node_states`, validity (M, P), slot neighbours (M, P, 3)
+        from :func:`slot_neighbours` -> (M, 2C, P): for each row i, the mean of Y[:, i, j] over
+        the valid j and Y[:, i, 0], the pair with the target. D and the 1x1 output are computed
+        at the valid pairs only (a list, not an (M, C, P, P) tensor); the 3 x 3 kernel is linear,
+        so the mean over j is taken on the 1x1 output first.
         """
-        m, _, p, _ = d.shape
-        weight = self.composed_conv_weight()  # (C, 4, 3, 3): out, in, row offset a, column offset b
-        w = valid.to(d.dtype)  # (M, P)
-        # Column weights shifted by the kernel's column offset b: sum_j w_j x[i, j + b - 1]
-        # = sum_j x[i, j] w_{j - b + 1}, so the row sums need no padded copy of D.
-        w_pad = F.pad(w, (1, 1))
-        shifted_w = torch.stack([w_pad[:, 2 - b:2 - b + p] for b in range(3)], dim=-1)  # (M, P, 3)
-        d_sums = d @ shifted_w[:, None]  # (M, 3, P, 3)
-        valid_sums = w[:, None, :, None] * (w[:, :, None] * shifted_w).sum(1)[:, None, None]  # (M, 1, P, 3)
-        row_sums = torch.cat([d_sums, valid_sums], dim=1)  # (M, 4, P, b)
-        mean = _conv_rows(row_sums, weight) / w.sum(-1).clamp(min=1)[:, None, None] + self.conv.bias[:, None]
-        # Y[:, i, 0] only sees columns 0 and 1 (column -1 is padding): kernel columns b = 1, 2.
-        pair_valid = (w[:, :, None] * w[:, None, :2])[:, None]  # (M, 1, P, 2)
-        near_target = F.pad(torch.cat([d[..., :2], pair_valid], dim=1), (0, 2 - min(p, 2)))  # (M, 4, P, 2)
-        with_target = _conv_rows(near_target, weight[..., 1:]) + self.conv.bias[:, None]
-        return torch.cat([mean, with_target], dim=1)
+        m, p, _ = node.shape
+        w = valid.to(node.dtype)
+        pm, pi, pj = torch.nonzero(valid[:, :, None] & valid[:, None, :], as_tuple=True)
+        flat = node.reshape(m * p, -1)
+        pair = self.pair_features(flat[pm * p + pi], flat[pm * p + pj])  # (pairs, 3)
+        hidden = F.elu(F.linear(pair, self.expand.weight[:, :, 0, 0], self.expand.bias))  # (pairs, C)
+        c = hidden.shape[1]
+        row = pm * (p + 1) + pi  # row i' of the padded (M, P + 1) layout; row P stays the empty slot
+        # Kernel column b reads column k = nb(j, b) for the valid j: column sums over j per b.
+        # b = 1 (j itself) reads every valid column once; b = 0 / 2 read k where the slot ahead /
+        # behind k holds a valid node. Each is an index_add over the pairs that count.
+        count = w.new_zeros(m, p + 1, 3).scatter_add_(1, neighbours, w[..., None].expand(m, p, 3))[:, :p]
+        pair_count = count.reshape(m * p, 3)[pm * p + pj]  # (pairs, 3), 0 or 1
+        target_cols = neighbours[:, 0][pm]  # (pairs, 3): the columns Y[:, i, 0] reads
+        col_sums, near_target = [], []
+        for k in range(3):
+            every = k == 1
+            sel = None if every else torch.nonzero(pair_count[:, k] > 0).flatten()
+            col_sums.append(hidden.new_zeros(m * (p + 1), c).index_add_(
+                0, row if every else row[sel], hidden if every else hidden[sel]))
+            hit = torch.nonzero(pj == target_cols[:, k]).flatten()
+            near_target.append(hidden.new_zeros(m * (p + 1), c).index_add_(0, row[hit], hidden[hit]))
+        col_sums, near_target = torch.stack(col_sums, -1), torch.stack(near_target, -1)  # (M (P + 1), C, 3)
 
-    def forward(self, states: torch.Tensor, step_mask: torch.Tensor, node_mask: torch.Tensor) -> torch.Tensor:
-        b, n = node_mask.shape
-        index, valid = compact_index(node_mask)
-        states = gather_nodes(states, index)
-        step_mask = gather_nodes(step_mask, index) & valid[..., None]
-        d, step_valid = self.interaction_tensor(states, step_mask)
-        _, t, c, p, _ = d.shape
-        rows = self.row_features(d.reshape(b * t, c, p, p), step_valid.reshape(b * t, p))
+        rows_index = (torch.arange(m, device=node.device)[:, None] * (p + 1) + neighbours.reshape(m, 3 * p)).reshape(-1)
+
+        def rows_of(x: torch.Tensor) -> torch.Tensor:  # (M (P + 1), C, 3) -> (M, P, C, 3 rows a, 3 cols b)
+            return x[rows_index].reshape(m, p, 3, c, 3).transpose(2, 3)
+
+        weight, bias = self.conv.weight, self.conv.bias  # (C, C, 3 a, 3 b)
+        mean = torch.einsum("mpkab,ckab->mcp", rows_of(col_sums), weight) / w.sum(-1).clamp(min=1)[:, None, None]
+        with_target = torch.einsum("mpkab,ckab->mcp", rows_of(near_target), weight)
+        return torch.cat([mean + bias[:, None], with_target + bias[:, None]], dim=1)
+
+    def forward(
+        self, states: torch.Tensor, step_mask: torch.Tensor, node_mask: torch.Tensor, slots: torch.Tensor
+    ) -> torch.Tensor:
+        b, p = node_mask.shape
+        step_mask = step_mask & node_mask[..., None]
+        node, step_valid = self.node_states(states, step_mask)
+        t = node.shape[1]
+        neighbours = slot_neighbours(slots, node_mask, self.area)  # (B, P, 3)
+        neighbours = neighbours[:, None].expand(b, t, p, 3).reshape(b * t, p, 3)
+        rows = self.row_features(node.reshape(b * t, p, -1), step_valid.reshape(b * t, p), neighbours)
         rows = rows.reshape(b, t, -1, p).permute(0, 3, 1, 2)  # (B, P, T', 2C)
         row_valid = step_valid.transpose(1, 2)  # (B, P, T')
         rows = rows.index_put((row_valid,), self.norm(rows[row_valid]))  # statistics of valid rows only
         rows = self.dropout(F.elu(rows)) * row_valid[..., None]
-        _, hidden = self.gru(rows[valid])  # present nodes only
-        out = rows.new_zeros(b, p, self.out_features).index_put((valid,), hidden[0])
-        return scatter_nodes(out, index, valid, n)
+        _, hidden = self.gru(rows[node_mask])  # present nodes only
+        return rows.new_zeros(b, p, self.out_features).index_put((node_mask,), hidden[0])
 
 
 class OwnHistoryNodeEncoder(nn.Module):
-    """-IaM: each node's feature from its own history only (no pairwise matrices).
+    """Node features from each vehicle's own history only (no pairwise matrices).
 
-    State embedding (linear + ELU) and a GRU over the node's history; the last hidden state is
-    the node feature. ``forward(states (B, N, T, F), step_mask (B, N, T), node_mask (B, N))
-    -> (B, N, out_features)``, zero for absent nodes.
+    Each step's speed / speed_scale, acceleration / accel_scale and lateral speed /
+    lateral_speed_scale (the quantities the interaction module compares between vehicles, see
+    :func:`node_kinematics`) -> linear + ELU -> GRU; the last hidden state is the node feature.
+    ``forward(states (B, P, T, F), step_mask (B, P, T), node_mask (B, P), slots (B, P))
+    -> (B, P, out_features)``, zero for absent nodes (``slots`` is unused).
     """
 
     def __init__(
         self,
         feature_names: Sequence[str],
+        detection_area: DetectionArea | dict | None = None,
         d_model: int = 64,
         dropout: float = 0.1,
         embed_features: int = 32,
         hidden_size: int | None = None,
+        dt: float = 0.2,
+        speed_scale: float = 5.0,
+        accel_scale: float = 1.0,
+        lateral_speed_scale: float = 0.5,
+        maneuver_window: int = 5,
     ) -> None:
         super().__init__()
+        names = tuple(feature_names)
         self.out_features = hidden_size or d_model
-        self.embed = nn.Linear(len(tuple(feature_names)), embed_features)
+        self.speed_index = names.index("speed") if "speed" in names else None
+        self.accel_index = names.index("accel") if "accel" in names else None
+        self.dt, self.maneuver_window = dt, maneuver_window
+        self.register_buffer(
+            "scales", torch.tensor([speed_scale, accel_scale, lateral_speed_scale]), persistent=False
+        )
+        self.embed = nn.Linear(3, embed_features)
         self.gru = nn.GRU(embed_features, self.out_features, batch_first=True)
         self.dropout = nn.Dropout(dropout)
 
-    def forward(self, states: torch.Tensor, step_mask: torch.Tensor, node_mask: torch.Tensor) -> torch.Tensor:
+    def forward(
+        self, states: torch.Tensor, step_mask: torch.Tensor, node_mask: torch.Tensor, slots: torch.Tensor
+    ) -> torch.Tensor:
         b, n = node_mask.shape
-        emb = F.elu(self.embed(states[node_mask])) * step_mask[node_mask][..., None]
+        step_mask = step_mask & node_mask[..., None]
+        kin = node_kinematics(states, step_mask, self.speed_index, self.accel_index, self.dt, self.maneuver_window)
+        inputs = torch.stack(kin, dim=-1) / self.scales  # (B, P, T, 3)
+        emb = F.elu(self.embed(inputs[node_mask])) * step_mask[node_mask][..., None]
         _, hidden = self.gru(emb)
         out = emb.new_zeros(b, n, self.out_features).index_put((node_mask,), hidden[0])
         return self.dropout(out)

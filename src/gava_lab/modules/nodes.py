@@ -1,4 +1,9 @@
-"""The scene as a set of nodes: node 0 is the target, nodes 1..39 the grid cells in order."""
+"""The scene as a set of nodes: node 0 is the target, then the present neighbours in grid order.
+
+Only vehicles present at the present step become nodes, packed first (P = 1 + the most
+neighbours of any sample in the batch), each with its grid slot (:mod:`gava_lab.data.grid`): the
+target holds the ego cell, a neighbour the cell it occupies, a padding node slot -1.
+"""
 
 from __future__ import annotations
 
@@ -6,15 +11,17 @@ from dataclasses import dataclass
 
 import torch
 
+from gava_lab.data.grid import DetectionArea
+
 
 @dataclass
 class SceneNodes:
-    """Per-node tensors of a batch (N = 1 + 39 nodes, T = T_h steps, F features).
+    """Packed per-node tensors of a batch (P nodes, T = T_h steps, F features).
 
-    ``states`` (B, N, T, F) with invalid steps zeroed, ``step_mask`` (B, N, T) bool,
-    ``node_mask`` (B, N) bool (target always present; a cell is present when it holds a
-    neighbour that is valid at the present step), ``positions`` (B, N, 2) x, y at the present
-    step, ``automation`` (B, N) long (-1 for an empty cell).
+    ``states`` (B, P, T, F) with invalid steps zeroed, ``step_mask`` (B, P, T) bool,
+    ``node_mask`` (B, P) bool (the target always present; padding nodes absent), ``positions``
+    (B, P, 2) x, y at the present step, ``automation`` (B, P) long (-1 where unknown or absent),
+    ``slots`` (B, P) long grid cell of each node (the ego cell for the target, -1 for padding).
     """
 
     states: torch.Tensor
@@ -22,26 +29,52 @@ class SceneNodes:
     node_mask: torch.Tensor
     positions: torch.Tensor
     automation: torch.Tensor
+    slots: torch.Tensor
 
     @classmethod
-    def from_batch(cls, batch: dict[str, torch.Tensor]) -> SceneNodes:
-        """Reads only history keys: hist, hist_mask, nbrs, nbrs_mask, nbrs_cell_mask,
-        and automation/nbrs_automation when present."""
-        hist, nbrs = batch["hist"], batch["nbrs"]
-        cell_mask = batch["nbrs_cell_mask"]
-        nbrs_step = batch["nbrs_mask"] & cell_mask[..., None]
+    def from_batch(
+        cls, batch: dict[str, torch.Tensor], area: DetectionArea, neighbours: bool = True
+    ) -> SceneNodes:
+        """Reads only history keys: hist, hist_mask, nbrs, nbrs_mask, nbrs_cell_mask, and
+        automation/nbrs_automation when present. A cell is a node when it holds a neighbour
+        with a full history (``nbrs_cell_mask``) that is valid at the present step.
+        ``neighbours=False`` keeps the target alone: no neighbour tensor is read at all."""
+        hist = batch["hist"]
+        b, t, _ = hist.shape
         target_step = batch["hist_mask"].clone()
         target_step[:, -1] = True  # the present is the origin of the frame and always defined
-        step_mask = torch.cat([target_step[:, None], nbrs_step], dim=1)
-        node_mask = step_mask[:, :, -1].clone()
-        states = torch.cat([hist[:, None], nbrs], dim=1) * step_mask[..., None]
-        b, g = cell_mask.shape
-        if "automation" in batch and "nbrs_automation" in batch:
-            automation = torch.cat([batch["automation"][:, None], batch["nbrs_automation"]], 1)
+        ego = torch.full((b, 1), area.ego_cell, dtype=torch.long, device=hist.device)
+        has_automation = "automation" in batch and "nbrs_automation" in batch
+        target_automation = batch["automation"][:, None] if has_automation else torch.full_like(ego, -1)
+        if not neighbours:
+            states = (hist * target_step[..., None])[:, None]
+            step_mask = target_step[:, None]
+            node_mask = torch.ones(b, 1, dtype=torch.bool, device=hist.device)
+            return cls(states, step_mask, node_mask, states[:, :, -1, :2], target_automation, ego)
+
+        nbrs = batch["nbrs"]
+        if nbrs.shape[1] != area.n_cells:
+            raise ValueError(
+                f"batch['nbrs'] has {nbrs.shape[1]} grid cells; the model's detection area "
+                f"{area.name!r} has {area.n_cells} (the store and the model must use the same area)"
+            )
+        present = batch["nbrs_cell_mask"] & batch["nbrs_mask"][:, :, -1]  # (B, G)
+        width = int(present.sum(1).max()) if b else 0
+        cells = torch.sort((~present).to(torch.int8), dim=1, stable=True).indices[:, :width]  # (B, P - 1)
+        valid = torch.gather(present, 1, cells)
+        nbr_states = gather_nodes(nbrs, cells)
+        nbr_steps = gather_nodes(batch["nbrs_mask"], cells) & valid[..., None]
+        states = torch.cat([hist[:, None], nbr_states], dim=1)
+        step_mask = torch.cat([target_step[:, None], nbr_steps], dim=1)
+        states = states * step_mask[..., None]
+        node_mask = torch.cat([torch.ones(b, 1, dtype=torch.bool, device=hist.device), valid], dim=1)
+        slots = torch.cat([ego, torch.where(valid, cells, -1)], dim=1)
+        if has_automation:
+            automation = torch.cat([target_automation, torch.gather(batch["nbrs_automation"], 1, cells)], 1)
             automation = torch.where(node_mask, automation, -1)
         else:
-            automation = torch.full((b, g + 1), -1, dtype=torch.long, device=hist.device)
-        return cls(states, step_mask, node_mask, states[:, :, -1, :2], automation)
+            automation = torch.full_like(slots, -1)
+        return cls(states, step_mask, node_mask, states[:, :, -1, :2], automation, slots)
 
 
 def compact_index(node_mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

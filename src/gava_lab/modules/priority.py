@@ -79,7 +79,7 @@ class PriorityAwareModule(nn.Module):
     feature H, output Linear + dropout + GLU -> H~ (B, T_h, d), then :class:`ManeuverGenerator`.
 
     ``forward(visual (B, N, d), node_mask (B, N), context (B, T_h, d), steps (B, T_h),
-    node_slots (B, N) long = slot of each node in 0..n_nodes-1, default 0..N-1)``
+    node_slots (B, N) long = slot of each node in 0..n_nodes-1 (its grid cell), default 0..N-1)``
     -> the model output dict of ``gava_lab.data.batch``.
     """
 

@@ -69,23 +69,181 @@ class AdaptiveVisualMatrix(nn.Module):
         """(B,) m/s -> (B,) long bin index; a speed equal to a threshold is in the upper bin."""
         return torch.bucketize(speed * KMH_PER_MS, self.thresholds_kmh, right=True)
 
-    def forward(self, positions: torch.Tensor, speed: torch.Tensor) -> torch.Tensor:
+    def sector(self, speed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(B,) m/s -> central radius (B,) m and half-angle (B,) degrees."""
         speed_bin = self.speed_bin(speed)
-        radius = self.radii_m[speed_bin][:, None]
-        half_angle = self.half_angles_deg[speed_bin][:, None]
-        x, y = positions[..., 0], positions[..., 1]
-        distance = torch.hypot(x, y)
-        bearing = torch.rad2deg(torch.atan2(x.abs(), y))  # 0 straight ahead, 180 behind
-        central = (distance <= radius) & (bearing <= half_angle)
-        fringe = (distance <= radius * self.fringe_radius_factor) & (
-            bearing <= (half_angle + self.fringe_extra_half_angle_deg).clamp(max=180.0)
+        return self.radii_m[speed_bin], self.half_angles_deg[speed_bin]
+
+    def extreme_speeds_ms(self) -> tuple[float, float]:
+        """A speed in the lowest and one in the highest speed bin, m/s."""
+        low = float(self.thresholds_kmh[0]) / 2 if len(self.thresholds_kmh) else 0.0
+        high = float(self.thresholds_kmh[-1]) + 10.0 if len(self.thresholds_kmh) else 0.0
+        return low / KMH_PER_MS, high / KMH_PER_MS
+
+    def fields(self, positions: torch.Tensor, speed: torch.Tensor) -> torch.Tensor:
+        """(B, N) long field of each node: 0 central, 1 fringe, 2 peripheral (target: 0)."""
+        radius, half_angle = self.sector(speed)
+        central, fringe = sector_membership(
+            positions, radius[:, None], half_angle[:, None], self.fringe_radius_factor,
+            self.fringe_extra_half_angle_deg,
         )
+        out = torch.where(central, 0, torch.where(fringe, 1, 2))
+        out[:, 0] = 0
+        return out
+
+    def forward(self, positions: torch.Tensor, speed: torch.Tensor) -> torch.Tensor:
         w_central, w_fringe, w_peripheral = self.weights
-        v = torch.full_like(distance, w_peripheral)
-        v = torch.where(fringe, torch.full_like(v, w_fringe), v)
-        v = torch.where(central, torch.full_like(v, w_central), v)
+        field = self.fields(positions, speed)
+        v = torch.tensor([w_central, w_fringe, w_peripheral], dtype=positions.dtype, device=positions.device)[field]
         v[:, 0] = 1.0
         return v
+
+
+def distance_and_bearing(positions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(..., 2) x, y -> distance (...) m and bearing (...) degrees from the heading (0 ahead,
+    180 behind, symmetric left/right)."""
+    x, y = positions[..., 0], positions[..., 1]
+    return torch.hypot(x, y), torch.rad2deg(torch.atan2(x.abs(), y))
+
+
+def sector_membership(
+    positions: torch.Tensor,
+    radius: torch.Tensor,
+    half_angle: torch.Tensor,
+    fringe_radius_factor: float,
+    fringe_extra_half_angle_deg: float,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Hard membership (bool, broadcast shape) of the central sector (``distance <= r`` and
+    ``bearing <= theta``) and of the fringe sector (radius ``factor x r``, half-angle
+    ``theta + extra``, capped at 180) that contains it."""
+    distance, bearing = distance_and_bearing(positions)
+    central = (distance <= radius) & (bearing <= half_angle)
+    fringe = (distance <= radius * fringe_radius_factor) & (
+        bearing <= (half_angle + fringe_extra_half_angle_deg).clamp(max=180.0)
+    )
+    return central, fringe
+
+
+class LearnedVisualMatrix(nn.Module):
+    """A visual sector whose radius and half-angle are learned, smooth functions of speed.
+
+    r(s) and theta(s) interpolate linearly between values at ``knot_speeds_kmh`` (constant
+    beyond the ends), initialised at the hand-set sectors (``central_radii_m``,
+    ``central_half_angles_deg``: the paper's 30 m / 90 deg at low and 90 m / 45 deg at high
+    speed). Knot values are free (r = softplus, theta = 180 sigmoid of a parameter), so any
+    shape can be learned; ``monotone: true`` constrains r to grow and theta to shrink with speed
+    (cumulative positive increments). Radii are parametrised in units of ``radius_unit_m``, so
+    that an optimiser step moves them by metres, not millimetres. Fields have soft edges, logistic in distance
+    (``edge_m``) and bearing (``edge_deg``), so V is differentiable in r and theta:
+    ``V = w_p + (w_f - w_p) fringe + (w_c - w_f) central`` with the fields of
+    :class:`AdaptiveVisualMatrix`; the target's V is 1. ``sector(speed)`` reads the learned
+    sector. ``forward(positions (B, N, 2), speed (B,) m/s) -> V (B, N)``.
+    """
+
+    def __init__(
+        self,
+        knot_speeds_kmh: Sequence[float] = (15.0, 45.0, 75.0, 105.0),
+        central_radii_m: Sequence[float] = (30.0, 50.0, 70.0, 90.0),
+        central_half_angles_deg: Sequence[float] = (90.0, 75.0, 60.0, 45.0),
+        monotone: bool = False,
+        edge_m: float = 5.0,
+        edge_deg: float = 10.0,
+        radius_unit_m: float = 10.0,
+        fringe_radius_factor: float = 1.5,
+        fringe_extra_half_angle_deg: float = 30.0,
+        central_weight: float = 1.0,
+        fringe_weight: float = 0.6,
+        peripheral_weight: float = 0.3,
+    ) -> None:
+        super().__init__()
+        if radius_unit_m <= 0:
+            raise ValueError(f"radius_unit_m must be > 0, got {radius_unit_m}")
+        self.radius_unit_m = radius_unit_m
+        knots = [float(v) for v in knot_speeds_kmh]
+        if knots != sorted(knots) or len(set(knots)) != len(knots) or len(knots) < 1:
+            raise ValueError(f"knot_speeds_kmh must be strictly ascending, got {knots}")
+        radii = torch.tensor([float(v) for v in central_radii_m])
+        angles = torch.tensor([float(v) for v in central_half_angles_deg])
+        if radii.numel() != len(knots) or angles.numel() != len(knots):
+            raise ValueError(
+                f"{len(knots)} knot speeds need as many central_radii_m and central_half_angles_deg, "
+                f"got {radii.numel()} and {angles.numel()}"
+            )
+        if (radii <= 0).any() or (angles <= 0).any() or (angles >= 180).any():
+            raise ValueError("initial radii must be > 0 and half-angles in (0, 180) degrees")
+        if monotone and ((radii.diff() <= 0).any() or (angles.diff() >= 0).any()):
+            raise ValueError("monotone: true needs radii increasing and half-angles decreasing with speed")
+        if edge_m <= 0 or edge_deg <= 0:
+            raise ValueError("edge_m and edge_deg must be > 0")
+        self.register_buffer("knots_kmh", torch.tensor(knots), persistent=False)
+        self.monotone = monotone
+        units = radii / radius_unit_m  # parameters of order 1, so Adam's steps move r by ~lr x unit
+        if monotone:  # first value, then positive increments (radii) / decrements (angles)
+            radius_raw = torch.cat([_inv_softplus(units[:1]), _inv_softplus(units.diff())])
+            angle_raw = torch.cat([torch.logit(angles[:1] / 180.0), _inv_softplus(-angles.diff() / 180.0)])
+        else:
+            radius_raw, angle_raw = _inv_softplus(units), torch.logit(angles / 180.0)
+        self.radius_raw = nn.Parameter(radius_raw)
+        self.angle_raw = nn.Parameter(angle_raw)
+        self.edge_m, self.edge_deg = edge_m, edge_deg
+        self.fringe_radius_factor = fringe_radius_factor
+        self.fringe_extra_half_angle_deg = fringe_extra_half_angle_deg
+        self.weights = (central_weight, fringe_weight, peripheral_weight)
+
+    def knot_values(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """(K,) radii in m and (K,) half-angles in degrees at the knot speeds."""
+        if self.monotone:
+            radius = self.radius_unit_m * torch.cumsum(F.softplus(self.radius_raw), 0)
+            fraction = torch.sigmoid(self.angle_raw[:1]) - torch.cumsum(
+                torch.cat([self.angle_raw.new_zeros(1), F.softplus(self.angle_raw[1:])]), 0
+            )
+            return radius, 180.0 * fraction.clamp(min=1e-3)
+        return self.radius_unit_m * F.softplus(self.radius_raw), 180.0 * torch.sigmoid(self.angle_raw)
+
+    def sector(self, speed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(B,) m/s -> central radius (B,) m and half-angle (B,) degrees."""
+        radius, angle = self.knot_values()
+        s = (speed * KMH_PER_MS).clamp(self.knots_kmh[0], self.knots_kmh[-1])
+        if self.knots_kmh.numel() == 1:
+            return radius.expand_as(s), angle.expand_as(s)
+        upper = torch.bucketize(s, self.knots_kmh, right=True).clamp(1, self.knots_kmh.numel() - 1)
+        lo, hi = self.knots_kmh[upper - 1], self.knots_kmh[upper]
+        t = (s - lo) / (hi - lo)
+        lerp = lambda v: v[upper - 1] + t * (v[upper] - v[upper - 1])  # noqa: E731
+        return lerp(radius), lerp(angle)
+
+    def extreme_speeds_ms(self) -> tuple[float, float]:
+        return float(self.knots_kmh[0]) / KMH_PER_MS, float(self.knots_kmh[-1]) / KMH_PER_MS
+
+    def soft_fields(self, positions: torch.Tensor, speed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Soft central and fringe membership (B, N) in (0, 1)."""
+        radius, half_angle = (v[:, None] for v in self.sector(speed))
+        distance, bearing = distance_and_bearing(positions)
+        central = torch.sigmoid((radius - distance) / self.edge_m) * torch.sigmoid((half_angle - bearing) / self.edge_deg)
+        fringe_angle = (half_angle + self.fringe_extra_half_angle_deg).clamp(max=180.0)
+        fringe = torch.sigmoid((radius * self.fringe_radius_factor - distance) / self.edge_m) * torch.sigmoid(
+            (fringe_angle - bearing) / self.edge_deg
+        )
+        return central, torch.maximum(fringe, central)
+
+    def fields(self, positions: torch.Tensor, speed: torch.Tensor) -> torch.Tensor:
+        """(B, N) long field of each node, by membership > 0.5: 0 central, 1 fringe, 2 peripheral."""
+        central, fringe = self.soft_fields(positions, speed)
+        out = torch.where(central > 0.5, 0, torch.where(fringe > 0.5, 1, 2))
+        out[:, 0] = 0
+        return out
+
+    def forward(self, positions: torch.Tensor, speed: torch.Tensor) -> torch.Tensor:
+        w_central, w_fringe, w_peripheral = self.weights
+        central, fringe = self.soft_fields(positions, speed)
+        v = w_peripheral + (w_fringe - w_peripheral) * fringe + (w_central - w_fringe) * central
+        target = torch.zeros_like(v, dtype=torch.bool)
+        target[:, 0] = True
+        return torch.where(target, torch.ones_like(v), v)
+
+
+def _inv_softplus(x: torch.Tensor) -> torch.Tensor:
+    return x + torch.log(-torch.expm1(-x))
 
 
 class UniformVisualMatrix(nn.Module):
@@ -106,13 +264,21 @@ class FilteredNodes(nn.Module):
 
 
 class FilteredPlusRawNodes(nn.Module):
-    """+NVM: [H_conv * V, H_conv] concatenated: (B, N, d), (B, N) -> (B, N, 2d)."""
+    """+NVM: [H_conv * V, H_conv] concatenated: (B, N, d), (B, N) -> (B, N, 2d).
+
+    ``complement: true`` reads the paper's "results that have not been recognised by the visual
+    matrix" as the part V filtered out instead: [H_conv * V, H_conv * (1 - V)]."""
+
+    def __init__(self, complement: bool = False) -> None:
+        super().__init__()
+        self.complement = complement
 
     def out_features(self, in_features: int) -> int:
         return 2 * in_features
 
     def forward(self, h_conv: torch.Tensor, visual: torch.Tensor) -> torch.Tensor:
-        return torch.cat([h_conv * visual[..., None], h_conv], dim=-1)
+        seen = h_conv * visual[..., None]
+        return torch.cat([seen, h_conv - seen if self.complement else h_conv], dim=-1)
 
 
 class VisionAwareModule(nn.Module):

@@ -1,7 +1,8 @@
 """Paper Fig. 1: the speed-adaptive visual sector and the visual matrix V it produces.
 
-Every V value drawn here comes from :class:`gava_lab.modules.vision.AdaptiveVisualMatrix`
-itself (its ``forward``); the sector outlines are drawn from the same module's parameters.
+Every V value drawn here comes from the visual matrix module itself (its ``forward``:
+:class:`~gava_lab.modules.vision.AdaptiveVisualMatrix` or the learned
+:class:`~gava_lab.modules.vision.LearnedVisualMatrix`); the sector outlines from its ``sector``.
 Frame of reference as the batch contract (``gava_lab.data.batch``): metres relative to the
 target at the present step, x lateral to the right, y ahead; in these plots ahead is up.
 """
@@ -16,11 +17,11 @@ import pandas as pd
 import torch
 from matplotlib.patches import Rectangle, Wedge
 
-from gava_lab.data.batch import EGO_CELL, GRID_LANES, GRID_ROWS
+from gava_lab.data.grid import DetectionArea
 from gava_lab.metrics.trajectory import speed_bin_labels
-from gava_lab.modules.vision import KMH_PER_MS, AdaptiveVisualMatrix
+from gava_lab.modules.vision import KMH_PER_MS
 
-GRID_CELL_M = 4.572  # 15 ft, the CS-LSTM grid (conf/preprocessing/default.yaml)
+GRID_CELL_M = 4.572  # 15 ft, the cell of both detection-area presets (conf/preprocessing/detection_area)
 LANE_WIDTH_M = 3.66  # 12 ft (conf/simulation/default.yaml; NGSIM's lanes)
 VEHICLE_LENGTH_M = 4.5
 VEHICLE_WIDTH_M = 1.8
@@ -52,22 +53,28 @@ def busiest_scene(batch: dict[str, torch.Tensor]) -> int:
     return int(torch.argmax(present))
 
 
-def bin_speeds_kmh(vm: AdaptiveVisualMatrix) -> list[float]:
+def _thresholds(vm) -> list[float]:
+    """The speed thresholds of a visual matrix (the paper's 30/60/90 km/h for a learned one)."""
+    return [float(v) for v in getattr(vm, "thresholds_kmh", (30.0, 60.0, 90.0))]
+
+
+def bin_speeds_kmh(vm) -> list[float]:
     """A representative speed per bin: the midpoint of each bin, half the first threshold for
     the lowest and the last threshold plus half the last bin width (or +15) for the highest."""
-    t = [float(v) for v in vm.thresholds_kmh]
+    t = _thresholds(vm)
     last = (t[-1] - t[-2]) / 2 if len(t) > 1 else 15.0
     return [t[0] / 2] + [(a + b) / 2 for a, b in zip(t[:-1], t[1:])] + [t[-1] + last]
 
 
-def sector_parameters(vm: AdaptiveVisualMatrix) -> pd.DataFrame:
-    """Per speed bin: label, central radius and half-angle, fringe radius and half-angle, and
-    the central/fringe/peripheral weights (the module's own parameters)."""
-    labels = speed_bin_labels([float(v) for v in vm.thresholds_kmh])
+def sector_parameters(vm) -> pd.DataFrame:
+    """Per speed bin (at its representative speed): label, central radius and half-angle, fringe
+    radius and half-angle, and the central/fringe/peripheral weights (the module's own)."""
+    labels = speed_bin_labels(_thresholds(vm))
     w_c, w_f, w_p = vm.weights
+    with torch.no_grad():
+        radii, angles = vm.sector(torch.tensor(bin_speeds_kmh(vm)) / KMH_PER_MS)
     rows = []
-    for b, label in enumerate(labels):
-        r, a = float(vm.radii_m[b]), float(vm.half_angles_deg[b])
+    for label, r, a in zip(labels, radii.tolist(), angles.tolist()):
         rows.append({"speed_bin": label, "central_radius_m": r, "central_half_angle_deg": a,
                      "fringe_radius_m": r * vm.fringe_radius_factor,
                      "fringe_half_angle_deg": min(a + vm.fringe_extra_half_angle_deg, 180.0),
@@ -76,7 +83,7 @@ def sector_parameters(vm: AdaptiveVisualMatrix) -> pd.DataFrame:
 
 
 @torch.no_grad()
-def visual_weights(vm: AdaptiveVisualMatrix, points: np.ndarray, speed_ms: float) -> np.ndarray:
+def visual_weights(vm, points: np.ndarray, speed_ms: float) -> np.ndarray:
     """V of neighbours at ``points`` (K, 2) for a target at ``speed_ms``: (K,). Node 0 of the
     module's input is the target itself (weight 1), so the points go in as nodes 1..K."""
     positions = torch.zeros(1, len(points) + 1, 2)
@@ -84,28 +91,30 @@ def visual_weights(vm: AdaptiveVisualMatrix, points: np.ndarray, speed_ms: float
     return vm(positions, torch.tensor([float(speed_ms)]))[0, 1:].numpy()
 
 
-def grid_cell_centres(lane_width_m: float = LANE_WIDTH_M, cell_m: float = GRID_CELL_M) -> np.ndarray:
-    """(39, 2) x, y of the 13 x 3 grid cells' centres in the batch's cell order (left lane cells
-    0-12, own lane 13-25, right lane 26-38, each from behind to ahead)."""
-    cell = np.arange(GRID_LANES * GRID_ROWS)
-    lane, row = cell // GRID_ROWS, cell % GRID_ROWS
-    return np.stack([(lane - 1) * lane_width_m, (row - GRID_ROWS // 2) * cell_m], axis=1).astype(float)
+def grid_cell_centres(lane_width_m: float = LANE_WIDTH_M, cell_m: float = GRID_CELL_M,
+                      area: DetectionArea | None = None) -> np.ndarray:
+    """(G, 2) x, y of the detection area's cell centres in the batch's cell order (lane-major from
+    the left, each lane from behind to ahead); CS-LSTM's 13 x 3 grid by default."""
+    area = area or DetectionArea(cell_m=cell_m)
+    return area.cell_centres(lane_width_m)
 
 
-def visual_matrix_on_grid(vm: AdaptiveVisualMatrix, speeds_kmh, lane_width_m: float = LANE_WIDTH_M) -> pd.DataFrame:
-    """V at every grid cell centre for each speed: columns speed_kmh, speed_bin, cell, lane
-    (0 left, 1 own, 2 right), row (0 behind .. 12 ahead), x, y, V. The target's own cell is V=1
-    as node 0."""
-    labels = speed_bin_labels([float(v) for v in vm.thresholds_kmh])
-    centres = grid_cell_centres(lane_width_m)
+def visual_matrix_on_grid(vm, speeds_kmh, lane_width_m: float = LANE_WIDTH_M,
+                          area: DetectionArea | None = None) -> pd.DataFrame:
+    """V at every cell centre of the detection area for each speed: columns speed_kmh, speed_bin,
+    cell, lane (0 leftmost), row (0 behind), x, y, V. The target's own cell is V=1 as node 0."""
+    area = area or DetectionArea()
+    thresholds = _thresholds(vm)
+    labels = speed_bin_labels(thresholds)
+    centres = area.cell_centres(lane_width_m)
     rows = []
     for speed in speeds_kmh:
         v = visual_weights(vm, centres, speed / KMH_PER_MS)
-        v[EGO_CELL] = 1.0
-        b = int(vm.speed_bin(torch.tensor([speed / KMH_PER_MS]))[0])
+        v[area.ego_cell] = 1.0
+        b = int(torch.bucketize(torch.tensor([float(speed)]), torch.tensor(thresholds), right=True)[0])
         for cell, ((x, y), value) in enumerate(zip(centres, v)):
-            rows.append({"speed_kmh": float(speed), "speed_bin": labels[b], "cell": cell, "lane": cell // GRID_ROWS,
-                         "row": cell % GRID_ROWS, "x": x, "y": y, "V": float(value)})
+            rows.append({"speed_kmh": float(speed), "speed_bin": labels[b], "cell": cell,
+                         "lane": cell // area.n_rows, "row": cell % area.n_rows, "x": x, "y": y, "V": float(value)})
     return pd.DataFrame(rows)
 
 
@@ -114,116 +123,240 @@ def _vehicle(ax, x: float, y: float, colour, edge="black", zorder=3) -> None:
                            facecolor=colour, edgecolor=edge, linewidth=0.6, zorder=zorder))
 
 
-def draw_sectors(ax, vm: AdaptiveVisualMatrix, scene: Scene, speed_kmh: float, extent_m: float,
-                 resolution: int = 200, show_colorbar: bool = False):
-    """One panel: V over the plane (the module evaluated on a raster) for a target at
-    ``speed_kmh``, the central and fringe sector outlines, and the scene's vehicles (neighbours
-    coloured by their V). Returns the raster image."""
-    xs = np.linspace(-extent_m, extent_m, resolution)
-    gx, gy = np.meshgrid(xs, xs)
+def _road(ax, area: DetectionArea, lane_width_m: float, y_range: tuple[float, float]) -> None:
+    """Lane boundaries of the detection area's lanes (grey dashed) and its extent (yellow)."""
+    half = area.n_lanes * lane_width_m / 2
+    for k in range(area.n_lanes + 1):
+        x = -half + k * lane_width_m
+        ax.plot([x, x], y_range, color="lightgrey", linewidth=0.8 if k in (0, area.n_lanes) else 0.5,
+                linestyle="-" if k in (0, area.n_lanes) else "--", zorder=2)
+    ax.add_patch(Rectangle((-half, -area.reach_behind_m - area.cell_m / 2), 2 * half,
+                           area.reach_behind_m + area.reach_ahead_m + area.cell_m, fill=False, edgecolor="gold",
+                           linestyle=":", linewidth=1.4, zorder=2, label=f"detection area ({area.name})"))
+
+
+def draw_sectors(ax, vm, scene: Scene, speed_kmh: float, extent_m: float, resolution: int = 200,
+                 show_colorbar: bool = False, area: DetectionArea | None = None,
+                 lane_width_m: float = LANE_WIDTH_M, legend: bool = True):
+    """One panel at road scale: V over the plane (the module evaluated on a raster) for a target
+    at ``speed_kmh``, the central and fringe sector outlines, the lanes and the extent of the
+    detection area, and the scene's vehicles (coloured by their V). ``extent_m``: the largest
+    distance ahead to show. Returns the raster image."""
+    area = area or DetectionArea()
+    half_x = max(area.n_lanes * lane_width_m / 2 + 6.0, 0.25 * extent_m)
+    y_lo, y_hi = -max(area.reach_behind_m + 8.0, 0.2 * extent_m), extent_m
+    xs = np.linspace(-half_x, half_x, max(resolution // 3, 20))
+    ys = np.linspace(y_lo, y_hi, resolution)
+    gx, gy = np.meshgrid(xs, ys)
     field = visual_weights(vm, np.stack([gx.ravel(), gy.ravel()], 1), speed_kmh / KMH_PER_MS).reshape(gx.shape)
-    image = ax.imshow(field, origin="lower", extent=(-extent_m, extent_m, -extent_m, extent_m), cmap="viridis",
-                      vmin=0.0, vmax=1.0, alpha=0.75, interpolation="nearest")
-    b = int(vm.speed_bin(torch.tensor([speed_kmh / KMH_PER_MS]))[0])
-    r, a = float(vm.radii_m[b]), float(vm.half_angles_deg[b])
+    image = ax.imshow(field, origin="lower", extent=(-half_x, half_x, y_lo, y_hi), cmap="viridis",
+                      vmin=0.0, vmax=1.0, alpha=0.75, interpolation="nearest", aspect="auto")
+    radius, angle = vm.sector(torch.tensor([speed_kmh / KMH_PER_MS]))
+    r, a = float(radius[0]), float(angle[0])
     fr, fa = r * vm.fringe_radius_factor, min(a + vm.fringe_extra_half_angle_deg, 180.0)
     # matplotlib angles are counter-clockwise from +x; the heading (+y) is 90 degrees
     ax.add_patch(Wedge((0, 0), fr, 90 - fa, 90 + fa, fill=False, edgecolor="white", linestyle="--", linewidth=1.2,
                        label=f"fringe: r={fr:.0f} m, ±{fa:.0f}°"))
     ax.add_patch(Wedge((0, 0), r, 90 - a, 90 + a, fill=False, edgecolor="red", linewidth=1.5,
                        label=f"central: r={r:.0f} m, ±{a:.0f}°"))
+    _road(ax, area, lane_width_m, (y_lo, y_hi))
     weights = visual_weights(vm, scene.positions, speed_kmh / KMH_PER_MS) if len(scene.positions) else []
     cmap = plt.get_cmap("viridis")
     for (x, y), w in zip(scene.positions, weights):
-        _vehicle(ax, x, y, cmap(float(w)))
-    if len(scene.positions):  # markers too: at this scale a 4.5 m car is a few pixels
-        ax.scatter(scene.positions[:, 0], scene.positions[:, 1], c=weights, cmap="viridis", vmin=0, vmax=1, s=22,
-                   edgecolors="red", linewidths=0.8, zorder=4)
+        _vehicle(ax, x, y, cmap(float(w)), edge="red")
     _vehicle(ax, 0.0, 0.0, "yellow")
-    ax.scatter([0.0], [0.0], marker="*", s=90, color="yellow", edgecolors="black", linewidths=0.6, zorder=5)
-    ax.set_xlim(-extent_m, extent_m)
-    ax.set_ylim(-extent_m, extent_m)
-    ax.set_aspect("equal")
-    ax.set_xlabel("lateral x (m, right +)")
-    ax.set_ylabel("longitudinal y (m, ahead +)")
-    ax.legend(loc="lower left", fontsize=6, framealpha=0.8)
+    ax.set_xlim(-half_x, half_x)
+    ax.set_ylim(y_lo, y_hi)
+    ax.set_xlabel("lateral x (m)")
+    if legend:
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=6, framealpha=0.9, ncol=1)
     if show_colorbar:
         plt.colorbar(image, ax=ax, fraction=0.046, label="V")
     return image
 
 
-def draw_grid_heatmap(ax, grid: pd.DataFrame, scene: Scene | None, vm: AdaptiveVisualMatrix | None = None,
-                      lane_width_m: float = LANE_WIDTH_M, annotate: bool = True):
-    """V on the 13 x 3 grid (one speed's rows of :func:`visual_matrix_on_grid`), ahead up, left
-    lane left; the scene's neighbours as dots at their true positions, coloured by their own V."""
-    values = np.full((GRID_ROWS, GRID_LANES), np.nan)
+def draw_grid_heatmap(ax, grid: pd.DataFrame, scene: Scene | None, vm=None, lane_width_m: float = LANE_WIDTH_M,
+                      annotate: bool | None = None, area: DetectionArea | None = None):
+    """V on the detection area's grid (one speed's rows of :func:`visual_matrix_on_grid`), ahead
+    up, leftmost lane left; the scene's neighbours as dots at their true positions, coloured by
+    their own V. Cells are annotated with their value when the grid is small."""
+    area = area or DetectionArea()
+    values = np.full((area.n_rows, area.n_lanes), np.nan)
     for _, r in grid.iterrows():
         values[int(r["row"]), int(r["lane"])] = r["V"]
-    half_w, half_l = 1.5 * lane_width_m, (GRID_ROWS / 2) * GRID_CELL_M
-    image = ax.imshow(values, origin="lower", extent=(-half_w, half_w, -half_l, half_l), cmap="viridis",
+    half_w = area.n_lanes * lane_width_m / 2
+    lo, hi = -area.reach_behind_m - area.cell_m / 2, area.reach_ahead_m + area.cell_m / 2
+    image = ax.imshow(values, origin="lower", extent=(-half_w, half_w, lo, hi), cmap="viridis",
                       vmin=0.0, vmax=1.0, aspect="auto")
-    if annotate:
-        for row in range(GRID_ROWS):
-            for lane in range(GRID_LANES):
-                x, y = (lane - 1) * lane_width_m, (row - GRID_ROWS // 2) * GRID_CELL_M
+    if annotate if annotate is not None else area.n_cells <= 60:
+        for row in range(area.n_rows):
+            for lane in range(area.n_lanes):
+                x = (lane - area.lanes_each_side) * lane_width_m
+                y = (row - area.cells_behind) * area.cell_m
                 ax.text(x, y, f"{values[row, lane]:.1f}", ha="center", va="center", fontsize=6,
                         color="white" if values[row, lane] < 0.6 else "black")
     if scene is not None and vm is not None and len(scene.positions):
         speed = float(grid["speed_kmh"].iloc[0])
         w = visual_weights(vm, scene.positions, speed / KMH_PER_MS)
-        ax.scatter(scene.positions[:, 0], scene.positions[:, 1], c=w, cmap="viridis", vmin=0, vmax=1, s=40,
+        ax.scatter(scene.positions[:, 0], scene.positions[:, 1], c=w, cmap="viridis", vmin=0, vmax=1, s=30,
                    edgecolors="red", linewidths=1.0, zorder=3)
-    ax.add_patch(Rectangle((-lane_width_m / 2, -GRID_CELL_M / 2), lane_width_m, GRID_CELL_M, fill=False,
+    ax.add_patch(Rectangle((-lane_width_m / 2, -area.cell_m / 2), lane_width_m, area.cell_m, fill=False,
                            edgecolor="yellow", linewidth=1.5))
-    ax.set_xticks([-lane_width_m, 0, lane_width_m], ["left", "own", "right"])
-    ax.set_ylabel("y (m, ahead +)")
+    k = area.lanes_each_side
+    ax.set_xticks([(j - k) * lane_width_m for j in range(area.n_lanes)],
+                  [("own" if j == k else f"{j - k:+d}") for j in range(area.n_lanes)], fontsize=7)
     return image
 
 
-def sector_figure(vm: AdaptiveVisualMatrix, scene: Scene, lane_width_m: float = LANE_WIDTH_M,
-                  resolution: int = 200, speeds_kmh=None, scene_label: str | None = None):
-    """Fig. 1 for one scene: top row, the sectors per speed bin over the scene; bottom row, V
-    on the 13 x 3 grid for the same speed. Returns (figure, grid frame)."""
+def sector_figure(vm, scene: Scene, lane_width_m: float = LANE_WIDTH_M, resolution: int = 200, speeds_kmh=None,
+                  scene_label: str | None = None, area: DetectionArea | None = None):
+    """Fig. 1 for one scene: top row, the sectors per speed bin over the scene at road scale with
+    the lanes and the detection area drawn; bottom row, V on the detection area's grid for the
+    same speed. Returns (figure, grid frame)."""
+    area = area or DetectionArea()
     speeds = list(speeds_kmh) if speeds_kmh is not None else bin_speeds_kmh(vm)
-    labels = speed_bin_labels([float(v) for v in vm.thresholds_kmh])
-    actual_bin = int(vm.speed_bin(torch.tensor([scene.speed]))[0])
-    extent = 1.05 * float(vm.radii_m.max()) * vm.fringe_radius_factor
-    grid = visual_matrix_on_grid(vm, speeds, lane_width_m)
-    fig, axes = plt.subplots(2, len(speeds), figsize=(3.6 * len(speeds), 8.2),
-                             gridspec_kw={"height_ratios": [1.0, 1.1]}, squeeze=False)
+    thresholds = _thresholds(vm)
+    labels = speed_bin_labels(thresholds)
+
+    def bin_of(speed_ms: float) -> int:
+        return int(torch.bucketize(torch.tensor([speed_ms * KMH_PER_MS]), torch.tensor(thresholds), right=True)[0])
+
+    actual_bin = bin_of(scene.speed)
+    radii = vm.sector(torch.tensor(speeds) / KMH_PER_MS)[0]
+    extent = max(1.05 * float(radii.max()) * vm.fringe_radius_factor, area.reach_ahead_m + 10.0)
+    grid = visual_matrix_on_grid(vm, speeds, lane_width_m, area)
+    fig, axes = plt.subplots(2, len(speeds), figsize=(3.3 * len(speeds), 10.5),
+                             gridspec_kw={"height_ratios": [1.35, 1.0], "hspace": 0.45, "wspace": 0.35},
+                             squeeze=False)
     for j, speed in enumerate(speeds):
-        b = int(vm.speed_bin(torch.tensor([speed / KMH_PER_MS]))[0])
-        draw_sectors(axes[0, j], vm, scene, speed, extent, resolution)
+        b = bin_of(speed / KMH_PER_MS)
+        draw_sectors(axes[0, j], vm, scene, speed, extent, resolution, area=area, lane_width_m=lane_width_m)
         mark = " (scene's bin)" if b == actual_bin else ""
-        axes[0, j].set_title(f"{labels[b]}{mark}\nV evaluated at {speed:g} km/h", fontsize=9)
-        image = draw_grid_heatmap(axes[1, j], grid[grid["speed_kmh"] == speed], scene, vm, lane_width_m)
-        axes[1, j].set_title(f"V on the 13 x 3 grid, {labels[b]}\n(circles: neighbours at their positions)",
-                             fontsize=9)
+        axes[0, j].set_title(f"{labels[b]}{mark}\nV at {speed:g} km/h", fontsize=9)
+        image = draw_grid_heatmap(axes[1, j], grid[grid["speed_kmh"] == speed], scene, vm, lane_width_m, area=area)
+        axes[1, j].set_title(f"V per cell, {labels[b]}", fontsize=9)
+        if j == 0:
+            axes[0, j].set_ylabel("longitudinal y (m, ahead +)")
+            axes[1, j].set_ylabel("y (m, ahead +)")
     fig.colorbar(image, ax=axes.ravel().tolist(), fraction=0.02, pad=0.02, label="visual weight V")
-    fig.suptitle(f"Adaptive visual sector over {scene_label or f'sample {scene.index}'}: target (yellow) at "
-                 f"{scene.speed * KMH_PER_MS:.0f} km/h, {len(scene.positions)} neighbours", fontsize=10)
+    fig.suptitle(f"{type(vm).__name__} over {scene_label or f'sample {scene.index}'}: target (yellow) at "
+                 f"{scene.speed * KMH_PER_MS:.0f} km/h, {len(scene.positions)} neighbours in the "
+                 f"{area.name} detection area\n(x stretched: lanes {lane_width_m:g} m wide)", fontsize=10)
     return fig, grid
 
 
-def sector_parameter_figure(vm: AdaptiveVisualMatrix, max_speed_kmh: float | None = None):
-    """Central radius and half-angle against the target speed (step functions of the module)."""
-    t = [float(v) for v in vm.thresholds_kmh]
-    top = max_speed_kmh or t[-1] * 1.3
+def sector_curves(vm, speeds_kmh=None) -> pd.DataFrame:
+    """Central radius and half-angle of a visual matrix against speed: columns speed_kmh,
+    central_radius_m, central_half_angle_deg, fringe_radius_m (the module's ``sector``)."""
+    speeds = np.asarray(speeds_kmh if speeds_kmh is not None else np.linspace(0, 130, 261), dtype=float)
+    with torch.no_grad():
+        radius, angle = vm.sector(torch.as_tensor(speeds / KMH_PER_MS, dtype=torch.float32))
+    return pd.DataFrame({"speed_kmh": speeds, "central_radius_m": radius.numpy().astype(float),
+                         "central_half_angle_deg": angle.numpy().astype(float),
+                         "fringe_radius_m": radius.numpy().astype(float) * vm.fringe_radius_factor})
+
+
+def sector_parameter_figure(vms, max_speed_kmh: float | None = None):
+    """Central radius and half-angle against the target speed for one visual matrix or a
+    ``{label: visual matrix}`` of several (e.g. hand-set and learned), each from its ``sector``."""
+    vms = vms if isinstance(vms, dict) else {"hand-set": vms}
+    top = max_speed_kmh or 130.0
     speeds = np.linspace(0, top, 400)
-    bins = vm.speed_bin(torch.as_tensor(speeds / KMH_PER_MS, dtype=torch.float32)).numpy()
-    fig, ax = plt.subplots(figsize=(5.5, 3.4))
-    ax.plot(speeds, vm.radii_m.numpy()[bins], color="tab:red", label="central radius r (m)")
-    ax.plot(speeds, vm.radii_m.numpy()[bins] * vm.fringe_radius_factor, color="tab:red", linestyle="--",
-            label="fringe radius (m)")
-    ax.set_xlabel("target speed (km/h)")
-    ax.set_ylabel("radius (m)")
-    ax2 = ax.twinx()
-    ax2.plot(speeds, vm.half_angles_deg.numpy()[bins], color="tab:blue", label="central half-angle θ (°)")
-    ax2.set_ylabel("half-angle (°)")
-    for v in t:
-        ax.axvline(v, color="grey", linewidth=0.6, linestyle=":")
-    lines = ax.get_legend_handles_labels()[0] + ax2.get_legend_handles_labels()[0]
-    ax.legend(lines, [h.get_label() for h in lines], fontsize=7, loc="center right")
-    ax.set_title("Visual sector against speed (thresholds dotted)")
+    fig, (ax_r, ax_a) = plt.subplots(1, 2, figsize=(9.0, 3.4))
+    styles = ["-", "--", "-.", ":"]
+    for k, (label, vm) in enumerate(vms.items()):
+        curves = sector_curves(vm, speeds)
+        ax_r.plot(curves["speed_kmh"], curves["central_radius_m"], color="tab:red", linestyle=styles[k % 4],
+                  label=label)
+        ax_a.plot(curves["speed_kmh"], curves["central_half_angle_deg"], color="tab:blue",
+                  linestyle=styles[k % 4], label=label)
+        for v in getattr(vm, "thresholds_kmh", []):
+            ax_r.axvline(float(v), color="grey", linewidth=0.5, linestyle=":")
+    ax_r.set(xlabel="target speed (km/h)", ylabel="central radius r (m)", title="radius")
+    ax_a.set(xlabel="target speed (km/h)", ylabel="central half-angle θ (°)", title="half-angle")
+    for ax in (ax_r, ax_a):
+        ax.legend(fontsize=7, loc="best", framealpha=0.9)
+    fig.suptitle("Visual sector against speed", fontsize=10)
     fig.tight_layout()
     return fig
+
+
+def learned_visual_matrix(run_dir):
+    """The trained visual matrix of a run (``load_run``) when it is learned, else None."""
+    from gava_lab.modules.vision import LearnedVisualMatrix
+    from gava_lab.runs import load_run
+
+    model, _ = load_run(run_dir)
+    vm = getattr(getattr(getattr(model, "net", None), "vision", None), "visual_matrix", None)
+    return vm if isinstance(vm, LearnedVisualMatrix) else None
+
+
+@dataclass(frozen=True)
+class SectorStatistics:
+    """How the visual matrix acts on the neighbours of a store's samples.
+
+    ``per_bin``: one row per speed bin of the target (samples, neighbours, neighbours per
+    sample, share in the central / fringe / peripheral field at the target's real speed);
+    ``speed_sensitivity``: the share of neighbours whose V differs (by more than 0.05) between the sector of the
+    lowest and of the highest speed bin (each neighbour at its real position);
+    ``farthest_m``: the largest neighbour distance seen."""
+
+    per_bin: pd.DataFrame
+    speed_sensitivity: float
+    samples: int
+    neighbours: int
+    farthest_m: float
+
+    def format(self, header: str = "") -> str:
+        table = self.per_bin.to_string(index=False, float_format=lambda v: f"{v:.3f}")
+        return "\n".join(
+            ([header] if header else [])
+            + [f"{self.samples:,} samples, {self.neighbours:,} neighbours, farthest {self.farthest_m:.1f} m", table,
+               f"speed sensitivity: {100 * self.speed_sensitivity:.1f}% of neighbours change V between the lowest "
+               "and highest speed bin"]
+        )
+
+
+@torch.no_grad()
+def sector_statistics(dataset, vm, thresholds_kmh, max_samples: int = 20000, seed: int = 0,
+                      batch_size: int = 4096) -> SectorStatistics:
+    """:class:`SectorStatistics` of ``vm`` (a visual matrix with ``fields`` and
+    ``extreme_speeds_ms``) over a seeded random subset of ``max_samples`` samples of
+    ``dataset`` (a :class:`~gava_lab.data.datamodule.StoreBatches` split); speed bins cut at
+    ``thresholds_kmh``."""
+    if len(dataset) == 0:
+        raise ValueError("the split has no samples")
+    rng = np.random.default_rng(seed)
+    pick = np.sort(rng.choice(len(dataset), size=min(max_samples, len(dataset)), replace=False))
+    thresholds = torch.tensor([float(v) for v in thresholds_kmh])
+    low, high = vm.extreme_speeds_ms()
+    labels = speed_bin_labels([float(v) for v in thresholds_kmh])
+    counts = np.zeros((len(labels), 3), dtype=np.int64)
+    samples = np.zeros(len(labels), dtype=np.int64)
+    changed = total = 0
+    farthest = 0.0
+    for start in range(0, pick.size, batch_size):
+        batch = dataset[pick[start:start + batch_size].tolist()]
+        present = batch["nbrs_cell_mask"] & batch["nbrs_mask"][:, :, -1]
+        positions = torch.cat([torch.zeros_like(batch["nbrs"][:, :1, -1, :2]), batch["nbrs"][:, :, -1, :2]], 1)
+        bins = torch.bucketize(batch["speed"] * KMH_PER_MS, thresholds, right=True)
+        field = vm.fields(positions, batch["speed"])[:, 1:]
+        v_low = vm(positions, torch.full_like(batch["speed"], low))[:, 1:]
+        v_high = vm(positions, torch.full_like(batch["speed"], high))[:, 1:]
+        changed += int(((v_low - v_high).abs() > 0.05)[present].sum())  # soft edges: ignore slivers
+        total += int(present.sum())
+        if present.any():
+            farthest = max(farthest, float(positions[:, 1:].norm(dim=-1)[present].max()))
+        for b in range(len(labels)):
+            rows = bins == b
+            samples[b] += int(rows.sum())
+            for f in range(3):
+                counts[b, f] += int(((field == f) & present & rows[:, None]).sum())
+    n_per_bin = counts.sum(1)
+    share = counts / np.maximum(n_per_bin, 1)[:, None]
+    per_bin = pd.DataFrame({
+        "speed_bin": labels, "samples": samples, "neighbours": n_per_bin,
+        "per_sample": n_per_bin / np.maximum(samples, 1),
+        "central": share[:, 0], "fringe": share[:, 1], "peripheral": share[:, 2],
+    })
+    return SectorStatistics(per_bin, changed / max(total, 1), int(pick.size), total, farthest)
