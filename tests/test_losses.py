@@ -4,7 +4,8 @@ import pytest
 import torch
 from torch.distributions import MultivariateNormal
 
-from gava_lab.data.batch import FUT_STEPS, mode_index, synthetic_batch
+from gava_lab.data.batch import FUT_STEPS, synthetic_batch
+from gava_lab.data.prediction import mode_index, select_mode
 from gava_lab.losses import (
     TrajectoryLoss,
     bivariate_gaussian_nll,
@@ -13,7 +14,6 @@ from gava_lab.losses import (
     masked_nll,
     mixture_step_nll,
     mixture_trajectory_nll,
-    select_mode,
 )
 
 

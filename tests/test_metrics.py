@@ -3,11 +3,11 @@ import math
 import pytest
 import torch
 
-from gava_lab.data.batch import FUT_STEPS, HIST_STEPS, mode_index, synthetic_batch
+from gava_lab.data.batch import FUT_STEPS, HIST_STEPS, synthetic_batch
+from gava_lab.data.prediction import horizon_index, mode_index
 from gava_lab.metrics import (
     HorizonRMSE,
     TrajectoryMetrics,
-    horizon_index,
     speed_bin,
     speed_bin_labels,
 )

@@ -17,6 +17,7 @@ import pytest  # noqa: E402
 import torch  # noqa: E402
 import yaml  # noqa: E402
 
+from gava_lab.data import prediction  # noqa: E402
 from gava_lab.data.batch import EGO_CELL, GRID_ROWS, synthetic_batch  # noqa: E402
 from gava_lab.modules.vision import AdaptiveVisualMatrix  # noqa: E402
 from gava_lab.reporting import compare, groups, notebooks, outputs, paper, runinfo, scenes, sector  # noqa: E402
@@ -217,7 +218,7 @@ def test_pick_scenes_uses_labels_to_choose_and_mode_probabilities():
     assert scenes.pick_scenes(batch, [])[1] == ["braking"]
     lat = torch.tensor([[0.2, 0.5, 0.3]])
     lon = torch.tensor([[0.9, 0.1]])
-    probs = scenes.mode_probabilities({"traj": torch.zeros(1, 6, 25, 5), "lat_prob": lat, "lon_prob": lon})
+    probs = prediction.mode_probabilities({"traj": torch.zeros(1, 6, 25, 5), "lat_prob": lat, "lon_prob": lon})
     assert probs.sum().item() == pytest.approx(1.0)
     assert probs[0, 1 * 3 + 2].item() == pytest.approx(0.1 * 0.3)  # mode = lon * n_lat + lat
     assert scenes.mode_name(5, 6) == "right/braking"

@@ -30,11 +30,8 @@ index               (B,) long         sample index in its split
 Labels look 4-5 s ahead, so no model may read ``lat_label``/``lon_label``/``fut`` as inputs
 (except teacher forcing of the decoder during training, as in CS-LSTM).
 
-Model output contract (``forward(batch) -> dict``), with M = n_lat * n_lon maneuver modes,
-mode ``m = lon * n_lat + lat`` (the CS-LSTM order):
-
-- ``traj``: (B, M, T_f, 5) f32: mu_x, mu_y, sigma_x, sigma_y (> 0, metres), rho in (-1, 1)
-- ``lat_prob``: (B, n_lat), ``lon_prob``: (B, n_lon): maneuver probabilities (rows sum to 1)
+The model output contract (maneuver modes, their order, names and selection) is
+:mod:`gava_lab.data.prediction`.
 """
 
 from __future__ import annotations
@@ -51,11 +48,6 @@ STATE_FEATURES = ("x", "y", "speed", "accel", "lane", "vehicle_class", "automati
 DEFAULT_FEATURES = ("x", "y", "speed", "accel")
 LAT_CLASSES = 3
 LON_CLASSES = 2
-
-
-def mode_index(lat: torch.Tensor, lon: torch.Tensor, n_lat: int = LAT_CLASSES) -> torch.Tensor:
-    """Mode index of a (lateral, longitudinal) maneuver pair: ``lon * n_lat + lat``."""
-    return lon * n_lat + lat
 
 
 def synthetic_batch(

@@ -12,10 +12,7 @@ from gava_lab.losses.trajectory import (
     maneuver_cross_entropy,
     masked_mse,
     masked_nll,
-    most_probable_mode,
-    select_mode,
     squared_error,
-    true_mode,
 )
 
 __all__ = [
@@ -27,9 +24,6 @@ __all__ = [
     "mixture_step_nll",
     "mixture_trajectory_nll",
     "mode_log_weights",
-    "most_probable_mode",
     "per_mode_step_nll",
-    "select_mode",
     "squared_error",
-    "true_mode",
 ]

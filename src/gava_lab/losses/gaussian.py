@@ -35,6 +35,8 @@ import math
 
 import torch
 
+from gava_lab.data.prediction import per_mode
+
 LOG_2PI = math.log(2.0 * math.pi)
 RHO_EPS = 1e-6
 PROB_EPS = 1e-12
@@ -64,8 +66,7 @@ def mode_log_weights(lat_prob: torch.Tensor, lon_prob: torch.Tensor) -> torch.Te
 
     A zero probability gives exactly ``-inf`` (the mode drops out) with a zero, not NaN, gradient.
     """
-    log_lat, log_lon = _safe_log(lat_prob), _safe_log(lon_prob)
-    return (log_lon[:, :, None] + log_lat[:, None, :]).flatten(1)
+    return per_mode(_safe_log(lat_prob), _safe_log(lon_prob), torch.add)
 
 
 def _safe_log(prob: torch.Tensor) -> torch.Tensor:

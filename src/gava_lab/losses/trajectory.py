@@ -17,29 +17,13 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from gava_lab.data.batch import mode_index
+from gava_lab.data.prediction import select_mode, true_mode
 from gava_lab.losses.gaussian import (
     PROB_EPS,
     clean_future,
     mixture_trajectory_nll,
     per_mode_step_nll,
 )
-
-
-def select_mode(traj: torch.Tensor, mode: torch.Tensor) -> torch.Tensor:
-    """traj (B,M,T,C), mode (B,) long -> (B,T,C): the given mode of each sample."""
-    index = mode.view(-1, 1, 1, 1).expand(-1, 1, traj.shape[2], traj.shape[3])
-    return traj.gather(1, index).squeeze(1)
-
-
-def most_probable_mode(lat_prob: torch.Tensor, lon_prob: torch.Tensor) -> torch.Tensor:
-    """(B,) mode of argmax lateral x argmax longitudinal predicted probability."""
-    return mode_index(lat_prob.argmax(-1), lon_prob.argmax(-1), n_lat=lat_prob.shape[-1])
-
-
-def true_mode(batch: dict[str, torch.Tensor], n_lat: int) -> torch.Tensor:
-    """(B,) mode of the ground-truth maneuver labels."""
-    return mode_index(batch["lat_label"], batch["lon_label"], n_lat=n_lat)
 
 
 def squared_error(pred_xy: torch.Tensor, fut: torch.Tensor, fut_mask: torch.Tensor) -> torch.Tensor:

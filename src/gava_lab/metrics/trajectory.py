@@ -16,18 +16,19 @@ from torch import nn
 from torchmetrics import Metric
 
 from gava_lab.data.batch import FUT_STEPS
+from gava_lab.data.prediction import (
+    HORIZONS_S,
+    best_mode_xy,
+    horizon_index,
+    mode_probabilities,
+    most_probable_mode,
+    select_mode,
+)
 from gava_lab.losses.gaussian import mixture_step_nll, mixture_trajectory_nll, per_mode_step_nll
-from gava_lab.losses.trajectory import most_probable_mode, select_mode, squared_error
+from gava_lab.losses.trajectory import squared_error
 
-STEPS_PER_SECOND = 5
-HORIZONS_S = (1, 2, 3, 4, 5)
 AUTOMATION_NAMES = ("human", "ACC", "CACC")
 DEFAULT_SPEED_THRESHOLDS_KMH = (30.0, 60.0, 90.0)
-
-
-def horizon_index(seconds: int) -> int:
-    """0-based future step of a horizon in seconds (1 s -> 4, ..., 5 s -> 24)."""
-    return seconds * STEPS_PER_SECOND - 1
 
 
 def speed_bin_labels(thresholds_kmh: Sequence[float]) -> list[str]:
@@ -101,7 +102,7 @@ class DisplacementErrors(Metric):
         fut, fut_mask = batch["fut"], batch["fut_mask"]
         dist = squared_error(traj[..., :2], fut[:, None], fut_mask[:, None]).sqrt().double()  # (B,M,T)
         best = most_probable_mode(lat_prob, lon_prob)
-        weights = (lon_prob[:, :, None] * lat_prob[:, None, :]).flatten(1)
+        weights = mode_probabilities(output)
         k = traj.shape[1] if self.k is None else min(self.k, traj.shape[1])
         top = weights.topk(k, dim=1).indices  # (B,k)
         top_dist = dist.gather(1, top[:, :, None].expand(-1, -1, dist.shape[2]))
@@ -183,11 +184,6 @@ class ManeuverAccuracy(Metric):
     def compute(self) -> dict[str, torch.Tensor]:
         n = self.count.clamp_min(1)
         return {"lat": self.lat_correct / n, "lon": self.lon_correct / n, "count": self.count.clone()}
-
-
-def best_mode_xy(output: dict[str, torch.Tensor]) -> torch.Tensor:
-    """(B,T,2) predicted means of the most probable mode."""
-    return select_mode(output["traj"], most_probable_mode(output["lat_prob"], output["lon_prob"]))[..., :2]
 
 
 def _float(value: torch.Tensor) -> float | None:

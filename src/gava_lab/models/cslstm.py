@@ -27,17 +27,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from gava_lab.data.batch import FUT_STEPS, GRID_CELLS, GRID_LANES, GRID_ROWS, LAT_CLASSES
-
-
-def maneuver_codes(n_lat: int, n_lon: int) -> torch.Tensor:
-    """(M, n_lat + n_lon) one-hot [lateral; longitudinal] code of every mode m = lon * n_lat + lat."""
-    modes = torch.arange(n_lat * n_lon)
-    return torch.cat([F.one_hot(modes % n_lat, n_lat), F.one_hot(modes // n_lat, n_lon)], dim=1).float()
-
-
-def bivariate_gaussian_output(raw: torch.Tensor) -> torch.Tensor:
-    """(..., 5) raw decoder output -> mu_x, mu_y, sigma_x = exp, sigma_y = exp, rho = tanh."""
-    return torch.cat([raw[..., :2], torch.exp(raw[..., 2:4]), torch.tanh(raw[..., 4:])], dim=-1)
+from gava_lab.data.prediction import gaussian_head, maneuver_codes
 
 
 class ConvSocialPooling(nn.Module):
@@ -156,7 +146,7 @@ class SocialPoolingLSTM(nn.Module):
             lon_prob = context.new_full((b, self.n_lon), 1.0 / self.n_lon)
             dec_in = context
         h_dec, _ = self.decoder(dec_in[:, None].expand(-1, self.fut_steps, -1))
-        traj = bivariate_gaussian_output(self.output(h_dec)).view(b, -1, self.fut_steps, 5)
+        traj = gaussian_head(self.output(h_dec)).view(b, -1, self.fut_steps, 5)
         if not self.use_maneuvers:
             traj = traj.expand(-1, self.n_modes, -1, -1).contiguous()
         return {"traj": traj, "lat_prob": lat_prob, "lon_prob": lon_prob}

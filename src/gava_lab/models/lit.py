@@ -27,15 +27,9 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from torch import nn
 
+from gava_lab.data.prediction import HORIZONS_S, best_mode_xy
 from gava_lab.losses import TrajectoryLoss, masked_mse, mixture_step_nll
-from gava_lab.metrics import (
-    HORIZONS_S,
-    HorizonRMSE,
-    ManeuverAccuracy,
-    TrajectoryMetrics,
-    best_mode_xy,
-    horizon_values,
-)
+from gava_lab.metrics import HorizonRMSE, ManeuverAccuracy, TrajectoryMetrics, horizon_values
 from gava_lab.models.constant_velocity import ConstantVelocity
 
 SCALAR_TEST_KEYS = ("ade", "fde", "nll_best", "nll_mixture", "lat_acc", "lon_acc")

@@ -7,6 +7,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from gava_lab.data.batch import FUT_STEPS, HIST_STEPS, LAT_CLASSES
+from gava_lab.data.prediction import gaussian_head, maneuver_codes
 from gava_lab.layers import GLU
 
 
@@ -43,9 +44,7 @@ class ManeuverGenerator(nn.Module):
         self.time_map = nn.Sequential(
             nn.Linear(hist_steps, fut_steps), nn.ELU(), nn.Dropout(dropout), nn.Linear(fut_steps, fut_steps)
         )
-        modes = torch.arange(n_lat * n_lon)
-        one_hot = torch.cat([F.one_hot(modes % n_lat, n_lat), F.one_hot(modes // n_lat, n_lon)], dim=1)
-        self.register_buffer("maneuver_codes", one_hot.float(), persistent=False)  # (M, n_lat + n_lon)
+        self.register_buffer("maneuver_codes", maneuver_codes(n_lat, n_lon), persistent=False)  # (M, n_lat + n_lon)
         # W_m over [Z~ ; one-hot], split into its two blocks so Z~ is projected once for all modes.
         self.feature_proj = nn.Linear(d_model, decoder_size)
         self.maneuver_proj = nn.Linear(n_lat + n_lon, decoder_size, bias=False)
@@ -67,9 +66,7 @@ class ManeuverGenerator(nn.Module):
         per_mode = self.feature_proj(future)[:, None] + self.maneuver_proj(self.maneuver_codes)[None, :, None]
         dec_in = F.elu(per_mode).reshape(b * self.n_modes, self.fut_steps, -1)
         dec_out, _ = self.lstm(dec_in)
-        params = self.output(dec_out).reshape(b, self.n_modes, self.fut_steps, 5)
-        mu, log_sigma, rho = params[..., :2], params[..., 2:4], params[..., 4:]
-        traj = torch.cat([mu, torch.exp(log_sigma), torch.tanh(rho)], dim=-1)
+        traj = gaussian_head(self.output(dec_out).reshape(b, self.n_modes, self.fut_steps, 5))
         return {"traj": traj, "lat_prob": lat_prob, "lon_prob": lon_prob}
 
 

@@ -14,7 +14,8 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 import pandas as pd
 
-from gava_lab.reporting.paper import RMSE_COLUMNS, paper_dataset
+from gava_lab.data.prediction import RMSE_COLUMNS
+from gava_lab.reporting.paper import paper_dataset
 
 
 def select_runs(

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
-from gava_lab.reporting.paper import RMSE_COLUMNS
+from gava_lab.data.prediction import RMSE_COLUMNS
 from gava_lab.results import mean_ci, summarize
 
 SPEED = "rmse_by_speed"

@@ -15,14 +15,13 @@ from __future__ import annotations
 
 import pandas as pd
 
-from gava_lab.reporting.tables import HORIZONS_S
+from gava_lab.data.prediction import RMSE_COLUMNS
 
 CITATION_TABLE1 = "Liao et al., ICRA 2024, Table I"
 CITATION_TABLE2 = "Liao et al., ICRA 2024, Table II"
 CITATION_CLAIMS = "Liao et al., ICRA 2024, Sec. I and Sec. V-A"
 REPORTED = "reported"
 PAPER_DATASETS = ("NGSIM", "HighD", "MoCAD")
-RMSE_COLUMNS = tuple(f"rmse_{s}s" for s in HORIZONS_S)
 
 # Our dataset config names (``cfg.dataset.name``) -> the paper's dataset. ``mat`` (CS-LSTM/STDAN
 # .mat files) are NGSIM in the peers' releases; pass another mapping for other .mat files.

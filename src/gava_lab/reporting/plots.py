@@ -13,8 +13,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from gava_lab.reporting.paper import RMSE_COLUMNS
-from gava_lab.reporting.tables import HORIZONS_S
+from gava_lab.data.prediction import HORIZONS_S, RMSE_COLUMNS
 
 
 def colours(names: Sequence[str]) -> dict[str, tuple]:

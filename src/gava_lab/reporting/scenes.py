@@ -18,13 +18,11 @@ import pandas as pd
 import torch
 from matplotlib.patches import Ellipse, Rectangle
 
-from gava_lab.data.batch import DEFAULT_FEATURES, LAT_CLASSES
+from gava_lab.data.batch import DEFAULT_FEATURES
 from gava_lab.data.datamodule import StoreBatches, TrajectoryDataModule
+from gava_lab.data.prediction import LAT_NAMES, LON_NAMES, STEPS_PER_SECOND, mode_name, mode_probabilities
 from gava_lab.reporting.sector import VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
 
-LAT_NAMES = ("keep", "left", "right")
-LON_NAMES = ("normal", "braking", "accelerating")
-STEPS_PER_SECOND = 5
 
 
 def load_split(store_dir: str | Path, split: str = "test", features: Sequence[str] = DEFAULT_FEATURES,
@@ -83,22 +81,6 @@ def predict(model: torch.nn.Module, batch: dict[str, torch.Tensor]) -> dict[str,
     """The model's output (means and sigmas in metres) for a batch, in eval mode."""
     model.eval()
     return model(batch)
-
-
-def mode_probabilities(output: dict[str, torch.Tensor]) -> torch.Tensor:
-    """(B, M) probability of each mode ``m = lon * n_lat + lat``: P(lat) P(lon); uniform when
-    the model has a single trajectory or no maneuver heads matching its modes."""
-    traj = output["traj"]
-    lat, lon = output.get("lat_prob"), output.get("lon_prob")
-    if lat is not None and lon is not None and traj.shape[1] == lat.shape[1] * lon.shape[1]:
-        return (lon[:, :, None] * lat[:, None, :]).flatten(1)
-    return torch.full(traj.shape[:2], 1.0 / traj.shape[1])
-
-
-def mode_name(m: int, n_modes: int, n_lat: int = LAT_CLASSES) -> str:
-    if n_modes == 1:
-        return "single"
-    return f"{LAT_NAMES[m % n_lat]}/{LON_NAMES[m // n_lat]}"
 
 
 def _uv(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -6,7 +6,7 @@ from collections.abc import Mapping
 
 import pandas as pd
 
-HORIZONS_S = (1, 2, 3, 4, 5)
+from gava_lab.data.prediction import HORIZONS_S
 
 
 def rmse_dataframe(results: Mapping[str, Mapping]) -> pd.DataFrame:
