@@ -1,6 +1,8 @@
 # Train a model on the default (simulated) data, test it and the baselines on the test split.
 #   gava-lab train [experiment=table2_no_vm] [trainer=gpu] [seed=1] ...
 #   resume: gava-lab train hydra.run.dir=<run dir> ckpt_path=last
+# The main job is experiment table1_gava (GAVA, Table I); choose other models through their
+# experiments (conf/experiment/), which name the run (task_name) and its place in the tables.
 defaults:
   - paths: default
   - hydra: default
@@ -14,9 +16,9 @@ defaults:
   - callbacks: default
   - logger: default
   - _self_
-  - optional experiment: null
+  - experiment: table1_gava
 
-task_name: train
+task_name: train   # set by every experiment: the run's experiment in the results registry
 seed: 42
 # null: fresh run; "last": <run_dir>/checkpoints/last.ckpt; or a checkpoint path
 ckpt_path: null
@@ -25,3 +27,10 @@ ckpt_path: null
 metrics:
   speed_thresholds_kmh: ${oc.select:model.net.visual_matrix.speed_thresholds_kmh,null}
   min_k: null
+
+# Where the reporting notebooks place the run (gava_lab.reporting.experiments): the paper
+# table it belongs to (1, 2 or null) and its row/column name there (our model names are the
+# paper's). Set by the experiment files.
+report:
+  table: null
+  row: ${model.name}

@@ -3,13 +3,16 @@
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 from scipy import stats
 
-from gava_lab.results import collect, format_table2, mean_ci, summarize
+from gava_lab.config import compose
+from gava_lab.results import budget_note, collect, format_table1, format_table2, mean_ci, summarize
+from gava_lab.runs import RunDir, below_campaign_budget, trainer_budget
 
 TINY = [
     "simulation=tiny", "trainer.max_epochs=1", "trainer.limit_train_batches=2", "trainer.limit_val_batches=2",
@@ -51,6 +54,118 @@ def test_collect_over_a_multirun(tmp_path):
     assert len(with_cv) == 8 and (with_cv["kind"] == "baseline").sum() == 4
     table = format_table2(summarize(frame))
     assert "GAVA (-VM)" in table and "seeds" in table
-    printed = subprocess.run([sys.executable, "-m", "gava_lab.cli", "results", str(tmp_path / "logs"), "--table", "2"],
+    # one sweep folder holds Hydra's multirun.yaml and every job; results accepts it
+    (sweep,) = (tmp_path / "logs" / "multiruns").iterdir()
+    assert (sweep / "multirun.yaml").is_file()
+    assert sorted(p.name for p in sweep.iterdir() if p.is_dir()) == [
+        "0_table2_gava", "1_table2_gava", "2_table2_no_vm", "3_table2_no_vm"]
+    printed = subprocess.run([sys.executable, "-m", "gava_lab.cli", "results", str(sweep), "--table", "2"],
                              capture_output=True, text=True, timeout=120)
     assert printed.returncode == 0 and "GAVA (-VM)" in printed.stdout
+
+
+# --- run directories written by hand: the registry's rules, fast ------------------------------
+
+def _write_run(directory, *, model="GAVA", seed=1, task="table1_gava", store="/nonexistent/store", kind="train",
+               rmse=1.0, cv=2.0, test_samples=100, evaluated=None, budget=None, config_seed=None):
+    import json
+
+    import yaml
+
+    directory.mkdir(parents=True)
+    config = {"task_name": task if kind == "train" else "eval", "seed": seed if config_seed is None else config_seed,
+              "dataset": {"name": "sumo"}, "trainer": {"max_epochs": 1, "limit_train_batches": 20,
+                                                        "limit_test_batches": 5}}
+    (directory / "config.yaml").write_text(yaml.safe_dump(config))
+    metrics = {"model": model, "store_dir": str(store),
+               "models": {model: {"rmse_1s": rmse, "rmse_5s": rmse, "num_samples": test_samples},
+                          "Constant velocity": {"rmse_1s": cv, "rmse_5s": cv, "num_samples": test_samples}}}
+    if kind == "train":
+        metrics.update({"kind": "train", "experiment": task, "seed": seed, "epochs": 1,
+                        "budget": budget or {"max_epochs": 1, "limit_train_batches": 20, "limit_test_batches": 5,
+                                             "epochs": 1, "train_batches": 20, "test_samples": test_samples}})
+    elif kind == "old_eval":  # written before evals recorded their run's seed
+        metrics.update({"task_name": "eval", "run_dir": str(evaluated), "seed": config_seed})
+    else:
+        metrics.update({"kind": "eval", "evaluated_run": str(evaluated), "experiment": task, "seed": seed,
+                        "dataset": "sumo"})
+    (directory / "metrics.json").write_text(json.dumps(metrics))
+    return directory
+
+
+def test_an_eval_adds_no_seed_and_inherits_the_runs(tmp_path):
+    trained = _write_run(tmp_path / "logs" / "table1_gava" / "runs" / "a", seed=1, rmse=3.4)
+    _write_run(tmp_path / "logs" / "eval" / "runs" / "b", kind="old_eval", evaluated=trained, config_seed=42, rmse=3.0)
+    _write_run(tmp_path / "logs" / "eval" / "runs" / "c", kind="eval", evaluated=trained, seed=1, rmse=3.0)
+    frame = collect(tmp_path / "logs")
+    assert len(frame) == 1 and frame["seed"].tolist() == [1]
+    summary = summarize(frame)
+    assert summary["n"].tolist() == [1] and summary["rmse_1s"].tolist() == [3.4]
+    with_evals = collect(tmp_path / "logs", include_evals=True)
+    evals = with_evals[with_evals["run_kind"] == "eval"]
+    assert len(evals) == 2 and evals["seed"].tolist() == [1, 1]
+    assert set(evals["experiment"]) == {"table1_gava"}
+    assert set(evals["evaluated_run"]) == {str(trained)}
+
+
+def test_a_deterministic_baseline_tested_in_four_runs_is_one_row(tmp_path):
+    for seed in (1, 2, 3, 4):
+        _write_run(tmp_path / "logs" / f"run{seed}", seed=seed, rmse=1.0 + seed / 10, store=tmp_path / "store")
+    frame = collect(tmp_path / "logs", include_baselines=True)
+    cv = frame[frame["model"] == "Constant velocity"]
+    assert len(cv) == 1 and cv["seed"].isna().all()
+    summary = summarize(frame).set_index("model")
+    assert summary.loc["Constant velocity", "n"] == 1 and math.isnan(summary.loc["Constant velocity", "rmse_1s_ci95"])
+    assert summary.loc["GAVA", "n"] == 4 and summary.loc["GAVA", "rmse_1s_ci95"] > 0
+    # another test split (store) is another measurement
+    _write_run(tmp_path / "logs" / "other", seed=1, store=tmp_path / "other_store", cv=2.5)
+    assert (collect(tmp_path / "logs", include_baselines=True)["model"] == "Constant velocity").sum() == 2
+
+
+def test_seeds_count_distinct_training_seeds(tmp_path):
+    _write_run(tmp_path / "logs" / "a", seed=1, rmse=1.0)
+    _write_run(tmp_path / "logs" / "b", seed=1, rmse=2.0)  # the same seed again
+    summary = summarize(collect(tmp_path / "logs"))
+    assert summary["n"].tolist() == [1] and summary["rmse_1s"].tolist() == [1.5]
+
+
+def test_a_one_seed_table_carries_no_ci_and_a_budget_note(tmp_path):
+    _write_run(tmp_path / "logs" / "a", seed=1, rmse=1.0)
+    frame = collect(tmp_path / "logs")
+    for table in (format_table1(summarize(frame)), format_table2(summarize(frame))):
+        assert "n = 1, no CI" in table and "±" not in table and "95% CI" not in table
+    note = budget_note(frame)
+    assert note is not None and "1 epoch x 20 batches, 100 test samples" in note
+
+
+def test_runs_at_the_campaign_budget_get_no_note(tmp_path):
+    full = {"max_epochs": 20, "limit_train_batches": 1.0, "limit_test_batches": 1.0, "epochs": 20,
+            "train_batches": 700, "test_samples": 88640}
+    _write_run(tmp_path / "logs" / "a", seed=1, budget=full)
+    assert budget_note(collect(tmp_path / "logs")) is None
+
+
+def test_the_campaign_budget_is_what_trainer_gpu_runs():
+    cfg = compose("train", ["trainer=gpu"])
+    assert not below_campaign_budget(trainer_budget(cfg.trainer, epochs=cfg.trainer.max_epochs))
+    assert below_campaign_budget(trainer_budget(compose("train").trainer, epochs=compose("train").trainer.max_epochs))
+
+
+def test_a_relative_store_path_resolves_from_the_notebooks_folder(tmp_path, monkeypatch):
+    (tmp_path / "data" / "cache" / "sumo-x").mkdir(parents=True)
+    run = _write_run(tmp_path / "logs" / "table1_gava" / "runs" / "t", store="data/cache/sumo-x")
+    (tmp_path / "notebooks").mkdir()
+    monkeypatch.chdir(tmp_path / "notebooks")
+    assert RunDir(run).store_dir == tmp_path / "data" / "cache" / "sumo-x"
+    assert RunDir(Path("..") / "logs" / "table1_gava" / "runs" / "t").store_dir.resolve() == (
+        tmp_path / "data" / "cache" / "sumo-x")
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "data" / "cache" / "sumo-x").rmdir()
+    assert RunDir(run).store_dir is None
+
+
+def test_results_on_a_missing_path_is_one_line(tmp_path):
+    result = subprocess.run([sys.executable, "-m", "gava_lab.cli", "results", str(tmp_path / "nope")],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode != 0
+    assert result.stderr.strip() == f"gava-lab results: {tmp_path / 'nope'}: no such directory"

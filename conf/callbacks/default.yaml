@@ -15,7 +15,7 @@ early_stopping:
   patience: 5
   min_delta: 0.0
 progress_bar:
-  _target_: lightning.pytorch.callbacks.TQDMProgressBar
+  _target_: gava_lab.progress.progress_bar   # tqdm in a terminal, plain log lines otherwise (0: off)
   refresh_rate: 25
 lr_monitor:
   _target_: lightning.pytorch.callbacks.LearningRateMonitor

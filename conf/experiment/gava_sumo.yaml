@@ -1,7 +1,10 @@
 # @package _global_
-# GAVA on the default simulated SUMO data: gava-lab train experiment=gava_sumo
+# GAVA on the default simulated SUMO data (AV-penetration study, sweeps):
+#   gava-lab train experiment=gava_sumo
 defaults:
+  - table1_gava
   - override /dataset: sumo
-  - override /model: gava
 
 task_name: gava_sumo
+report:
+  table: null

@@ -8,3 +8,5 @@ model:
   name: CS-LSTM(M)
   net:
     use_maneuvers: true
+report:
+  table: 1

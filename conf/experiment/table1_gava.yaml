@@ -1,8 +1,8 @@
 # @package _global_
-# Table I, GAVA (Liao et al. 2024): gava-lab train experiment=table1_gava
+# Table I, GAVA (Liao et al. 2024), the main job: gava-lab train [experiment=table1_gava]
 defaults:
   - override /model: gava
 
 task_name: table1_gava
-model:
-  name: GAVA
+report:
+  table: 1

@@ -8,3 +8,5 @@ model:
   name: S-LSTM
   net:
     use_maneuvers: false
+report:
+  table: 1

@@ -6,3 +6,5 @@ defaults:
 task_name: table1_stdan
 model:
   name: STDAN
+report:
+  table: 1

@@ -1,8 +1,8 @@
 # @package _global_
-# Table II, full model: gava-lab train experiment=table2_gava
+# Table II, full model (the same run as table1_gava): gava-lab train experiment=table2_gava
 defaults:
-  - override /model: gava
+  - table1_gava
 
 task_name: table2_gava
-model:
-  name: GAVA
+report:
+  table: 2

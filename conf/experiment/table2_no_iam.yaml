@@ -7,3 +7,5 @@ defaults:
 task_name: table2_no_iam
 model:
   name: GAVA (-IaM)
+report:
+  table: 2

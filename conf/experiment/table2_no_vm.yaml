@@ -7,3 +7,5 @@ defaults:
 task_name: table2_no_vm
 model:
   name: GAVA (-VM)
+report:
+  table: 2

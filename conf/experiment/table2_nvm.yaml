@@ -7,3 +7,5 @@ defaults:
 task_name: table2_nvm
 model:
   name: GAVA (+NVM)
+report:
+  table: 2

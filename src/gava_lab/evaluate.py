@@ -4,7 +4,10 @@
 With ``use_run_data`` (default) the test split is the run's own (its ``dataset``,
 ``preprocessing`` and ``data`` configs, with this invocation's ``paths``); otherwise the
 data configs of this invocation are used. The baselines of ``cfg.baselines`` are tested on the
-same split. Writes ``metrics.json`` into this invocation's output directory.
+same split with the run's own ``metrics`` settings (speed bins), so that every model of one
+``metrics.json`` is cut the same way. Writes ``metrics.json`` into this invocation's output
+directory: ``kind: eval``, the evaluated run (absolute path), its experiment and training seed,
+the dataset tested on.
 """
 
 from __future__ import annotations
@@ -14,10 +17,12 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from gava_lab.runs import load_run, save_config, save_metrics
-from gava_lab.train import build_datamodule, eval_trainer, report, route_lightning_logs_to_root, test_baselines
+from gava_lab.runs import EVAL, RunDir, git_state, load_run, save_config, save_metrics, trainer_budget
+from gava_lab.tasks import build_datamodule, eval_trainer, report, route_lightning_logs_to_root, test_baselines
 
 DATA_KEYS = ("dataset", "preprocessing", "data")
+# taken from the evaluated run whatever the data: how its metrics are cut
+RUN_KEYS = ("metrics",)
 
 
 def evaluate(cfg: DictConfig) -> dict[str, Any]:
@@ -26,23 +31,31 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     if run_dir is None and ckpt_path is None:
         raise ValueError("evaluate: set run_dir=<run directory> or ckpt_path=<checkpoint file>")
     model, run_cfg = load_run(run_dir, checkpoint=ckpt_path or "best")
-    data_cfg = cfg
-    if cfg.get("use_run_data", True):
-        data_cfg = OmegaConf.merge(cfg, {k: run_cfg[k] for k in DATA_KEYS if k in run_cfg})
+    keys = [*RUN_KEYS, *(DATA_KEYS if cfg.get("use_run_data", True) else ())]
+    data_cfg = OmegaConf.merge(cfg, {k: run_cfg[k] for k in keys if k in run_cfg})
     datamodule = build_datamodule(data_cfg)
 
-    trainer = eval_trainer(cfg)
+    trainer = eval_trainer(data_cfg)
     trainer.test(model, datamodule=datamodule, verbose=False)
     results = {model.name: model.test_results}
-    test_baselines(cfg, datamodule, results)
+    test_baselines(data_cfg, datamodule, results)
 
     out_dir = Path(cfg.paths.output_dir)
+    evaluated = RunDir(run_dir) if run_dir is not None and RunDir.is_run_dir(run_dir) else None
     summary = {
+        "kind": EVAL,
         "task_name": cfg.get("task_name"),
-        "run_dir": str(run_dir) if run_dir is not None else None,
+        "evaluated_run": str(Path(run_dir).resolve()) if run_dir is not None else None,
+        "experiment": evaluated.experiment if evaluated is not None else run_cfg.get("task_name"),
+        "seed": evaluated.seed if evaluated is not None else run_cfg.get("seed"),
+        "dataset": data_cfg.dataset.get("name"),
         "checkpoint": str(ckpt_path or "best"),
+        "git": git_state(),
+        "budget": {**(evaluated.budget if evaluated is not None else trainer_budget(run_cfg.get("trainer"))),
+                   "limit_test_batches": data_cfg.trainer.get("limit_test_batches"),
+                   "test_samples": (model.test_results or {}).get("num_samples")},
         "model": model.name,
-        "store_dir": str(datamodule.store_dir) if hasattr(datamodule, "store_dir") else None,
+        "store_dir": str(Path(datamodule.store_dir).resolve()) if hasattr(datamodule, "store_dir") else None,
         "models": results,
     }
     if trainer.is_global_zero:

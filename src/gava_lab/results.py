@@ -1,28 +1,40 @@
 """Results registry: every run directory under a root as one tidy DataFrame, and Table I /
-Table II style summaries with the mean and 95% confidence interval over seeds.
+Table II style summaries over distinct training seeds.
 
-A run directory is any directory holding ``metrics.json`` and ``config.yaml`` (see
-:mod:`gava_lab.runs`); Hydra multiruns simply nest them. ``gava-lab results <root>`` prints the
-summaries.
+A run directory is any directory holding ``metrics.json`` and ``config.yaml``, read through
+:class:`gava_lab.runs.RunDir`; Hydra multiruns simply nest them. Rules:
+
+- training runs only by default; evaluations (``gava-lab eval``) with ``include_evals``, then
+  with the seed and experiment of the run they tested and the dataset they tested on;
+- a deterministic baseline (constant velocity) tested inside several runs on the same test
+  split (dataset, store, test samples) is ONE measurement: one row, no seed;
+- ``n`` counts distinct training seeds (runs repeated with one seed are averaged first); with
+  n = 1 there is no confidence interval and tables say so;
+- runs below the campaign budget (:data:`gava_lab.runs.CAMPAIGN_BUDGET`) are flagged and tables
+  carry a note with their budget.
+
+``gava-lab results <root>`` prints the summaries.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 from typing import Iterable, Sequence
 
 import numpy as np
 import pandas as pd
-import yaml
 from scipy import stats
 
-from gava_lab.runs import CONFIG_FILE, METRICS_FILE
+from gava_lab.data.prediction import RMSE_COLUMNS
+from gava_lab.reporting.compare import mean_ci_cell
+from gava_lab.runs import EVAL, RunDir, below_campaign_budget, describe_budget, describe_campaign
 
-RMSE_COLUMNS = tuple(f"rmse_{s}s" for s in (1, 2, 3, 4, 5))
-ID_COLUMNS = ("run_dir", "kind", "model", "variant", "experiment", "dataset", "seed", "av_penetration")
+ID_COLUMNS = ("run_dir", "kind", "run_kind", "model", "variant", "experiment", "dataset", "seed", "av_penetration")
+RECORD_COLUMNS = ("store_dir", "evaluated_run", "commit", "dirty", "epochs", "train_batches", "test_samples",
+                  "below_budget")
+BASELINE_KEY = ("model", "dataset", "store_dir", "test_samples", "av_penetration")
 
 
 def _flatten(prefix: str, value, out: dict) -> None:
@@ -33,28 +45,29 @@ def _flatten(prefix: str, value, out: dict) -> None:
         out[prefix] = np.nan if value is None else float(value)
 
 
-def _experiment(run_dir: Path) -> str | None:
-    overrides = run_dir / ".hydra" / "overrides.yaml"
-    if overrides.is_file():
-        for item in yaml.safe_load(overrides.read_text()) or []:
-            key, _, value = str(item).partition("=")
-            if key.lstrip("+") == "experiment":
-                return value
-    return None
-
-
-def read_run(run_dir: Path, include_baselines: bool = False) -> list[dict]:
-    summary = json.loads((run_dir / METRICS_FILE).read_text())
-    cfg = yaml.safe_load((run_dir / CONFIG_FILE).read_text()) or {}
-    dataset = (cfg.get("dataset") or {}).get("name")
+def read_run(run: RunDir | Path | str, include_baselines: bool = False) -> list[dict]:
+    """The rows of one run directory: its model, and the baselines tested in it on request."""
+    run = run if isinstance(run, RunDir) else RunDir(run)
+    summary, cfg = run.metrics, run.config
+    dataset = summary.get("dataset") if run.kind == EVAL and summary.get("dataset") else run.dataset
     simulation = cfg.get("simulation") or {}
+    budget = run.budget
+    store = run.store_dir
     base = {
-        "run_dir": str(run_dir),
+        "run_dir": str(run.path),
+        "run_kind": run.kind,
         "variant": cfg.get("task_name") or summary.get("task_name"),
-        "experiment": _experiment(run_dir),
+        "experiment": run.experiment,
         "dataset": dataset,
-        "seed": cfg.get("seed", summary.get("seed")),
+        "seed": run.seed,
         "av_penetration": (simulation.get("vehicles") or {}).get("av_penetration") if dataset == "sumo" else None,
+        "store_dir": str(store) if store is not None else summary.get("store_dir"),
+        "evaluated_run": str(run.evaluated.path) if run.evaluated is not None else summary.get("evaluated_run"),
+        "commit": run.git.get("commit"),
+        "dirty": run.git.get("dirty"),
+        "epochs": budget.get("epochs"),
+        "train_batches": budget.get("train_batches"),
+        "below_budget": below_campaign_budget(budget),
     }
     rows = []
     trained = summary.get("model")
@@ -62,29 +75,46 @@ def read_run(run_dir: Path, include_baselines: bool = False) -> list[dict]:
         kind = "trained" if name == trained else "baseline"
         if kind == "baseline" and not include_baselines:
             continue
-        row = {**base, "kind": kind, "model": name}
+        row = {**base, "kind": kind, "model": name, "test_samples": (metrics or {}).get("num_samples")}
+        if kind == "baseline":
+            row["seed"] = None  # no training, no seed
+            row["epochs"] = row["train_batches"] = None
         _flatten("", metrics, row)
         if kind == "trained":
             row["train_time_s"] = summary.get("train_time_s")
-            row["epochs"] = summary.get("epochs")
         rows.append(row)
     return rows
 
 
-def collect(root: str | Path, include_baselines: bool = False) -> pd.DataFrame:
-    """One row per run (plus one per baseline tested in it with ``include_baselines``)."""
+def dedupe_baselines(frame: pd.DataFrame) -> pd.DataFrame:
+    """One row per deterministic baseline and test split (:data:`BASELINE_KEY`), the first."""
+    if frame.empty or "kind" not in frame:
+        return frame
+    baseline = frame["kind"] == "baseline"
+    keys = [k for k in BASELINE_KEY if k in frame.columns]
+    candidates = frame[baseline].astype({k: object for k in keys})
+    if "run_kind" in candidates:  # the measurement made by a training run, before any eval's
+        candidates = candidates.sort_values("run_kind", key=lambda s: s.ne("train"), kind="stable")
+    kept = candidates.drop_duplicates(subset=keys, keep="first")
+    return pd.concat([frame[~baseline], frame.loc[kept.index]]).sort_index().reset_index(drop=True)
+
+
+def collect(root: str | Path, include_baselines: bool = False, include_evals: bool = False) -> pd.DataFrame:
+    """One row per training run (plus, with ``include_baselines``, one per baseline and test
+    split; with ``include_evals``, one per evaluation, ``run_kind == 'eval'``)."""
     root = Path(root)
     if not root.exists():
         raise FileNotFoundError(f"{root}: no such results root")
     rows = []
-    for metrics_path in sorted(root.rglob(METRICS_FILE)):
-        run_dir = metrics_path.parent
-        if (run_dir / CONFIG_FILE).is_file():
-            rows.extend(read_run(run_dir, include_baselines))
+    for run in RunDir.find(root):
+        if run.kind == EVAL and not include_evals:
+            continue
+        rows.extend(read_run(run, include_baselines))
     frame = pd.DataFrame(rows)
     if frame.empty:
-        return pd.DataFrame(columns=list(ID_COLUMNS) + list(RMSE_COLUMNS))
-    front = [c for c in ID_COLUMNS if c in frame.columns]
+        return pd.DataFrame(columns=list(ID_COLUMNS) + list(RECORD_COLUMNS) + list(RMSE_COLUMNS))
+    frame = dedupe_baselines(frame)
+    front = [c for c in (*ID_COLUMNS, *RECORD_COLUMNS) if c in frame.columns]
     return frame[front + [c for c in frame.columns if c not in front]]
 
 
@@ -102,21 +132,65 @@ def mean_ci(values: Iterable[float], confidence: float = 0.95) -> tuple[float, f
 def summarize(
     frame: pd.DataFrame, metrics: Sequence[str] = RMSE_COLUMNS, by: Sequence[str] = ("dataset", "model")
 ) -> pd.DataFrame:
-    """Mean, 95% CI half-width and number of seeds for each metric, per group."""
+    """Mean, 95% CI half-width and ``n`` for each metric, per group.
+
+    ``n`` counts distinct training seeds: runs of one seed are averaged first, then the
+    interval is taken over the seeds. Rows without a seed (baselines, deduplicated per test
+    split by :func:`collect`) are one measurement each.
+    """
     rows = []
     for key, group in frame.groupby(list(by), dropna=False, sort=False):
         row = dict(zip(by, key if isinstance(key, tuple) else (key,)))
+        if "seed" in group and group["seed"].notna().any():
+            seeded = group[group["seed"].notna()]
+            per_seed = seeded.groupby("seed", sort=True)[[m for m in metrics if m in seeded]].mean(numeric_only=True)
+            samples = pd.concat([per_seed, group[group["seed"].isna()][[m for m in metrics if m in group]]])
+        else:
+            samples = group
         for m in metrics:
-            mean, half, n = mean_ci(group[m]) if m in group else (math.nan, math.nan, 0)
+            mean, half, n = mean_ci(samples[m]) if m in samples else (math.nan, math.nan, 0)
             row[m], row[f"{m}_ci95"], row["n"] = mean, half, max(row.get("n", 0), n)
+        if "below_budget" in group:
+            row["below_budget"] = bool(group["below_budget"].fillna(False).astype(bool).any())
         rows.append(row)
     return pd.DataFrame(rows)
 
 
-def _cell(mean: float, half: float) -> str:
-    if math.isnan(mean):
-        return "-"
-    return f"{mean:.2f}" if math.isnan(half) else f"{mean:.2f} ± {half:.2f}"
+def ci_title(summary: pd.DataFrame, what: str = "RMSE (m)") -> str:
+    """``'RMSE (m), mean ± 95% CI over seeds'``, or ``'..., n = 1, no CI'`` when no group has two
+    seeds (and ``'mean ± 95% CI over seeds where n > 1'`` for a mix)."""
+    n = summary["n"] if "n" in summary and len(summary) else pd.Series([], dtype=int)
+    if len(n) == 0 or (n <= 1).all():
+        return f"{what}, n = 1, no CI"
+    if (n > 1).all():
+        return f"{what}, mean ± 95% CI over seeds"
+    return f"{what}, mean ± 95% CI over seeds where n > 1 (n = 1: no CI)"
+
+
+def seeds_cell(n) -> str:
+    return "1 (no CI)" if int(n) == 1 else str(int(n))
+
+
+def budget_note(frame: pd.DataFrame) -> str | None:
+    """A note on the runs of ``frame`` (a :func:`collect` frame) below the campaign budget:
+    their epochs x batches and test samples; None when every run meets it."""
+    if frame.empty or "below_budget" not in frame:
+        return None
+    below = frame[frame["below_budget"].fillna(False).astype(bool) & (frame.get("kind", "trained") == "trained")]
+    if below.empty:
+        return None
+    budgets = []
+    for _, r in below.iterrows():
+        text = describe_budget({"epochs": _int(r.get("epochs")), "train_batches": _int(r.get("train_batches")),
+                                "test_samples": _int(r.get("test_samples"))})
+        if text not in budgets:
+            budgets.append(text)
+    return (f"Note: {below['run_dir'].nunique()} run(s) below the campaign budget ({describe_campaign()}): "
+            + "; ".join(budgets) + ".")
+
+
+def _int(value):
+    return None if value is None or (isinstance(value, float) and math.isnan(value)) else int(value)
 
 
 def format_table1(summary: pd.DataFrame, metrics: Sequence[str] = RMSE_COLUMNS) -> str:
@@ -124,18 +198,22 @@ def format_table1(summary: pd.DataFrame, metrics: Sequence[str] = RMSE_COLUMNS) 
     header = ["dataset", "model", *[m.replace("rmse_", "") for m in metrics], "seeds"]
     lines = [header]
     for _, r in summary.iterrows():
-        lines.append([str(r.get("dataset")), str(r["model"]), *[_cell(r[m], r[f"{m}_ci95"]) for m in metrics], str(r["n"])])
-    return _render(lines, "RMSE (m), mean ± 95% CI over seeds")
+        lines.append([str(r.get("dataset")), str(r["model"]), *[mean_ci_cell(r[m], r[f"{m}_ci95"]) for m in metrics],
+                      seeds_cell(r["n"])])
+    return _render(lines, ci_title(summary))
 
 
 def format_table2(summary: pd.DataFrame, metrics: Sequence[str] = RMSE_COLUMNS) -> str:
-    """Rows: horizon (s); columns: model variants, as the paper's Table II."""
-    names = [str(m) for m in summary["model"]]
+    """Rows: horizon (s); columns: model variants, as the paper's Table II (the dataset is
+    named in the column when the summary holds several)."""
+    several = "dataset" in summary and summary["dataset"].nunique(dropna=False) > 1
+    names = [f"{r['model']} [{r['dataset']}]" if several else str(r["model"]) for _, r in summary.iterrows()]
     lines = [["time (s)", *names]]
     for m in metrics:
-        lines.append([m.replace("rmse_", "").replace("s", ""), *[_cell(r[m], r[f"{m}_ci95"]) for _, r in summary.iterrows()]])
-    lines.append(["seeds", *[str(n) for n in summary["n"]]])
-    return _render(lines, "RMSE (m), mean ± 95% CI over seeds")
+        lines.append([m.replace("rmse_", "").replace("s", ""),
+                      *[mean_ci_cell(r[m], r[f"{m}_ci95"]) for _, r in summary.iterrows()]])
+    lines.append(["seeds", *[seeds_cell(n) for n in summary["n"]]])
+    return _render(lines, ci_title(summary))
 
 
 def _render(lines: list[list[str]], title: str) -> str:
@@ -150,15 +228,26 @@ def _render(lines: list[list[str]], title: str) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="gava-lab results", description="Summaries over run directories.")
-    parser.add_argument("root", help="a directory holding run directories (e.g. logs/ or a multirun)")
+    parser.add_argument("root", help="a directory holding run directories (e.g. logs/ or one multirun folder)")
     parser.add_argument("--table", choices=("1", "2"), default="1", help="1: models x horizons; 2: horizons x variants")
-    parser.add_argument("--baselines", action="store_true", help="also list the baselines tested inside each run")
+    parser.add_argument("--baselines", action="store_true", help="also list the baselines tested inside the runs "
+                        "(one row per baseline and test split)")
+    parser.add_argument("--evals", action="store_true", help="include gava-lab eval runs (with the seed of the "
+                        "run they tested)")
     parser.add_argument("--csv", type=Path, default=None, help="write the tidy per-run table here")
     args = parser.parse_args(argv)
-    frame = collect(args.root, include_baselines=args.baselines)
+    if not Path(args.root).is_dir():
+        raise SystemExit(f"gava-lab results: {args.root}: no such directory")
+    frame = collect(args.root, include_baselines=args.baselines, include_evals=args.evals)
     if frame.empty:
         raise SystemExit(f"gava-lab results: no run directories (metrics.json + config.yaml) under {args.root}")
     if args.csv:
         frame.to_csv(args.csv, index=False)
-    summary = summarize(frame)
+    by = ("dataset", "model", "run_kind") if args.evals else ("dataset", "model")
+    summary = summarize(frame, by=by)
+    if args.evals:
+        summary["model"] = [m if k != EVAL else f"{m} (eval)" for m, k in zip(summary["model"], summary["run_kind"])]
     print(format_table1(summary) if args.table == "1" else format_table2(summary))
+    note = budget_note(frame)
+    if note:
+        print(note)

@@ -3,7 +3,9 @@
 A run directory (``cfg.paths.output_dir``, one per Hydra run) holds::
 
     config.yaml          resolved config of the run (the model is rebuilt from ``model``)
-    metrics.json         test metrics of the model and the baselines (written atomically)
+    metrics.json         test metrics of the model and the baselines (written atomically) and
+                         the run's record: kind (train/eval), experiment, seed, git commit,
+                         trainer budget, the absolute sample store path
     checkpoints/         best.ckpt (lowest val/rmse_5s) and last.ckpt (resume point)
     csv/version_<n>/metrics.csv  per-epoch/step logs, one version per invocation (resumes add one)
     tensorboard/         the same for TensorBoard
@@ -11,17 +13,24 @@ A run directory (``cfg.paths.output_dir``, one per Hydra run) holds::
 
 Checkpoints also carry the resolved config (``run_config``), so a checkpoint file alone is
 enough to rebuild its model.
+
+:class:`RunDir` is the one reader of run directories: the registry (``gava_lab.results``), the
+reporting helpers and the notebooks all go through it.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
+import subprocess
 import uuid
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
 import torch
+import yaml
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
@@ -30,6 +39,12 @@ METRICS_FILE = "metrics.json"
 CHECKPOINT_DIR = "checkpoints"
 BEST_CHECKPOINT = "best.ckpt"
 LAST_CHECKPOINT = "last.ckpt"
+TRAIN, EVAL = "train", "eval"
+
+# The budget of the results campaign (the paper-scale runs, ``trainer=gpu``): every epoch of
+# every batch, for this many epochs, tested on the whole test split. Runs below it are marked in
+# tables and figures. ``tests/test_results.py`` checks that ``conf/trainer/gpu.yaml`` meets it.
+CAMPAIGN_BUDGET = {"max_epochs": 20, "limit_train_batches": 1.0, "limit_test_batches": 1.0}
 
 
 def write_atomic(path: Path, text: str) -> Path:
@@ -109,3 +124,222 @@ def load_run(run_dir: str | os.PathLike | None = None, checkpoint: str | os.Path
         raise FileNotFoundError(f"{run_dir}: no checkpoint ({checkpoint}) for a model with trainable parameters")
     model.eval()
     return model, cfg
+
+
+def git_state(directory: str | os.PathLike | None = None) -> dict[str, Any]:
+    """``{"commit": sha or None, "dirty": bool or None}`` of the checkout holding ``directory``
+    (default: this package's sources); None where git or the checkout is absent."""
+    where = str(directory or Path(__file__).resolve().parent)
+    try:
+        commit = subprocess.run(["git", "-C", where, "rev-parse", "HEAD"], capture_output=True, text=True,
+                                timeout=10)
+        if commit.returncode != 0:
+            return {"commit": None, "dirty": None}
+        status = subprocess.run(["git", "-C", where, "status", "--porcelain", "--untracked-files=no"],
+                                capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": None, "dirty": None}
+    return {"commit": commit.stdout.strip(), "dirty": bool(status.stdout.strip()) if status.returncode == 0 else None}
+
+
+def trainer_budget(trainer_cfg, epochs: int | None = None, train_batches: float | None = None,
+                   test_samples: int | None = None) -> dict[str, Any]:
+    """The limits a run ran under (``cfg.trainer``) and what it did with them: epochs
+    completed, training batches per epoch, test samples."""
+    def limit(key: str):
+        value = trainer_cfg.get(key) if trainer_cfg is not None else None
+        return None if value is None else (int(value) if isinstance(value, int) else float(value))
+
+    return {
+        "max_epochs": limit("max_epochs"),
+        "limit_train_batches": limit("limit_train_batches"),
+        "limit_val_batches": limit("limit_val_batches"),
+        "limit_test_batches": limit("limit_test_batches"),
+        "epochs": epochs,
+        "train_batches": None if train_batches is None or not math.isfinite(train_batches) else int(train_batches),
+        "test_samples": test_samples,
+    }
+
+
+def _full(limit) -> bool:
+    return limit is None or (isinstance(limit, float) and limit >= 1.0)
+
+
+def below_campaign_budget(budget: dict | None, campaign: dict = CAMPAIGN_BUDGET) -> bool | None:
+    """True when a run trained fewer epochs, or on fewer batches, or was tested on less of its
+    test split than the campaign budget; None without a record."""
+    if not budget:
+        return None
+    epochs = budget.get("epochs") if budget.get("epochs") is not None else budget.get("max_epochs")
+    if epochs is not None and epochs < campaign["max_epochs"]:
+        return True
+    if _full(campaign["limit_train_batches"]) and not _full(budget.get("limit_train_batches")):
+        return True
+    return _full(campaign["limit_test_batches"]) and not _full(budget.get("limit_test_batches"))
+
+
+def describe_budget(budget: dict) -> str:
+    """``'1 epoch x 20 batches, 2560 test samples'``."""
+    epochs = budget.get("epochs") if budget.get("epochs") is not None else budget.get("max_epochs")
+    batches = budget.get("train_batches")
+    if batches is None:
+        limit = budget.get("limit_train_batches")
+        batches = "all" if _full(limit) else limit
+    samples = budget.get("test_samples")
+    parts = [f"{epochs} epoch{'s' if epochs != 1 else ''} x {batches} batches" if epochs is not None else None,
+             f"{samples} test samples" if samples is not None else None]
+    return ", ".join(p for p in parts if p) or "unknown budget"
+
+
+def describe_campaign(campaign: dict = CAMPAIGN_BUDGET) -> str:
+    batches = "all" if _full(campaign["limit_train_batches"]) else campaign["limit_train_batches"]
+    test = "the whole test split" if _full(campaign["limit_test_batches"]) else f"{campaign['limit_test_batches']} test batches"
+    return f"{campaign['max_epochs']} epochs x {batches} batches, {test}"
+
+
+class RunDir:
+    """One run directory, read lazily: ``config`` and ``metrics`` (plain dicts), the facts the
+    registry and the notebooks need, and the checkpoints.
+
+    ``kind``: ``train`` (a training run) or ``eval`` (``gava-lab eval`` of another run; then
+    ``evaluated`` is that run and ``seed`` / ``experiment`` are inherited from it).
+    """
+
+    def __init__(self, path: str | os.PathLike):
+        self.path = Path(path)
+
+    def __repr__(self) -> str:
+        return f"RunDir({str(self.path)!r})"
+
+    @staticmethod
+    def is_run_dir(path: str | os.PathLike) -> bool:
+        path = Path(path)
+        return (path / METRICS_FILE).is_file() and (path / CONFIG_FILE).is_file()
+
+    @classmethod
+    def find(cls, root: str | os.PathLike) -> list["RunDir"]:
+        """Every run directory under ``root`` (``root`` itself included), in path order."""
+        root = Path(root)
+        if not root.exists():
+            raise FileNotFoundError(f"{root}: no such directory")
+        return [cls(p.parent) for p in sorted(root.rglob(METRICS_FILE)) if (p.parent / CONFIG_FILE).is_file()]
+
+    @cached_property
+    def config(self) -> dict:
+        path = self.path / CONFIG_FILE
+        if not path.is_file():
+            raise FileNotFoundError(f"{path}: no such file (a run directory holds config.yaml and metrics.json)")
+        return yaml.safe_load(path.read_text()) or {}
+
+    @cached_property
+    def metrics(self) -> dict:
+        path = self.path / METRICS_FILE
+        if not path.is_file():
+            raise FileNotFoundError(f"{path}: no such file (a run directory holds config.yaml and metrics.json)")
+        return json.loads(path.read_text())
+
+    def value(self, dotted: str, default: Any = None) -> Any:
+        """``config['a']['b']`` for ``'a.b'``; ``default`` where a key is absent."""
+        node: Any = self.config
+        for part in dotted.split("."):
+            if not isinstance(node, dict) or part not in node:
+                return default
+            node = node[part]
+        return node
+
+    @property
+    def kind(self) -> str:
+        recorded = self.metrics.get("kind")
+        if recorded:
+            return recorded
+        return EVAL if "run_dir" in self.metrics or "checkpoint" in self.metrics else TRAIN
+
+    @cached_property
+    def evaluated(self) -> "RunDir | None":
+        """The run an eval tested (None for a training run, or when it is gone)."""
+        if self.kind != EVAL:
+            return None
+        recorded = self.metrics.get("evaluated_run") or self.metrics.get("run_dir")
+        if not recorded:
+            return None
+        candidate = self._resolve(recorded)
+        return RunDir(candidate) if candidate is not None and RunDir.is_run_dir(candidate) else None
+
+    @property
+    def experiment(self) -> str | None:
+        """The experiment (``task_name`` of the training run; an eval inherits it)."""
+        if "experiment" in self.metrics:
+            return self.metrics["experiment"]
+        if self.kind == EVAL:
+            return self.evaluated.experiment if self.evaluated is not None else None
+        task = self.config.get("task_name") or self.metrics.get("task_name")
+        return None if task in (None, TRAIN) else task  # "train": an old run of no experiment
+
+    @property
+    def seed(self) -> int | None:
+        """The training seed (an eval records the seed of the run it tested; older evals
+        recorded their own config's seed, so theirs is read from the evaluated run)."""
+        if self.kind == TRAIN:
+            return self.metrics.get("seed", self.config.get("seed"))
+        if self.metrics.get("kind") == EVAL:
+            return self.metrics.get("seed")
+        return self.evaluated.seed if self.evaluated is not None else None
+
+    @property
+    def dataset(self) -> str | None:
+        return self.value("dataset.name")
+
+    @property
+    def model(self) -> str | None:
+        return self.metrics.get("model")
+
+    @property
+    def git(self) -> dict:
+        return self.metrics.get("git") or {"commit": None, "dirty": None}
+
+    @property
+    def budget(self) -> dict:
+        """The trainer limits (and what the run did); for an eval, those of the training run
+        with the eval's own test samples."""
+        recorded = dict(self.metrics.get("budget") or {})
+        if not recorded:
+            recorded = trainer_budget(self.config.get("trainer"), epochs=self.metrics.get("epochs"))
+        if recorded.get("test_samples") is None and self.model in (self.metrics.get("models") or {}):
+            recorded["test_samples"] = (self.metrics["models"][self.model] or {}).get("num_samples")
+        return recorded
+
+    def _resolve(self, recorded: str | os.PathLike) -> Path | None:
+        """A recorded path as it exists now: absolute as is; relative against the run directory,
+        the run's ``paths.root_dir`` and every folder above the run (the root the run was
+        started from holds ``logs/``), never against the current directory."""
+        path = Path(recorded)
+        if path.is_absolute():
+            return path if path.exists() else None
+        bases = [self.path]
+        root = self.value("paths.root_dir")
+        if root and Path(root).is_absolute():
+            bases.append(Path(root))
+        bases += list(self.path.resolve().parents)
+        return next((base / path for base in bases if (base / path).exists()), None)
+
+    @property
+    def store_dir(self) -> Path | None:
+        """The sample store the run was tested on, or None when it no longer exists."""
+        recorded = self.metrics.get("store_dir")
+        return self._resolve(recorded) if recorded else None
+
+    @property
+    def overrides(self) -> list[str] | None:
+        """The command-line overrides (``.hydra/overrides.yaml``); None without a record (runs
+        composed in Python, e.g. sweep trials)."""
+        path = self.path / ".hydra" / "overrides.yaml"
+        if not path.is_file():
+            return None
+        return [str(item) for item in (yaml.safe_load(path.read_text()) or [])]
+
+    def checkpoint(self, which: str = "best") -> Path | None:
+        return find_checkpoint(self.path, which)
+
+    @property
+    def has_checkpoint(self) -> bool:
+        return self.checkpoint("best") is not None

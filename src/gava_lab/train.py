@@ -18,28 +18,10 @@ from lightning.pytorch.callbacks import ModelCheckpoint
 from omegaconf import DictConfig, OmegaConf
 
 from gava_lab.models.lit import TrajectoryPredictor
-from gava_lab.reporting.tables import rmse_table
-from gava_lab.runs import last_checkpoint, save_config, save_metrics
+from gava_lab.runs import TRAIN, git_state, last_checkpoint, save_config, save_metrics, trainer_budget
+from gava_lab.tasks import build_datamodule, instantiate_group, report, route_lightning_logs_to_root, test_baselines
 
 log = logging.getLogger(__name__)
-
-
-def route_lightning_logs_to_root() -> None:
-    """Lightning gives its loggers their own console handler when imported before logging is
-    configured; under Hydra (root handlers: console + run log file) that prints every line
-    twice and keeps it out of the log file. Hand its records to the root handlers instead."""
-    if not logging.getLogger().hasHandlers():
-        return
-    for name in ("lightning", "lightning.pytorch", "lightning.fabric"):
-        logger = logging.getLogger(name)
-        for handler in [h for h in logger.handlers if type(h) is logging.StreamHandler]:
-            logger.removeHandler(handler)
-        logger.propagate = True
-
-
-def instantiate_group(group: DictConfig | None) -> list[Any]:
-    """Instantiate every entry of a callbacks/logger group that has a ``_target_``."""
-    return [instantiate(node) for node in (group or {}).values() if isinstance(node, DictConfig) and "_target_" in node]
 
 
 def resolve_ckpt_path(ckpt_path: str | None, run_dir: Path) -> str | None:
@@ -56,41 +38,10 @@ def has_trainable_parameters(model: L.LightningModule) -> bool:
     return any(p.requires_grad for p in model.parameters())
 
 
-def build_datamodule(cfg: DictConfig) -> L.LightningDataModule:
-    from gava_lab.data.pipeline import prepare_store
-
-    return instantiate(cfg.data, store_dir=prepare_store(cfg))
-
-
-def eval_trainer(cfg: DictConfig, progress_bar: bool = True) -> L.Trainer:
-    """A trainer from ``cfg.trainer`` for testing only: no loggers, callbacks or checkpoints."""
-    return instantiate(
-        cfg.trainer, logger=False, callbacks=[], enable_checkpointing=False, enable_progress_bar=progress_bar
-    )
-
-
-def test_baselines(cfg: DictConfig, datamodule: L.LightningDataModule, results: dict[str, dict]) -> None:
-    """Test every ``cfg.baselines`` model on the same test split with the same metric code."""
-    for key, node in (cfg.get("baselines") or {}).items():
-        baseline: TrajectoryPredictor = instantiate(node)
-        name = baseline.name or key
-        if name in results:
-            log.info("baseline %s is the trained model itself; skipped", name)
-            continue
-        eval_trainer(cfg, progress_bar=False).test(baseline, datamodule=datamodule, verbose=False)
-        results[name] = baseline.test_results
-
-
 def run_relative(path: str, run_dir: Path) -> str:
     """``path`` relative to the run directory when inside it (the run can move), else absolute."""
     resolved = Path(path).resolve()
     return str(resolved.relative_to(run_dir.resolve())) if resolved.is_relative_to(run_dir.resolve()) else str(resolved)
-
-
-def report(results: dict[str, dict]) -> str:
-    table = rmse_table(results)
-    print(table, flush=True)
-    return table
 
 
 def best_validation(model: TrajectoryPredictor, checkpoint: ModelCheckpoint | None) -> dict[str, float]:
@@ -141,15 +92,21 @@ def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None) -> dict[str
     test_baselines(cfg, datamodule, results)
 
     summary = {
+        "kind": TRAIN,
         "task_name": cfg.get("task_name"),
+        "experiment": cfg.get("task_name"),
         "seed": cfg.seed,
+        "git": git_state(),
+        "budget": trainer_budget(cfg.trainer, epochs=trainer.current_epoch,
+                                 train_batches=trainer.num_training_batches if has_trainable_parameters(model) else None,
+                                 test_samples=(model.test_results or {}).get("num_samples")),
         "model": model.name,
         "best_checkpoint": run_relative(best, run_dir) if best else None,
         "epochs": trainer.current_epoch,
         "global_step": trainer.global_step,
         "train_time_s": round(train_time, 2),
         "validation": best_validation(model, checkpoint),
-        "store_dir": str(datamodule.store_dir) if hasattr(datamodule, "store_dir") else None,
+        "store_dir": str(Path(datamodule.store_dir).resolve()) if hasattr(datamodule, "store_dir") else None,
         "models": results,
     }
     if trainer.is_global_zero:

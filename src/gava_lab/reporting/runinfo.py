@@ -1,17 +1,15 @@
-"""Facts about run directories beyond ``results.collect``'s columns, read from each run's
-``config.yaml`` and ``metrics.json`` (see :mod:`gava_lab.runs`)."""
+"""Facts about run directories beyond ``results.collect``'s columns, read through
+:class:`gava_lab.runs.RunDir` (config values, overrides, store, checkpoints)."""
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
-import yaml
 
-from gava_lab.runs import CONFIG_FILE, METRICS_FILE, find_checkpoint
+from gava_lab.runs import RunDir
 
 THRESHOLDS_KEY = "model.net.visual_matrix.speed_thresholds_kmh"
 VISUAL_MATRIX_TARGET_KEY = "model.net.visual_matrix._target_"
@@ -19,10 +17,7 @@ AV_PENETRATION_KEY = "simulation.vehicles.av_penetration"
 
 
 def run_config(run_dir: str | Path) -> dict:
-    path = Path(run_dir) / CONFIG_FILE
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such file (a run directory holds config.yaml and metrics.json)")
-    return yaml.safe_load(path.read_text()) or {}
+    return RunDir(run_dir).config
 
 
 def config_value(cfg: Mapping, dotted: str, default: Any = None) -> Any:
@@ -72,19 +67,14 @@ def with_speed_thresholds(frame: pd.DataFrame) -> pd.DataFrame:
 
 
 def run_store_dir(run_dir: str | Path) -> Path | None:
-    """The sample store a run was trained and tested on (``store_dir`` of its metrics.json)."""
-    path = Path(run_dir) / METRICS_FILE
-    if not path.is_file():
-        return None
-    store = json.loads(path.read_text()).get("store_dir")
-    return Path(store) if store and Path(store).is_dir() else None
+    """The sample store a run was tested on, wherever the notebook runs (see ``RunDir.store_dir``)."""
+    return RunDir(run_dir).store_dir
 
 
 def has_checkpoint(run_dir: str | Path) -> bool:
-    return find_checkpoint(Path(run_dir), "best") is not None
+    return RunDir(run_dir).has_checkpoint
 
 
-OVERRIDES_FILE = Path(".hydra") / "overrides.yaml"
 NOT_A_SETTING = ("experiment", "seed", "multirun")  # multirun: conf/multirun presets sweep experiment/seed
 NOT_A_SETTING_PREFIXES = ("paths.", "hydra.", "callbacks.progress_bar.")
 
@@ -92,10 +82,7 @@ NOT_A_SETTING_PREFIXES = ("paths.", "hydra.", "callbacks.progress_bar.")
 def hydra_overrides(run_dir: str | Path) -> list[str] | None:
     """The command-line overrides of a run (``.hydra/overrides.yaml``); None without a record
     (runs composed in Python, e.g. sweep trials)."""
-    path = Path(run_dir) / OVERRIDES_FILE
-    if not path.is_file():
-        return None
-    return [str(item) for item in (yaml.safe_load(path.read_text()) or [])]
+    return RunDir(run_dir).overrides
 
 
 def with_setting(frame: pd.DataFrame, ignore: tuple[str, ...] = NOT_A_SETTING,
