@@ -29,8 +29,17 @@ metrics:
   min_k: null
 
 # Where the reporting notebooks place the run (gava_lab.reporting.experiments): the paper
-# table it belongs to (1, 2 or null) and its row/column name there (our model names are the
-# paper's). Set by the experiment files.
+# table it belongs to (1, 2 or null), its row/column name there (our model names are the
+# paper's) and its place among the rows. Set by the experiment files.
 report:
   table: null
   row: ${model.name}
+  order: 99
+  # our dataset names (cfg.dataset.name) -> the paper's datasets; .mat files are the peers'
+  # NGSIM releases
+  paper_datasets: {ngsim: NGSIM, ngsim_us101: NGSIM, mat: NGSIM, highd: HighD, mocad: MoCAD}
+  # how to run on each of the paper's datasets (data paths as in docs/datasets.md)
+  dataset_overrides:
+    NGSIM: dataset=ngsim_us101 'dataset.paths=[<NGSIM trajectory files>]'
+    HighD: dataset=highd 'dataset.paths=[<highD data folder>]'
+    MoCAD: dataset=mocad dataset.paths=<MoCAD folder> dataset.units=metres

@@ -1,7 +1,6 @@
 # ---
 # jupyter:
 #   jupytext:
-#     formats: ipynb,py:percent
 #     text_representation:
 #       extension: .py
 #       format_name: percent
@@ -16,8 +15,10 @@
 # %% [markdown]
 # # Table I: GAVA and the baselines, measured beside reported
 #
-# Our RMSE (m) at 1-5 s, mean and 95% confidence interval over seeds (`gava_lab.results`), for
-# the runs of the `table1_*` experiments, beside the numbers reported in Liao et al., ICRA 2024,
+# Our RMSE (m) at 1-5 s, mean and 95% confidence interval over training seeds
+# (`gava_lab.results`; with one seed: the value alone, "n = 1, no CI"), for the training runs of
+# the Table I experiments (`report.table: 1` in `conf/experiment/`; the main job `gava-lab train`
+# / `make demo` is `table1_gava`), beside the numbers reported in Liao et al., ICRA 2024,
 # Table I (`gava_lab.reporting.paper`, marked *reported*). The 5 s improvement is computed as the
 # paper states it: the relative reduction of the 5 s RMSE against the best baseline,
 # `(best_baseline - ours) / best_baseline`, for our runs and, recomputed from Table I, for the
@@ -41,8 +42,10 @@ import pandas as pd
 from IPython.display import Markdown, display
 
 from gava_lab import results
-from gava_lab.reporting import commands, compare, paper, plots, runinfo
+from gava_lab.reporting import compare, experiments, paper, plots, runinfo
 from gava_lab.reporting.outputs import NotebookOutputs
+
+TABLE1 = experiments.table_experiments(1)  # {row: experiment}, from conf/experiment/
 
 out = NotebookOutputs("02_main_results", Path(OUT_DIR), dpi=80 if QUICK else 150)
 metric = plots.horizon_metric(HORIZON_S)
@@ -53,20 +56,20 @@ if root.exists():
                                kinds=kinds)
 else:
     runs = pd.DataFrame(columns=[*results.ID_COLUMNS, *results.RMSE_COLUMNS])
-    out.missing(f"results root {root}", commands.table1_command(), "The folder does not exist.")
+    out.missing(f"results root {root}", experiments.table_command(1), "The folder does not exist.")
 # one setting only: runs that differ from the others in more than experiment, seed and
 # model-specific overrides (the rows are different models) are left out
 runs, left_out = runinfo.comparable_runs(runs, ignore_prefixes=(*runinfo.NOT_A_SETTING_PREFIXES, "model."))
 if len(left_out):
     print(f"left out {left_out['run_dir'].nunique()} run(s) with other overrides:",
           left_out.groupby("setting")["run_dir"].nunique().to_dict())
-# a deterministic baseline tested inside several runs on the same test split is one measurement
-baseline_rows = runs["kind"] == "baseline"
-runs = pd.concat([runs[~baseline_rows],
-                  runs[baseline_rows].drop_duplicates(subset=["dataset", "model", *results.RMSE_COLUMNS])],
-                 ignore_index=True)
+# (the registry already keeps one row per deterministic baseline and test split, and leaves
+# gava-lab eval runs out)
+note = results.budget_note(runs)
+if note:
+    display(Markdown(note))
 print(f"{len(runs)} Table I rows under {root} (experiments {EXPERIMENTS})")
-runs[["experiment", "model", "dataset", "seed", *results.RMSE_COLUMNS]]
+runs[["experiment", "model", "dataset", "seed", "epochs", "test_samples", *results.RMSE_COLUMNS]]
 
 # %% [markdown]
 # ## Measured Table I
@@ -74,21 +77,24 @@ runs[["experiment", "model", "dataset", "seed", *results.RMSE_COLUMNS]]
 # %%
 summary = results.summarize(runs) if len(runs) else pd.DataFrame()
 if summary.empty:
-    out.missing("Table I runs", commands.table1_command(), f"No run of {EXPERIMENTS} under {root}.")
+    out.missing("Table I runs", experiments.table_command(1), f"No run of {EXPERIMENTS} under {root}.")
 else:
-    out.table(summary, "table1_measured", title="Table I, measured: RMSE (m), mean and 95% CI over seeds",
-              display=compare.format_summary(summary, ["dataset", "model"]))
-    print(results.format_table1(summary))
+    title = "Table I, measured: " + results.ci_title(summary) + (f". {note}" if note else "")
+    order = [m for m in TABLE1 if m in set(summary["model"])] + sorted(set(summary["model"]) - set(TABLE1))
+    layout = compare.table1_layout(summary, order)
+    out.table(summary, "table1_measured", title=title, display=layout)
+    display(Markdown(f"**{title}**"))
+    display(layout)
     measured_datasets = set(summary["dataset"])
     for dataset, part in summary.groupby("dataset", sort=False):
-        paper_name = paper.paper_dataset(dataset) or "sumo"
-        absent = [m for m in commands.TABLE1_EXPERIMENTS if m not in set(part["model"])]
+        paper_name = experiments.paper_dataset(dataset)
+        absent = [m for m in TABLE1 if m not in set(part["model"])]
         if absent:
-            out.missing(f"Table I models {absent} on {dataset}", commands.table1_command(absent, paper_name))
-    have = {paper.paper_dataset(d) for d in measured_datasets}
+            out.missing(f"Table I models {absent} on {dataset}", experiments.table_command(1, absent, paper_name))
+    have = {experiments.paper_dataset(d) for d in measured_datasets}
     for paper_name in paper.PAPER_DATASETS:
         if paper_name not in have:
-            out.missing(f"Table I runs on {paper_name}", commands.table1_command(dataset=paper_name),
+            out.missing(f"Table I runs on {paper_name}", experiments.table_command(1, dataset=paper_name),
                         f"No measured {paper_name} rows; the paper's numbers are shown alone.")
 
 # %% [markdown]
@@ -96,18 +102,23 @@ else:
 
 # %%
 reported = paper.table1()
-out.table(reported, "table1_reported", title=f"Table I as reported ({paper.CITATION_TABLE1}); RMSE (m)")
+reported_layout = compare.table1_layout(reported)
+out.table(reported, "table1_reported", title=f"Table I as reported ({paper.CITATION_TABLE1}); RMSE (m)",
+          display=reported_layout)
+display(Markdown(f"**Table I as reported** ({paper.CITATION_TABLE1}); RMSE (m)"))
+display(reported_layout)
 if not summary.empty:
     sbs = compare.side_by_side(summary, reported)
-    out.table(sbs, "table1_side_by_side", title=f"Ours (mean ± 95% CI) beside reported ({paper.CITATION_TABLE1})",
-              display=compare.format_side_by_side(sbs))
+    sbs_title = f"Ours ({results.ci_title(summary, 'RMSE (m)')}) beside reported ({paper.CITATION_TABLE1})"
+    out.table(sbs, "table1_side_by_side", title=sbs_title, display=compare.format_side_by_side(sbs))
+    display(Markdown(f"**{sbs_title}**"))
     display(compare.format_side_by_side(sbs))
-    fig = plots.rmse_vs_horizon(summary, reported, panel_map=paper.DATASET_TO_PAPER,
-                                title="Table I: ours (solid, 95% CI) and reported (dashed)")
+    fig = plots.rmse_vs_horizon(summary, reported, panel_map=experiments.paper_datasets(),
+                                title=f"Table I: ours (solid, {plots.ci_phrase(summary)}) and reported (dashed)")
     out.figure(fig, "table1_rmse_vs_horizon")
 
 # %%
-fig = plots.reported_vs_horizon(reported, list(commands.TABLE1_EXPERIMENTS),
+fig = plots.reported_vs_horizon(reported, list(TABLE1),
                                 title=f"Reported RMSE of the models we train ({paper.CITATION_TABLE1})")
 out.figure(fig, "table1_reported_rmse")
 
@@ -126,7 +137,7 @@ if not summary.empty:
     tables.append(mine.assign(source="measured", n_seeds=[
         int(summary.loc[(summary["dataset"] == d) & (summary["model"] == OURS), "n"].iloc[0]) for d in mine["dataset"]]))
     if mine.empty:
-        out.missing(f"{OURS} runs", commands.table1_command([OURS]), "No measured row of the model to compare.")
+        out.missing(f"{OURS} runs", experiments.table_command(1, [OURS]), "No measured row of the model to compare.")
 recomputed = compare.improvement_over_best_baseline(reported, OURS, metric, exclude=REPORTED_EXCLUDE)
 if HORIZON_S == 5:
     recomputed = recomputed.merge(paper.claimed_improvements()[["dataset", "claimed_improvement"]], on="dataset", how="left")

@@ -1,7 +1,6 @@
 # ---
 # jupyter:
 #   jupytext:
-#     formats: ipynb,py:percent
 #     text_representation:
 #       extension: .py
 #       format_name: percent
@@ -17,8 +16,10 @@
 # # Table II: ablations, and a sweep of the visual-sector speed thresholds
 #
 # GAVA against its variants -IaM (no Interaction-aware module), -VM (no visual matrix) and +NVM
-# (unfiltered interaction features added to the nodes), from the runs of the `table2_*`
-# experiments, beside Liao et al., ICRA 2024, Table II (NGSIM, *reported*). Then GAVA runs that
+# (unfiltered interaction features added to the nodes), from the training runs of the Table II
+# experiments (`report.table: 2` in `conf/experiment/`), mean and 95% CI over training seeds
+# ("n = 1, no CI" with one seed), beside Liao et al., ICRA 2024, Table II (NGSIM, *reported*),
+# in the paper's layout: horizons as rows, variants as columns. Then GAVA runs that
 # differ only in `model.net.visual_matrix.speed_thresholds_kmh` (read from each run's
 # `config.yaml`): a sensitivity analysis the paper does not report.
 
@@ -35,11 +36,14 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import pandas as pd
-from IPython.display import display
+from IPython.display import Markdown, display
 
 from gava_lab import results
-from gava_lab.reporting import commands, compare, paper, plots, runinfo
+from gava_lab.reporting import compare, experiments, paper, plots, runinfo
 from gava_lab.reporting.outputs import NotebookOutputs
+
+TABLE2 = experiments.table_experiments(2)  # {variant: experiment} in the paper's column order
+SPEED_THRESHOLDS = experiments.preset_command("speed_thresholds")
 
 out = NotebookOutputs("03_ablations", Path(OUT_DIR), dpi=80 if QUICK else 150)
 metric = plots.horizon_metric(HORIZON_S)
@@ -48,39 +52,43 @@ if root.exists():
     every_run = results.collect(root)
 else:
     every_run = pd.DataFrame(columns=[*results.ID_COLUMNS, *results.RMSE_COLUMNS])
-    out.missing(f"results root {root}", commands.table2_command(), "The folder does not exist.")
+    out.missing(f"results root {root}", experiments.table_command(2), "The folder does not exist.")
 # one setting only: runs that differ from the others in more than experiment and seed (such as
 # the threshold sweep below) are left out of Table II
 runs, left_out = runinfo.comparable_runs(compare.select_runs(every_run, EXPERIMENTS))
 if len(left_out):
     print(f"left out of Table II: {left_out['run_dir'].nunique()} run(s) with other overrides:",
           left_out.groupby("setting")["run_dir"].nunique().to_dict())
+note = results.budget_note(runs)
+if note:
+    display(Markdown(note))
 print(f"{len(runs)} Table II runs under {root} (experiments {EXPERIMENTS})")
-runs[["experiment", "model", "dataset", "seed", *results.RMSE_COLUMNS]]
+runs[["experiment", "model", "dataset", "seed", "epochs", "test_samples", *results.RMSE_COLUMNS]]
 
 # %% [markdown]
 # ## Measured Table II
 
 # %%
-order = list(commands.TABLE2_EXPERIMENTS)  # -IaM, -VM, +NVM after GAVA as in the paper's columns
+order = list(TABLE2)
 summary = results.summarize(runs) if len(runs) else pd.DataFrame()
 if summary.empty:
-    out.missing("Table II runs", commands.table2_command(), f"No run of {EXPERIMENTS} under {root}.")
+    out.missing("Table II runs", experiments.table_command(2), f"No run of {EXPERIMENTS} under {root}.")
 else:
-    rank = {m: i for i, m in enumerate(["GAVA (-IaM)", "GAVA (-VM)", "GAVA (+NVM)", "GAVA"])}
+    rank = {m: i for i, m in enumerate(order)}
     summary = summary.sort_values(["dataset", "model"], key=lambda s: s.map(rank) if s.name == "model" else s,
                                   kind="stable").reset_index(drop=True)
-    out.table(summary, "table2_measured", title="Table II, measured: RMSE (m), mean and 95% CI over seeds",
-              display=compare.format_summary(summary, ["dataset", "model"]))
+    title = "Table II, measured: " + results.ci_title(summary) + (f". {note}" if note else "")
+    out.table(summary, "table2_measured", title=title, display=compare.format_summary(summary, ["dataset", "model"]))
     for dataset, part in summary.groupby("dataset", sort=False):
-        print(f"dataset {dataset}")
-        print(results.format_table2(part.reset_index(drop=True)))
+        display(Markdown(f"**{dataset}**: {title}"))
+        display(compare.table2_layout(part, [m for m in order if m in set(part["model"])]
+                                      + [m for m in part["model"] if m not in rank]))
         absent = [m for m in order if m not in set(part["model"])]
         if absent:
             out.missing(f"Table II variants {absent} on {dataset}",
-                        commands.table2_command(absent, paper.paper_dataset(dataset) or "sumo"))
-    if "NGSIM" not in {paper.paper_dataset(d) for d in summary["dataset"]}:
-        out.missing("Table II runs on NGSIM (the paper's setting)", commands.table2_command(dataset="NGSIM"),
+                        experiments.table_command(2, absent, experiments.paper_dataset(dataset)))
+    if "NGSIM" not in {experiments.paper_dataset(d) for d in summary["dataset"]}:
+        out.missing("Table II runs on NGSIM (the paper's setting)", experiments.table_command(2, dataset="NGSIM"),
                     "The paper's Table II is on NGSIM; the measured rows are on other data.")
 
 # %% [markdown]
@@ -88,20 +96,27 @@ else:
 
 # %%
 reported = paper.table2()
-out.table(reported, "table2_reported", title=f"Table II as reported ({paper.CITATION_TABLE2}); RMSE (m)")
+reported_layout = compare.table2_layout(reported, order)
+out.table(reported, "table2_reported", title=f"Table II as reported ({paper.CITATION_TABLE2}); RMSE (m)",
+          display=reported_layout)
+display(Markdown(f"**Table II as reported** ({paper.CITATION_TABLE2}, NGSIM); RMSE (m)"))
+display(reported_layout)
 if not summary.empty:
     sbs = compare.side_by_side(summary, reported)
-    out.table(sbs, "table2_side_by_side", title=f"Ours (mean ± 95% CI) beside reported ({paper.CITATION_TABLE2})",
-              display=compare.format_side_by_side(sbs))
+    sbs_title = f"Ours ({results.ci_title(summary)}) beside reported ({paper.CITATION_TABLE2})"
+    out.table(sbs, "table2_side_by_side", title=sbs_title, display=compare.format_side_by_side(sbs))
+    display(Markdown(f"**{sbs_title}**"))
     display(compare.format_side_by_side(sbs))
     datasets = list(dict.fromkeys(summary["dataset"]))
     fig, axes = plt.subplots(1, len(datasets), figsize=(6.5 * len(datasets), 4), squeeze=False)
     for ax, dataset in zip(axes[0], datasets):
-        is_ngsim = paper.paper_dataset(dataset) == "NGSIM"
+        is_ngsim = experiments.paper_dataset(dataset) == "NGSIM"
         plots.grouped_bars(plots.long_by_horizon(summary[summary["dataset"] == dataset]), x="horizon", hue="model",
                            metric="value", ax=ax, reported=plots.long_by_horizon(reported) if is_ngsim else None,
                            ylabel="RMSE (m)")
-        ax.set_title(f"{dataset}: ablations, ours (bars) and reported NGSIM (◇)" if is_ngsim else f"{dataset}: ablations")
+        ci = plots.ci_phrase(summary[summary["dataset"] == dataset])
+        ax.set_title(f"{dataset}: ablations, ours (bars, {ci}) and reported NGSIM (◇)" if is_ngsim
+                     else f"{dataset}: ablations ({ci})")
     fig.tight_layout()
     out.figure(fig, "table2_ablations")
 
@@ -122,18 +137,18 @@ if len(left_out):
           left_out.groupby("setting")["run_dir"].nunique().to_dict())
 settings = gava_runs["thresholds_label"].nunique()
 if settings == 0:
-    out.missing("GAVA runs with an adaptive visual matrix", commands.SPEED_THRESHOLDS,
+    out.missing("GAVA runs with an adaptive visual matrix", SPEED_THRESHOLDS,
                 f"No run of {THRESHOLD_EXPERIMENTS} under {root}.")
 else:
     thresholds = results.summarize(gava_runs, by=("dataset", "thresholds_label"))
     values = dict(zip(gava_runs["thresholds_label"], gava_runs["speed_thresholds"]))
     thresholds = thresholds.sort_values(["dataset", "thresholds_label"], kind="stable", key=lambda s: s.map(
         values) if s.name == "thresholds_label" else s).reset_index(drop=True)
-    out.table(thresholds, "thresholds_sweep", title="GAVA RMSE (m) by visual-sector speed thresholds, mean and 95% CI",
+    out.table(thresholds, "thresholds_sweep", title="GAVA by visual-sector speed thresholds: " + results.ci_title(thresholds),
               display=compare.format_summary(thresholds, ["dataset", "thresholds_label"]))
     display(compare.format_summary(thresholds, ["dataset", "thresholds_label"]))
     if settings < 2:
-        out.missing("runs with other speed thresholds", commands.SPEED_THRESHOLDS,
+        out.missing("runs with other speed thresholds", SPEED_THRESHOLDS,
                     f"Only one setting ({thresholds['thresholds_label'].iloc[0]}) was found.")
     datasets = list(dict.fromkeys(thresholds["dataset"]))
     fig, axes = plt.subplots(1, len(datasets), figsize=(6 * len(datasets), 3.8), squeeze=False)
@@ -142,7 +157,7 @@ else:
         plots.metric_vs(long, x="thresholds_label", hue="horizon", metric="value", ax=ax,
                         xlabel="speed thresholds", categorical=True)
         ax.set_ylabel("RMSE (m)")
-        ax.set_title(f"{dataset}: GAVA against the speed thresholds")
+        ax.set_title(f"{dataset}: GAVA against the speed thresholds ({plots.ci_phrase(thresholds)})")
     fig.tight_layout()
     out.figure(fig, "thresholds_sweep")
 

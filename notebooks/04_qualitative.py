@@ -1,7 +1,6 @@
 # ---
 # jupyter:
 #   jupytext:
-#     formats: ipynb,py:percent
 #     text_representation:
 #       extension: .py
 #       format_name: percent
@@ -21,8 +20,10 @@
 # probability and 1-sigma ellipses (at 1-5 s). The model is rebuilt from a run directory
 # (`gava_lab.runs.load_run`) and run forward on a few scenes only. The scenes are chosen with
 # the labels (a lane change: `lat_label != 0`; a braking event: `lon_label == 1`); the labels
-# pick which scenes to show and never enter the model. Vehicles are drawn 4.5 m x 1.8 m: the
-# batches carry no vehicle sizes.
+# pick which scenes to show and never enter the model; every scene shows another vehicle. By
+# default the run is the best GAVA training run under `RESULTS_ROOT`, the main job `gava-lab
+# train` / `make demo` (`table1_gava`) included. Vehicles are drawn 4.5 m x 1.8 m: the batches
+# carry no vehicle sizes.
 
 # %% tags=["parameters"]
 RESULTS_ROOT = "../logs"  # a directory holding run directories
@@ -41,9 +42,9 @@ from pathlib import Path
 from IPython.display import display
 
 from gava_lab import results
-from gava_lab.reporting import commands, compare, runinfo, scenes
+from gava_lab.reporting import compare, experiments, scenes
 from gava_lab.reporting.outputs import NotebookOutputs
-from gava_lab.runs import load_run
+from gava_lab.runs import RunDir, load_run
 
 out = NotebookOutputs("04_qualitative", Path(OUT_DIR), dpi=80 if QUICK else 150)
 search = 1024 if QUICK else 8192
@@ -56,7 +57,7 @@ def choose_run() -> str | None:
     if not Path(RESULTS_ROOT).exists():
         return None
     runs = compare.select_runs(results.collect(RESULTS_ROOT), EXPERIMENTS, models=[MODEL])
-    runs = runs[[runinfo.has_checkpoint(d) for d in runs["run_dir"]]] if len(runs) else runs
+    runs = runs[[RunDir(d).has_checkpoint for d in runs["run_dir"]]] if len(runs) else runs
     if runs.empty:
         return None
     return str(runs.sort_values(["rmse_5s", "ade"], na_position="last").iloc[0]["run_dir"])
@@ -65,14 +66,16 @@ def choose_run() -> str | None:
 run_dir = choose_run()
 model = cfg = store_dir = None
 if run_dir is None:
-    out.missing(f"a {MODEL} run with a checkpoint", commands.GAVA_RUN,
+    out.missing(f"a {MODEL} run with a checkpoint", experiments.MAIN_JOB + "   # or make demo",
                 f"None of {EXPERIMENTS} under {RESULTS_ROOT}.")
 else:
     model, cfg = load_run(run_dir, CHECKPOINT)
-    store_dir = runinfo.run_store_dir(run_dir)
-    print(f"run {run_dir}: model {cfg.model.get('name')}, store {store_dir}")
+    run = RunDir(run_dir)
+    store_dir = run.store_dir
+    print(f"run {run_dir}: model {cfg.model.get('name')}, experiment {run.experiment}, seed {run.seed}, "
+          f"store {store_dir}")
     if store_dir is None:
-        out.missing(f"the sample store of {run_dir}", commands.SAMPLE_STORE + " <the run's dataset overrides>",
+        out.missing(f"the sample store of {run_dir}", experiments.SAMPLE_STORE + " <the run's dataset overrides>",
                     "metrics.json names a store that no longer exists.")
 
 # %% [markdown]
@@ -83,9 +86,10 @@ picked = []
 if store_dir is not None:
     dataset = scenes.load_split(store_dir, SPLIT, list(cfg.data.features), int(cfg.data.lon_classes))
     candidates = scenes.first_samples(dataset, search)
-    picked, absent = scenes.pick_scenes(candidates, extra)
+    vehicles = scenes.sample_vehicles(dataset, candidates["index"])
+    picked, absent = scenes.pick_scenes(candidates, extra, vehicles=vehicles)
     for kind in absent:
-        out.missing(f"a {kind} scene", commands.GAVA_RUN + "   # on the default simulation or a real dataset",
+        out.missing(f"a {kind} scene", experiments.MAIN_JOB + "   # on the default simulation or a real dataset",
                     f"None among the first {len(candidates['index'])} {SPLIT} samples of {store_dir.name}.")
     print("scenes:", picked)
 
@@ -98,8 +102,8 @@ if picked:
     titles = [f"{r.kind}: {SPLIT} sample {r.sample_index}, {r.speed_kmh:.0f} km/h, labels {r.lat_label}/{r.lon_label}, "
               f"{r.neighbours} neighbours" for r in table.itertuples()]
     fig = scenes.qualitative_figure(batch, output, titles)
-    fig.suptitle(f"{cfg.model.get('name')} ({Path(run_dir).name}): modes with probabilities and 1-sigma ellipses",
-                 fontsize=10, y=1.01)
+    fig.suptitle(f"{cfg.model.get('name')} ({run.experiment or 'no experiment'}, seed {run.seed}): "
+                 "predicted modes with probabilities and 1-sigma ellipses", fontsize=10, y=1.01)
     out.figure(fig, "fig3_qualitative")
     out.table(table, "fig3_scenes", floatfmt=".2f", title="The scenes of Fig. 3 and the most probable mode's error")
     display(table)

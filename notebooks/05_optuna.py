@@ -1,7 +1,6 @@
 # ---
 # jupyter:
 #   jupytext:
-#     formats: ipynb,py:percent
 #     text_representation:
 #       extension: .py
 #       format_name: percent
@@ -34,14 +33,15 @@ from pathlib import Path
 
 from IPython.display import display
 
-from gava_lab.reporting import commands, study
+from gava_lab.reporting import experiments, study
 from gava_lab.reporting.outputs import NotebookOutputs
 
+SWEEP = experiments.sweep_command()
 out = NotebookOutputs("05_optuna", Path(OUT_DIR), dpi=80 if QUICK else 150)
 storages = [STORAGE_PATH] if STORAGE_PATH is not None else study.find_journals(RESULTS_ROOT)
 print("storages:", [str(s) for s in storages])
 if not storages:
-    out.missing("an Optuna study", commands.SWEEP, f"No {study.JOURNAL_FILE} under {RESULTS_ROOT}.")
+    out.missing("an Optuna study", SWEEP, f"No {study.JOURNAL_FILE} under {RESULTS_ROOT}.")
 
 # %%
 found = []
@@ -52,11 +52,11 @@ for location in storages:
     except ValueError as err:  # the storage lacks a requested study
         print(err)
 if storages and not found:
-    out.missing("the requested studies", commands.SWEEP, f"STUDIES={STUDIES} not in {storages}.")
+    out.missing("the requested studies", SWEEP, f"STUDIES={STUDIES} not in {storages}.")
 
 for s in found:
     sweep_file = s.user_attrs.get("sweep_file")
-    resume = f"gava-lab sweep {sweep_file}   # reruns resume the study" if sweep_file else commands.SWEEP
+    resume = f"gava-lab sweep {sweep_file}   # reruns resume the study" if sweep_file else SWEEP
     trials = study.trials_frame(s)
     out.table(trials, f"optuna_{s.study_name}_trials", floatfmt=".4g",
               title=f"Trials of study {s.study_name} ({s.direction.name.lower()} {s.user_attrs.get('sweep_file', '')})")

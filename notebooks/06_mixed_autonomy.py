@@ -1,7 +1,6 @@
 # ---
 # jupyter:
 #   jupytext:
-#     formats: ipynb,py:percent
 #     text_representation:
 #       extension: .py
 #       format_name: percent
@@ -46,15 +45,17 @@ import pandas as pd
 from IPython.display import display
 
 from gava_lab import results
-from gava_lab.reporting import commands, compare, groups, plots, runinfo
+from gava_lab.reporting import compare, experiments, groups, plots, runinfo
 from gava_lab.reporting.outputs import NotebookOutputs
 
+VM_PAIR = experiments.table_command(2, [OURS, REFERENCE])
+AV_PENETRATION = experiments.preset_command("av_penetration")
 out = NotebookOutputs("06_mixed_autonomy", Path(OUT_DIR), dpi=80 if QUICK else 150)
 metric = plots.horizon_metric(HORIZON_S)
 root = Path(RESULTS_ROOT)
 every_run = results.collect(root) if root.exists() else pd.DataFrame(columns=[*results.ID_COLUMNS, *results.RMSE_COLUMNS])
 if not root.exists():
-    out.missing(f"results root {root}", commands.VM_PAIR, "The folder does not exist.")
+    out.missing(f"results root {root}", VM_PAIR, "The folder does not exist.")
 every_run = runinfo.with_av_penetration(every_run)
 ignore = (*runinfo.NOT_A_SETTING, runinfo.AV_PENETRATION_KEY)
 
@@ -75,7 +76,7 @@ if len(left_out):
           left_out.groupby("setting")["run_dir"].nunique().to_dict())
 print(f"{len(runs)} runs of {EXPERIMENTS}; models {sorted(set(runs['model']))}")
 if runs.empty:
-    out.missing(f"runs of {EXPERIMENTS}", commands.VM_PAIR)
+    out.missing(f"runs of {EXPERIMENTS}", VM_PAIR)
 elif not np.isfinite(runs[metric].astype(float)).any():
     print(f"note: no run has a {HORIZON_S} s test step (e.g. limit_test_batches cut the test split); "
           "set HORIZON_S lower to see the shorter horizons")
@@ -104,12 +105,12 @@ def per_group_figure(summary: pd.DataFrame, title: str):
 by = ("dataset", "av_penetration", "model")
 speed = groups.summarize_by_group(groups.long_by_group(runs, groups.SPEED), by=by)
 if speed.empty and not runs.empty:
-    out.missing("rmse_by_speed in the runs' metrics.json", commands.VM_PAIR, "Rerun or re-evaluate them (gava-lab eval).")
+    out.missing("rmse_by_speed in the runs' metrics.json", VM_PAIR, "Rerun or re-evaluate them (gava-lab eval).")
 elif not speed.empty:
-    out.table(speed, "speed_bins", title="RMSE (m) by the target's speed bin, mean and 95% CI over seeds",
+    out.table(speed, "speed_bins", title="RMSE (m) by the target's speed bin, " + plots.ci_phrase(speed),
               display=compare.format_summary(speed, [*by, "group", "num_samples"]))
     display(compare.format_summary(speed, [*by, "group", "num_samples"]))
-    out.figure(per_group_figure(speed, f"RMSE at {HORIZON_S} s by the target's speed (95% CI over seeds)"),
+    out.figure(per_group_figure(speed, f"RMSE at {HORIZON_S} s by the target's speed ({plots.ci_phrase(speed)})"),
                "speed_bins")
 
 # %% [markdown]
@@ -118,15 +119,20 @@ elif not speed.empty:
 # %%
 automation = groups.summarize_by_group(groups.long_by_group(runs, groups.AUTOMATION), by=by)
 if automation.empty and not runs.empty:
-    out.missing("rmse_by_automation in the runs' metrics.json", commands.VM_PAIR,
+    out.missing("rmse_by_automation in the runs' metrics.json", VM_PAIR,
                 "Rerun or re-evaluate them (gava-lab eval).")
 elif not automation.empty:
-    out.table(automation, "automation", title="RMSE (m) by the target's automation type, mean and 95% CI",
+    out.table(automation, "automation", title="RMSE (m) by the target's automation type, " + plots.ci_phrase(automation),
               display=compare.format_summary(automation, [*by, "group", "num_samples"]))
     display(compare.format_summary(automation, [*by, "group", "num_samples"]))
-    out.figure(per_group_figure(automation, f"RMSE at {HORIZON_S} s by the target's automation type"), "automation")
+    without = [g for g in groups.AUTOMATION_ORDER if g not in set(automation["group"])]
+    caption = f"; no test samples of {', '.join(without)}" if without else ""
+    if without:
+        print(f"no test target of type {without}: those bars are absent, not zero")
+    out.figure(per_group_figure(automation, f"RMSE at {HORIZON_S} s by the target's automation type "
+                                            f"({plots.ci_phrase(automation)}{caption})"), "automation")
     if set(automation["group"]) <= {"human"}:
-        out.missing("automated targets (ACC/CACC)", commands.AV_PENETRATION,
+        out.missing("automated targets (ACC/CACC)", AV_PENETRATION,
                     "Every tested target is human-driven; simulated mixed traffic has automated ones.")
 
 # %% [markdown]
@@ -142,11 +148,11 @@ pen_runs, pen_left_out = runinfo.comparable_runs(compare.select_runs(sumo_runs, 
 pen_runs = one_run_per_seed(pen_runs)
 rates = sorted(set(pen_runs["av_penetration"].dropna()))
 if len(rates) < 2:
-    out.missing("SUMO runs at several AV penetration rates", commands.AV_PENETRATION,
+    out.missing("SUMO runs at several AV penetration rates", AV_PENETRATION,
                 f"Found {len(rates)} rate(s) {rates} among runs of {PENETRATION_EXPERIMENTS}.")
 if rates:
     penetration = results.summarize(pen_runs, by=("model", "av_penetration")).sort_values(["model", "av_penetration"])
-    out.table(penetration, "av_penetration", title="RMSE (m) against the AV penetration rate (SUMO), mean and 95% CI",
+    out.table(penetration, "av_penetration", title="RMSE (m) against the AV penetration rate (SUMO), " + plots.ci_phrase(penetration),
               display=compare.format_summary(penetration, ["model", "av_penetration"]))
     display(compare.format_summary(penetration, ["model", "av_penetration"]))
     pen_auto = groups.summarize_by_group(groups.long_by_group(pen_runs, groups.AUTOMATION), by=("model", "av_penetration"))
@@ -158,7 +164,8 @@ if rates:
     if not pen_auto.empty:
         plots.metric_vs(pen_auto, x="av_penetration", hue="group", metric=metric, ax=axes[1], xlabel="AV penetration rate")
         axes[1].set_title(f"by the target's automation type, {HORIZON_S} s", fontsize=9)
-    fig.suptitle(f"{', '.join(sorted(set(pen_runs['model'])))} against AV penetration (95% CI over seeds)", fontsize=10)
+    fig.suptitle(f"{', '.join(sorted(set(pen_runs['model'])))} against AV penetration ({plots.ci_phrase(penetration)})",
+                 fontsize=10)
     fig.tight_layout()
     out.figure(fig, "av_penetration")
 
@@ -172,7 +179,7 @@ for prefix, name in ((None, "overall"), (groups.SPEED, "speed bin"), (groups.AUT
     if not gain.empty:
         gain_tables.append(gain.assign(by=name))
 if not gain_tables and not runs.empty:
-    out.missing(f"paired {OURS} and {REFERENCE} runs with a {HORIZON_S} s RMSE", commands.VM_PAIR,
+    out.missing(f"paired {OURS} and {REFERENCE} runs with a {HORIZON_S} s RMSE", VM_PAIR,
                 "Both variants on the same data and seeds are needed.")
 elif gain_tables:
     gains = pd.concat(gain_tables, ignore_index=True)[["by", "dataset", "av_penetration", "group", "gain", "gain_ci95",
@@ -188,7 +195,9 @@ elif gain_tables:
         plots.grouped_bars(part.rename(columns={"gain": "value", "gain_ci95": "value_ci95"}), x="group", hue="data",
                            metric="value", ax=ax, ylabel=f"RMSE(-VM) - RMSE(GAVA) at {HORIZON_S} s (m)", label_suffix="")
         ax.axhline(0, color="black", linewidth=0.8)
-        ax.set_title(f"visual-matrix gain by {name} (95% CI over paired seeds)", fontsize=9)
+        pairs = int(part["pairs"].max()) if len(part) else 0
+        ax.set_title(f"visual-matrix gain by {name} (" + ("n = 1 pair, no CI" if pairs <= 1 else
+                                                          f"95% CI over {pairs} paired seeds") + ")", fontsize=9)
     fig.tight_layout()
     out.figure(fig, "vm_gain")
 

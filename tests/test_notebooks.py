@@ -1,7 +1,8 @@
-"""Every notebook, executed headless in quick mode against tiny real results: a multirun of
-table2_gava / table2_no_vm / table1_gava over 2 seeds, CS-LSTM (table1_cslstm) over 2 seeds and
-a 3-trial Optuna study. Each must write its figures and tables; the tables' numbers must be
-those of gava_lab.results over the same runs."""
+"""Every notebook of notebooks/ (discovered, one parametrised test), executed headless once in
+quick mode against tiny real results: a multirun of table2_gava / table2_no_vm / table1_gava
+over 2 seeds, CS-LSTM (table1_cslstm) over 2 seeds and a 3-trial Optuna study. Each must write
+what its manifest lists; the per-notebook tests then check the numbers against
+gava_lab.results over the same runs."""
 
 import json
 import subprocess
@@ -14,7 +15,7 @@ import pytest
 
 from gava_lab import results
 from gava_lab.config import CONF_DIR
-from gava_lab.reporting import commands, compare
+from gava_lab.reporting import compare, experiments
 from gava_lab.reporting.notebooks import run_notebook
 
 pytestmark = pytest.mark.slow
@@ -55,14 +56,34 @@ def tiny_results(tmp_path_factory):
     return home
 
 
-def execute(name, home, **parameters):
-    out_dir = home / "out"
-    run_notebook(NOTEBOOKS / f"{name}.py", {"RESULTS_ROOT": str(home / "logs"), "OUT_DIR": str(out_dir),
-                                            "QUICK": True, **parameters}, home / "executed" / f"{name}.ipynb")
-    manifest = json.loads((out_dir / f"{name}_manifest.json").read_text())
-    for file in manifest["written"]:
-        assert (out_dir / file).stat().st_size > 0, file
-    return out_dir, manifest
+# parameters of notebooks that need other than the defaults on the tiny results
+PARAMETERS = {
+    "01_visual_sector": lambda home: {"DATA_DIR": str(home / "data")},
+    "02_main_results": lambda home: {"HORIZON_S": HORIZON},
+    "04_qualitative": lambda home: {"SPLIT": "train"},
+    "06_mixed_autonomy": lambda home: {"HORIZON_S": HORIZON},
+}
+_EXECUTED: dict = {}
+
+
+def execute(name, home):
+    """Run a notebook once per session (later calls reuse the outputs)."""
+    if name not in _EXECUTED:
+        out_dir = home / "out"
+        parameters = {"RESULTS_ROOT": str(home / "logs"), "OUT_DIR": str(out_dir), "QUICK": True,
+                      **PARAMETERS.get(name, lambda _: {})(home)}
+        run_notebook(NOTEBOOKS / f"{name}.py", parameters, home / "executed" / f"{name}.ipynb")
+        manifest = json.loads((out_dir / f"{name}_manifest.json").read_text())
+        for file in manifest["written"]:
+            assert (out_dir / file).stat().st_size > 0, file
+        _EXECUTED[name] = (out_dir, manifest)
+    return _EXECUTED[name]
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in NOTEBOOKS.glob("[0-9]*.py")))
+def test_every_notebook_runs_headless_and_writes_its_manifest(tiny_results, name):
+    _, manifest = execute(name, tiny_results)
+    assert manifest["notebook"] == name and manifest["written"]
 
 
 def expect(manifest, *files):
@@ -83,7 +104,7 @@ def _same(left: pd.DataFrame, right: pd.DataFrame, keys, columns):
 
 
 def test_01_visual_sector(tiny_results):
-    out, manifest = execute("01_visual_sector", tiny_results, DATA_DIR=str(tiny_results / "data"))
+    out, manifest = execute("01_visual_sector", tiny_results)
     expect(manifest, "fig1_visual_sector.png", "fig1_sector_vs_speed.png", "fig1_visual_matrix_grid.csv",
            "fig1_sector_parameters.csv")
     grid = pd.read_csv(out / "fig1_visual_matrix_grid.csv")
@@ -91,7 +112,7 @@ def test_01_visual_sector(tiny_results):
 
 
 def test_02_main_results_match_the_registry(tiny_results):
-    out, manifest = execute("02_main_results", tiny_results, HORIZON_S=HORIZON)
+    out, manifest = execute("02_main_results", tiny_results)
     expect(manifest, "table1_measured.csv", "table1_side_by_side.csv", "table1_improvement.csv",
            "table1_reported.csv", "table1_rmse_vs_horizon.png", "table1_reported_rmse.png")
     table = pd.read_csv(out / "table1_measured.csv")
@@ -122,12 +143,12 @@ def test_03_ablations_match_the_registry(tiny_results):
     thresholds = pd.read_csv(out / "thresholds_sweep.csv")
     assert thresholds["thresholds_label"].tolist() == ["30/60/90 km/h"]
     # one threshold setting only: the notebook says which command makes the others
-    assert commands.SPEED_THRESHOLDS in [m["command"] for m in manifest["missing"]]
-    assert any(commands.TABLE2_EXPERIMENTS["GAVA (-IaM)"] in m["command"] for m in manifest["missing"])
+    assert experiments.preset_command("speed_thresholds") in [m["command"] for m in manifest["missing"]]
+    assert any(experiments.table_experiments(2)["GAVA (-IaM)"] in m["command"] for m in manifest["missing"])
 
 
 def test_04_qualitative(tiny_results):
-    out, manifest = execute("04_qualitative", tiny_results, SPLIT="train")
+    out, manifest = execute("04_qualitative", tiny_results)
     expect(manifest, "fig3_qualitative.png", "fig3_scenes.csv")
     scenes = pd.read_csv(out / "fig3_scenes.csv")
     lane_change = scenes[scenes["kind"] == "lane change"]
@@ -144,7 +165,7 @@ def test_05_optuna(tiny_results):
 
 
 def test_06_mixed_autonomy(tiny_results):
-    out, manifest = execute("06_mixed_autonomy", tiny_results, HORIZON_S=HORIZON)
+    out, manifest = execute("06_mixed_autonomy", tiny_results)
     expect(manifest, "speed_bins.csv", "speed_bins.png", "automation.csv", "automation.png", "vm_gain.csv",
            "vm_gain.png")
     column = f"rmse_{HORIZON}s"
@@ -153,4 +174,4 @@ def test_06_mixed_autonomy(tiny_results):
     gain = pd.read_csv(out / "vm_gain.csv")
     assert gain.loc[gain["by"] == "overall", "gain"].item() == pytest.approx(expected)
     # every run is at one penetration rate: the notebook names the command for the others
-    assert commands.AV_PENETRATION in [m["command"] for m in manifest["missing"]]
+    assert experiments.preset_command("av_penetration") in [m["command"] for m in manifest["missing"]]

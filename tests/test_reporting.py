@@ -313,3 +313,87 @@ def test_cli_gives_each_notebook_its_own_parameters_and_rejects_unknown_ones(tmp
     assert notebooks._from_cwd("RESULTS_ROOT", "logs") == str((Path.cwd() / "logs").resolve())
     assert notebooks._from_cwd("STORAGE_PATH", "sqlite:///x.db") == "sqlite:///x.db"
     assert notebooks._from_cwd("HORIZON_S", 4) == 4
+
+
+# --- the experiment metadata comes from conf/ ---------------------------------------------------
+
+import matplotlib.pyplot as plt  # noqa: E402
+
+from gava_lab.reporting import experiments, palette, plots  # noqa: E402
+
+
+def test_tables_are_read_from_the_experiment_configs():
+    assert experiments.table_experiments(1) == {"GAVA": "table1_gava", "STDAN": "table1_stdan",
+                                                "CS-LSTM": "table1_cslstm", "CS-LSTM(M)": "table1_cslstm_m",
+                                                "S-LSTM": "table1_slstm"}
+    assert list(experiments.table_experiments(2)) == ["GAVA (-IaM)", "GAVA (-VM)", "GAVA (+NVM)", "GAVA"]
+    # the multirun presets run every experiment of their table (glob over the file names)
+    for table, preset in ((1, "table1_models"), (2, "table2_ablation")):
+        pattern = experiments.preset_params(preset)["experiment"]
+        assert pattern == f"glob(table{table}_*)"
+        assert all(name.startswith(f"table{table}_") for name in experiments.table_experiments(table).values())
+    assert experiments.paper_dataset("ngsim_us101") == "NGSIM" and experiments.paper_dataset("sumo") is None
+
+
+def test_the_av_penetration_command_is_the_preset():
+    assert experiments.preset_command("av_penetration") == "gava-lab train -m +multirun=av_penetration"
+    assert experiments.preset_params("av_penetration")["simulation.vehicles.av_penetration"] == "0.0,0.3,0.6,0.9"
+
+
+def test_a_toy_baseline_needs_no_edit_under_reporting(tmp_path):
+    import shutil
+
+    from gava_lab.config import CONF_DIR
+
+    conf = tmp_path / "conf"
+    shutil.copytree(CONF_DIR, conf)
+    (conf / "experiment" / "table1_toy.yaml").write_text(
+        "# @package _global_\ndefaults:\n  - override /model: constant_velocity\n\n"
+        "task_name: table1_toy\nmodel:\n  name: Toy\nreport:\n  table: 1\n  order: 5\n")
+    rows = experiments.table_experiments(1, conf)
+    assert list(rows)[-1] == "Toy" and rows["Toy"] == "table1_toy"
+    assert "table1_toy" in experiments.table_command(1, ["Toy", "GAVA"], config_dir=conf)
+    assert "Toy" not in experiments.table_experiments(1)  # the real conf/ is untouched
+
+
+def test_colours_are_fixed_per_model_whatever_the_figure():
+    first = palette.colours(["GAVA", "STDAN", "GAVA (-VM)"])
+    second = palette.colours(["GAVA (-VM)", "Constant velocity", "GAVA"])
+    assert first["GAVA"] == second["GAVA"] and first["GAVA (-VM)"] == second["GAVA (-VM)"]
+    fixed = [palette.colour(m) for m in ("GAVA", "GAVA (-IaM)", "GAVA (-VM)", "GAVA (+NVM)", "STDAN", "CS-LSTM",
+                                         "CS-LSTM(M)", "S-LSTM", "Constant velocity")]
+    assert len(set(fixed)) == len(fixed)
+    assert palette.colour("some new model") == palette.colour("some new model")
+
+
+def test_one_seed_draws_no_error_bars_and_says_so():
+    summary = pd.DataFrame({"dataset": ["sumo"], "model": ["GAVA"], "n": [1],
+                            **{m: [1.0] for m in RMSE}, **{f"{m}_ci95": [np.nan] for m in RMSE}})
+    fig = plots.rmse_vs_horizon(summary, title=f"Table I ({plots.ci_phrase(summary)})")
+    ax = fig.axes[0]
+    assert not [c for c in ax.containers if getattr(c, "has_yerr", False)]
+    labels = ax.get_legend_handles_labels()[1]
+    assert labels == ["GAVA (ours, n = 1, no CI)"] and "no CI" in fig._suptitle.get_text()
+    bars = plots.grouped_bars(plots.long_by_horizon(summary), x="horizon", hue="model", metric="value")
+    assert not any(c.errorbar for c in bars.containers if hasattr(c, "errorbar"))
+    plt.close("all")
+
+
+def test_table_layouts_are_the_papers():
+    layout = compare.table1_layout(paper.table1(), ["GAVA", "STDAN"])
+    assert list(layout.columns) == ["dataset", "time", "GAVA", "STDAN"]
+    assert layout["dataset"].tolist() == ["NGSIM"] * 5 + ["HighD"] * 5 + ["MoCAD"] * 5
+    assert layout.loc[4, "GAVA"] == "3.13" and layout.loc[4, "time"] == "5 s"
+    table2 = compare.table2_layout(paper.table2(), list(experiments.table_experiments(2)))
+    assert list(table2.columns) == ["time", "GAVA (-IaM)", "GAVA (-VM)", "GAVA (+NVM)", "GAVA"]
+    assert table2["time"].tolist() == ["1 s", "2 s", "3 s", "4 s", "5 s"]
+
+
+def test_scenes_show_distinct_vehicles():
+    batch = synthetic_batch(batch_size=6, seed=3)
+    batch["lat_label"] = torch.tensor([1, 1, 0, 0, 0, 0])
+    batch["lon_label"] = torch.tensor([1, 1, 1, 0, 0, 0])
+    vehicles = torch.tensor([7, 7, 7, 8, 9, 9])
+    picked, _ = scenes.pick_scenes(batch, ("keep lane",), vehicles=vehicles)
+    shown = [int(vehicles[i]) for _, i in picked]
+    assert len(shown) == len(set(shown)) == 2  # 7 (lane change), then braking only by vehicle 7: skipped; 8 or 9

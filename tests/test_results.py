@@ -51,7 +51,8 @@ def test_collect_over_a_multirun(tmp_path):
     assert set(frame["model"]) == {"GAVA", "GAVA (-VM)"} and set(frame["dataset"]) == {"sumo"}
     assert frame["rmse_1s"].notna().all() and (frame["rmse_1s"] > 0).all()  # tiny scenario: no 5 s futures in test
     with_cv = collect(tmp_path / "logs", include_baselines=True)
-    assert len(with_cv) == 8 and (with_cv["kind"] == "baseline").sum() == 4
+    # constant velocity tested in all four runs on the same test split: one measurement
+    assert len(with_cv) == 5 and (with_cv["kind"] == "baseline").sum() == 1
     table = format_table2(summarize(frame))
     assert "GAVA (-VM)" in table and "seeds" in table
     # one sweep folder holds Hydra's multirun.yaml and every job; results accepts it

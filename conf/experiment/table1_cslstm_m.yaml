@@ -10,3 +10,4 @@ model:
     use_maneuvers: true
 report:
   table: 1
+  order: 3   # place among the table's rows (Table II: the paper's column order)

@@ -6,3 +6,4 @@ defaults:
 task_name: table1_gava
 report:
   table: 1
+  order: 0   # place among the table's rows (Table II: the paper's column order)

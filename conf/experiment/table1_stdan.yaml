@@ -8,3 +8,4 @@ model:
   name: STDAN
 report:
   table: 1
+  order: 1   # place among the table's rows (Table II: the paper's column order)

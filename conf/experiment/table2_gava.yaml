@@ -6,3 +6,4 @@ defaults:
 task_name: table2_gava
 report:
   table: 2
+  order: 3   # place among the table's rows (Table II: the paper's column order)

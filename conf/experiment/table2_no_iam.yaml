@@ -9,3 +9,4 @@ model:
   name: GAVA (-IaM)
 report:
   table: 2
+  order: 0   # place among the table's rows (Table II: the paper's column order)

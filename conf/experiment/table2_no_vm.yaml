@@ -9,3 +9,4 @@ model:
   name: GAVA (-VM)
 report:
   table: 2
+  order: 1   # place among the table's rows (Table II: the paper's column order)

@@ -9,3 +9,4 @@ model:
   name: GAVA (+NVM)
 report:
   table: 2
+  order: 2   # place among the table's rows (Table II: the paper's column order)

@@ -23,15 +23,17 @@ def conf_dir() -> Path:
     return CONF_DIR
 
 
-def compose(config_name: str, overrides: list[str] | None = None) -> DictConfig:
-    """Compose a config from ``conf/`` outside a Hydra app (tests, notebooks, sweeps)."""
+def compose(config_name: str, overrides: list[str] | None = None, config_dir: str | Path | None = None) -> DictConfig:
+    """Compose a config from ``conf/`` (or ``config_dir``) outside a Hydra app (tests,
+    notebooks, sweeps)."""
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
     register_resolvers()
     GlobalHydra.instance().clear()
-    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+    directory = Path(config_dir).resolve() if config_dir is not None else conf_dir()
+    with initialize_config_dir(config_dir=str(directory), version_base="1.3"):
         return hydra_compose(config_name=config_name, overrides=overrides or [], return_hydra_config=False)
 
 

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from gava_lab.data.prediction import RMSE_COLUMNS
-from gava_lab.reporting.paper import paper_dataset
+from gava_lab.reporting.experiments import paper_dataset
 
 
 def select_runs(
@@ -91,10 +91,10 @@ def side_by_side(
     Columns: ``dataset`` (ours), ``paper_dataset``, ``model``, then per metric the measured mean
     ``<m>``, its 95% CI half-width ``<m>_ci95``, the ``reported_<m>`` value (NaN where the paper
     has no such row) and ``n`` (seeds). Our datasets map to the paper's by ``dataset_map``
-    (default :data:`gava_lab.reporting.paper.DATASET_TO_PAPER`); simulated data has no row there.
+    (default: ``report.paper_datasets`` of ``conf/train.yaml``); simulated data has no row there.
     """
     left = measured.copy()
-    left["paper_dataset"] = left["dataset"].map(lambda d: paper_dataset(d, dataset_map))
+    left["paper_dataset"] = left["dataset"].map(lambda d: dataset_map.get(d) if dataset_map else paper_dataset(d))
     right = reported[["dataset", "model", *metrics]].rename(
         columns={"dataset": "paper_dataset", **{m: f"reported_{m}" for m in metrics}}
     )
@@ -133,3 +133,52 @@ def format_summary(summary: pd.DataFrame, keys: Sequence[str], metrics: Sequence
         out[m] = [mean_ci_cell(a, b) for a, b in zip(summary[m], summary[f"{m}_ci95"])]
     out["seeds"] = summary["n"].astype(int)
     return out
+
+
+def _horizon_label(metric: str) -> str:
+    return metric.replace("rmse_", "").replace("s", " s")
+
+
+def _cells(frame: pd.DataFrame, metric: str) -> list[str]:
+    ci = frame[f"{metric}_ci95"] if f"{metric}_ci95" in frame else [math.nan] * len(frame)
+    return [mean_ci_cell(float(v), float(h)) for v, h in zip(frame[metric], ci)]
+
+
+def table1_layout(frame: pd.DataFrame, models: Sequence[str] | None = None,
+                  metrics: Sequence[str] = RMSE_COLUMNS) -> pd.DataFrame:
+    """The paper's Table I layout: one block of horizon rows per dataset, the models side by
+    side (columns, in ``models`` order or the frame's). ``frame``: a summary (cells
+    ``'mean ± ci'``) or a reported table (cells ``'0.40'``); ``'-'`` where a model has no value."""
+    names = list(models) if models is not None else list(dict.fromkeys(frame["model"]))
+    rows = []
+    for dataset, part in frame.groupby("dataset", sort=False):
+        part = part.drop_duplicates("model").set_index("model")
+        for m in metrics:
+            cells = dict(zip(part.index, _cells(part.reset_index(), m)))
+            rows.append({"dataset": dataset, "time": _horizon_label(m), **{n: cells.get(n, "-") for n in names}})
+        if "n" in part:
+            rows.append({"dataset": dataset, "time": "seeds",
+                         **{n: _seeds(part["n"].get(n)) for n in names}})
+    return pd.DataFrame(rows, columns=["dataset", "time", *names])
+
+
+def _seeds(n) -> str:
+    if n is None or (isinstance(n, float) and math.isnan(n)):
+        return "-"
+    return "1 (no CI)" if int(n) == 1 else str(int(n))
+
+
+def table2_layout(frame: pd.DataFrame, variants: Sequence[str] | None = None,
+                  metrics: Sequence[str] = RMSE_COLUMNS) -> pd.DataFrame:
+    """The paper's Table II layout for one dataset: horizons as rows, variants as columns."""
+    if "dataset" in frame and frame["dataset"].nunique() > 1:
+        raise ValueError(f"table2_layout: one dataset at a time, got {sorted(frame['dataset'].unique())}")
+    names = list(variants) if variants is not None else list(dict.fromkeys(frame["model"]))
+    part = frame.drop_duplicates("model").set_index("model")
+    rows = []
+    for m in metrics:
+        cells = dict(zip(part.index, _cells(part.reset_index(), m)))
+        rows.append({"time": _horizon_label(m), **{n: cells.get(n, "-") for n in names}})
+    if "n" in part:
+        rows.append({"time": "seeds", **{n: _seeds(part["n"].get(n)) for n in names}})
+    return pd.DataFrame(rows, columns=["time", *names])

@@ -23,9 +23,8 @@ CITATION_CLAIMS = "Liao et al., ICRA 2024, Sec. I and Sec. V-A"
 REPORTED = "reported"
 PAPER_DATASETS = ("NGSIM", "HighD", "MoCAD")
 
-# Our dataset config names (``cfg.dataset.name``) -> the paper's dataset. ``mat`` (CS-LSTM/STDAN
-# .mat files) are NGSIM in the peers' releases; pass another mapping for other .mat files.
-DATASET_TO_PAPER = {"ngsim": "NGSIM", "ngsim_us101": "NGSIM", "mat": "NGSIM", "highd": "HighD", "mocad": "MoCAD"}
+# Which of our datasets is which of the paper's: ``report.paper_datasets`` in conf/train.yaml
+# (gava_lab.reporting.experiments.paper_dataset).
 
 _TABLE1: dict[str, list[tuple[str, tuple[float | None, ...]]]] = {
     "NGSIM": [
@@ -118,10 +117,3 @@ def claimed_improvements() -> pd.DataFrame:
         [{"dataset": d, "claimed_improvement": v, "source": REPORTED, "citation": CITATION_CLAIMS}
          for d, v in _CLAIMED_5S_IMPROVEMENT.items()]
     )
-
-
-def paper_dataset(name: str | None, mapping: dict[str, str] | None = None) -> str | None:
-    """The paper's dataset for one of our dataset names (``None`` if the paper has none)."""
-    if name is None:
-        return None
-    return (mapping or DATASET_TO_PAPER).get(str(name))

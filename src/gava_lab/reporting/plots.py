@@ -1,7 +1,9 @@
 """Plots over summaries (``results.summarize`` frames: ``<metric>``, ``<metric>_ci95``, ``n``).
 
-Measured values are solid with 95% CI error bars (none with one seed); reported values from the
-paper are dashed with hollow markers, so the two are never mistaken for each other.
+Measured values are solid with 95% CI error bars, and without any bar where there is one seed
+(labels then say ``n = 1, no CI``); reported values from the paper are dashed with hollow
+markers, so the two are never mistaken for each other. Colours come from
+:mod:`gava_lab.reporting.palette` (fixed per model and variant); legends sit outside the axes.
 """
 
 from __future__ import annotations
@@ -14,17 +16,32 @@ import numpy as np
 import pandas as pd
 
 from gava_lab.data.prediction import HORIZONS_S, RMSE_COLUMNS
+from gava_lab.reporting.palette import colours
 
 
-def colours(names: Sequence[str]) -> dict[str, tuple]:
-    """A stable colour per name (tab10, then tab20)."""
-    palette = list(plt.get_cmap("tab10").colors) + list(plt.get_cmap("tab20").colors)
-    return {name: palette[i % len(palette)] for i, name in enumerate(dict.fromkeys(names))}
-
-
-def _ci(values) -> np.ndarray:
+def _ci(values) -> np.ndarray | None:
+    """Error-bar half-widths; None (no bars at all) when no value has an interval."""
     arr = np.asarray(values, dtype=float)
-    return np.where(np.isfinite(arr), arr, 0.0)
+    return arr if np.isfinite(arr).any() else None
+
+
+def seeds_label(n) -> str:
+    return "n = 1, no CI" if int(n) <= 1 else f"n = {int(n)}"
+
+
+def ci_phrase(summary: pd.DataFrame) -> str:
+    """``'95% CI over seeds'`` when every group has several seeds, ``'n = 1, no CI'`` when none
+    has, else ``'95% CI where n > 1'``: for figure titles."""
+    n = summary["n"] if "n" in summary and len(summary) else pd.Series([1])
+    if (n <= 1).all():
+        return "n = 1, no CI"
+    return "95% CI over seeds" if (n > 1).all() else "95% CI where n > 1"
+
+
+def legend_outside(ax, **kwargs) -> None:
+    """The legend to the right of the axes, off the data."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, **kwargs)
 
 
 def rmse_vs_horizon(
@@ -52,7 +69,7 @@ def rmse_vs_horizon(
         for _, row in part.iterrows():
             means = [row[m] for m in metrics]
             ax.errorbar(horizons, means, yerr=_ci([row[f"{m}_ci95"] for m in metrics]), marker="o", capsize=3,
-                        color=cmap[row[hue]], label=f"{row[hue]} (ours, n={int(row['n'])})")
+                        color=cmap[row[hue]], label=f"{row[hue]} (ours, {seeds_label(row['n'])})")
         if reported is not None:
             paper_value = (panel_map or {}).get(value, value)
             rep = reported[(reported[reported_panel] == paper_value) & reported[hue].isin(set(part[hue]))]
@@ -64,7 +81,7 @@ def rmse_vs_horizon(
         ax.set_ylabel("RMSE (m)")
         ax.set_xticks(horizons)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        legend_outside(ax)
     if title:
         fig.suptitle(title)
     fig.tight_layout()
@@ -88,7 +105,7 @@ def reported_vs_horizon(reported: pd.DataFrame, models: Sequence[str] | None = N
         ax.set_ylabel("RMSE (m)")
         ax.set_xticks(horizons)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        legend_outside(ax)
     if title:
         fig.suptitle(title)
     fig.tight_layout()
@@ -119,7 +136,8 @@ def grouped_bars(
         means = [float(part[metric].get(v, math.nan)) if v in part.index else math.nan for v in xs]
         cis = [float(part[f"{metric}_ci95"].get(v, math.nan)) if v in part.index else math.nan for v in xs]
         pos = np.arange(len(xs)) + (j - (len(hues) - 1) / 2) * width
-        ax.bar(pos, means, width, yerr=_ci(cis), capsize=3, color=cmap[name], label=f"{name}{label_suffix}")
+        ax.bar(pos, means, width, yerr=_ci(cis), capsize=3 if _ci(cis) is not None else 0, color=cmap[name],
+               label=f"{name}{label_suffix}")
         if reported is not None:
             rep = reported[reported[hue] == name].set_index(x)
             values = [float(rep[metric].get(v, math.nan)) if v in rep.index else math.nan for v in xs]
@@ -128,7 +146,7 @@ def grouped_bars(
     ax.set_xticks(np.arange(len(xs)), [str(v) for v in xs], rotation=0)
     ax.set_ylabel(ylabel or metric.replace("rmse_", "RMSE at ").replace("s", " s") + " (m)")
     ax.grid(axis="y", alpha=0.3)
-    ax.legend(fontsize=7)
+    legend_outside(ax)
     return ax
 
 
@@ -149,14 +167,14 @@ def metric_vs(
     for name, part in summary.groupby(hue, sort=False):
         part = part.set_index(x).reindex(order).dropna(subset=[metric])
         pos = [order.index(v) for v in part.index] if categorical else list(part.index)
-        ax.errorbar(pos, part[metric], yerr=_ci(part[f"{metric}_ci95"]), marker="o", capsize=3,
-                    color=cmap[name], label=str(name))
+        yerr = _ci(part[f"{metric}_ci95"]) if f"{metric}_ci95" in part else None
+        ax.errorbar(pos, part[metric], yerr=yerr, marker="o", capsize=3, color=cmap[name], label=str(name))
     if categorical:
         ax.set_xticks(range(len(order)), [str(v) for v in order])
     ax.set_xlabel(xlabel or x)
     ax.set_ylabel(metric.replace("rmse_", "RMSE at ").replace("s", " s") + " (m)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
+    legend_outside(ax)
     return ax
 
 

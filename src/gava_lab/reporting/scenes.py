@@ -21,6 +21,7 @@ from matplotlib.patches import Ellipse, Rectangle
 from gava_lab.data.batch import DEFAULT_FEATURES
 from gava_lab.data.datamodule import StoreBatches, TrajectoryDataModule
 from gava_lab.data.prediction import LAT_NAMES, LON_NAMES, STEPS_PER_SECOND, mode_name, mode_probabilities
+from gava_lab.reporting import palette
 from gava_lab.reporting.sector import VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
 
 
@@ -48,10 +49,19 @@ def neighbour_counts(batch: dict[str, torch.Tensor]) -> torch.Tensor:
     return (batch["nbrs_cell_mask"] & batch["nbrs_mask"][:, :, -1]).sum(1)
 
 
-def pick_scenes(batch: dict[str, torch.Tensor], extra: Sequence[str] = ("busiest",)) -> tuple[list[tuple[str, int]], list[str]]:
+def sample_vehicles(dataset: StoreBatches, positions: Sequence[int] | torch.Tensor) -> torch.Tensor:
+    """(B,) store vehicle index of the target of each sample (``batch['index']`` positions)."""
+    positions = np.asarray(positions, dtype=np.int64)
+    return torch.from_numpy(np.asarray(dataset.store.sample_vehicle[dataset.indices[positions]], dtype=np.int64))
+
+
+def pick_scenes(batch: dict[str, torch.Tensor], extra: Sequence[str] = ("busiest",),
+                vehicles: torch.Tensor | None = None) -> tuple[list[tuple[str, int]], list[str]]:
     """Scenes to show: ``lane change`` (lat_label != 0), ``braking`` (lon_label == 1), then the
     ``extra`` kinds (``busiest``: most neighbours; ``keep lane``: lat 0 and lon 0). Among the
-    candidates of a kind, the one with a complete 5 s future and the most neighbours wins.
+    candidates of a kind, the one with a complete 5 s future and the most neighbours wins;
+    with ``vehicles`` ((B,) target vehicle of each sample, :func:`sample_vehicles`) every scene
+    shows another vehicle, never the same one a few frames apart.
     Returns ([(kind, batch index)], [kinds with no candidate])."""
     full = batch["fut_mask"].all(1)
     nbrs = neighbour_counts(batch)
@@ -62,17 +72,18 @@ def pick_scenes(batch: dict[str, torch.Tensor], extra: Sequence[str] = ("busiest
         "keep lane": (lat == 0) & (lon == 0),
         "busiest": torch.ones_like(lat, dtype=torch.bool),
     }
+    owner = vehicles.tolist() if vehicles is not None else list(range(len(lat)))
     picked, missing, used = [], [], set()
     for kind in ["lane change", "braking", *extra]:
         if kind not in kinds:
             raise ValueError(f"unknown scene kind {kind!r}; choose from {sorted(kinds)}")
-        candidates = [i for i in torch.nonzero(kinds[kind]).flatten().tolist() if i not in used]
+        candidates = [i for i in torch.nonzero(kinds[kind]).flatten().tolist() if owner[i] not in used]
         if not candidates:
             missing.append(kind)
             continue
         best = max(candidates, key=lambda i: (bool(full[i]), int(nbrs[i]), -i))
         picked.append((kind, best))
-        used.add(best)
+        used.add(owner[best])
     return picked, missing
 
 
@@ -126,11 +137,10 @@ def draw_scene(ax, batch: dict[str, torch.Tensor], output: dict[str, torch.Tenso
     traj = output["traj"][i].numpy()
     probs = mode_probabilities(output)[i].numpy()
     n_modes = traj.shape[0]
-    palette = plt.get_cmap("tab10").colors
     best = int(np.argmax(probs))
     for m in np.argsort(-probs):
         p = float(probs[m])
-        colour = palette[(m + 2) % len(palette)]
+        colour = palette.colour(mode_name(int(m), n_modes))  # a mode keeps its colour in every panel
         strength = 0.25 + 0.75 * p / max(float(probs.max()), 1e-9)
         u, v = _uv(traj[m, :, :2])
         ax.plot(u, v, color=colour, linewidth=0.8 + 2.5 * strength if m == best else 0.6 + 1.5 * strength,
@@ -145,7 +155,7 @@ def draw_scene(ax, batch: dict[str, torch.Tensor], output: dict[str, torch.Tenso
     ax.set_ylabel("lateral (m, left +)")
     ax.set_title(title, fontsize=9)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=6, loc="upper left", ncol=2)
+    ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
 
 
 def qualitative_figure(batch: dict[str, torch.Tensor], output: dict[str, torch.Tensor],

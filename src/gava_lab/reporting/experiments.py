@@ -1,0 +1,118 @@
+"""What the configs say about the paper's tables, read by composing ``conf/``: which
+experiments make Table I and Table II (their ``report`` block), the paper's name of each of our
+datasets, and the commands that produce missing runs (from ``conf/multirun/`` presets).
+
+Nothing here lists an experiment: adding a baseline is its network, its net config, its
+experiment file (``report.table: 1``) and its test; it then appears in the notebooks and in the
+commands they print.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import yaml
+from omegaconf import OmegaConf
+
+from gava_lab.config import compose, conf_dir
+
+MAIN_JOB = "gava-lab train"
+SAMPLE_STORE = "gava-lab preprocess"
+
+
+@dataclass(frozen=True)
+class Experiment:
+    name: str          # conf/experiment/<name>.yaml, also the run's task_name
+    table: int | None  # the paper table it is a row (Table I) or column (Table II) of
+    row: str           # its name there: the model name of its runs
+    order: int
+
+
+def _conf(config_dir: str | Path | None) -> Path:
+    return Path(config_dir).resolve() if config_dir is not None else conf_dir()
+
+
+@lru_cache(maxsize=8)
+def _experiments(config_dir: Path) -> tuple[Experiment, ...]:
+    found = []
+    for path in sorted((config_dir / "experiment").glob("*.yaml")):
+        cfg = compose("train", [f"experiment={path.stem}"], config_dir)
+        report = cfg.get("report") or {}
+        table = report.get("table")
+        found.append(Experiment(path.stem, None if table is None else int(table), str(report.get("row")),
+                                int(report.get("order", 99))))
+    return tuple(sorted(found, key=lambda e: (e.table or 0, e.order, e.name)))
+
+
+def experiments(config_dir: str | Path | None = None) -> list[Experiment]:
+    """Every experiment of ``conf/experiment/`` (not ``best/``), by table then order."""
+    return list(_experiments(_conf(config_dir)))
+
+
+def table_experiments(table: int, config_dir: str | Path | None = None) -> dict[str, str]:
+    """``{row name: experiment}`` of the experiments in paper table ``table``, in table order."""
+    return {e.row: e.name for e in experiments(config_dir) if e.table == table}
+
+
+@lru_cache(maxsize=8)
+def _report(config_dir: Path) -> dict:
+    return OmegaConf.to_container(compose("train", [], config_dir).report, resolve=True)
+
+
+def paper_datasets(config_dir: str | Path | None = None) -> dict[str, str]:
+    """Our dataset names -> the paper's (``report.paper_datasets`` of ``conf/train.yaml``)."""
+    return dict(_report(_conf(config_dir))["paper_datasets"])
+
+
+def paper_dataset(name: str | None, config_dir: str | Path | None = None) -> str | None:
+    """The paper's dataset for one of our dataset names (None when the paper has none, e.g.
+    the simulated ``sumo``)."""
+    return None if name is None else paper_datasets(config_dir).get(str(name))
+
+
+def dataset_overrides(paper_name: str | None, config_dir: str | Path | None = None) -> str:
+    """The command-line overrides that select one of the paper's datasets ('' for ours)."""
+    return dict(_report(_conf(config_dir))["dataset_overrides"]).get(paper_name or "", "")
+
+
+def preset_params(name: str, config_dir: str | Path | None = None) -> dict[str, str]:
+    """The swept parameters of ``conf/multirun/<name>.yaml``."""
+    path = _conf(config_dir) / "multirun" / f"{name}.yaml"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such multirun preset")
+    params = (((yaml.safe_load(path.read_text()) or {}).get("hydra") or {}).get("sweeper") or {}).get("params") or {}
+    return {str(k): str(v) for k, v in params.items()}
+
+
+def preset_command(name: str, dataset: str | None = None, config_dir: str | Path | None = None) -> str:
+    """``gava-lab train -m +multirun=<name> [dataset overrides]``."""
+    preset_params(name, config_dir)  # the preset exists
+    return " ".join(p for p in (f"gava-lab train -m +multirun={name}", dataset_overrides(dataset, config_dir)) if p)
+
+
+def train_command(experiment_names, dataset: str | None = None, seeds: str | None = None,
+                  config_dir: str | Path | None = None) -> str:
+    """``gava-lab train -m experiment=a,b <dataset overrides> seed=<the presets' seeds>``."""
+    seeds = seeds or preset_params("table1_models", config_dir).get("seed", "1,2,3")
+    parts = ["gava-lab train -m", "experiment=" + ",".join(experiment_names), dataset_overrides(dataset, config_dir),
+             f"seed={seeds}"]
+    return " ".join(p for p in parts if p)
+
+
+def table_command(table: int, rows=None, dataset: str | None = None, config_dir: str | Path | None = None) -> str:
+    """The command for the runs of a table: its preset, or the named rows only."""
+    if rows is None:
+        return preset_command("table1_models" if table == 1 else "table2_ablation", dataset, config_dir)
+    names = table_experiments(table, config_dir)
+    unknown = [r for r in rows if r not in names]
+    if unknown:
+        raise KeyError(f"{unknown} are not rows of Table {table}; its experiments name {list(names)}")
+    return train_command([names[r] for r in rows], dataset, config_dir=config_dir)
+
+
+def sweep_command(root: str | Path | None = None) -> str:
+    """``gava-lab sweep sweeps/<name>.yaml`` for the committed sweep files."""
+    sweeps = sorted(p.name for p in (Path(root) if root else conf_dir().parent / "sweeps").glob("*.yaml"))
+    return "gava-lab sweep sweeps/<name>.yaml" + (f"   # one of {', '.join(sweeps)}" if sweeps else "")

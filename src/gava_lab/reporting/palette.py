@@ -1,0 +1,46 @@
+"""One colour per model, variant and group, the same in every figure.
+
+Our models and variants, the paper's other rows, the horizons and the automation types have
+fixed colours; any other name gets a colour from its text (a CRC of the name, not the order in
+which a figure meets it), so a name keeps its colour across figures and sessions.
+"""
+
+from __future__ import annotations
+
+import zlib
+from collections.abc import Iterable
+
+import matplotlib.pyplot as plt
+
+_TAB10 = plt.get_cmap("tab10").colors
+_TAB20 = plt.get_cmap("tab20").colors
+
+FIXED: dict[str, tuple] = {
+    "GAVA": _TAB10[3],             # red
+    "GAVA (-IaM)": _TAB10[1],      # orange
+    "GAVA (-VM)": _TAB10[0],       # blue
+    "GAVA (+NVM)": _TAB10[2],      # green
+    "STDAN": _TAB10[4],            # purple
+    "CS-LSTM": _TAB10[5],          # brown
+    "CS-LSTM(M)": _TAB10[6],       # pink
+    "S-LSTM": _TAB10[8],           # olive
+    "Constant velocity": _TAB10[7],  # grey
+    # horizons
+    "1 s": plt.get_cmap("viridis")(0.0), "2 s": plt.get_cmap("viridis")(0.25), "3 s": plt.get_cmap("viridis")(0.5),
+    "4 s": plt.get_cmap("viridis")(0.75), "5 s": plt.get_cmap("viridis")(0.95),
+    # target automation types
+    "human": _TAB10[7], "ACC": _TAB10[9], "CACC": _TAB10[6],
+}
+
+
+def colour(name) -> tuple:
+    """The colour of ``name`` (a model, variant, horizon label or group)."""
+    key = str(name)
+    if key in FIXED:
+        return FIXED[key]
+    return _TAB20[zlib.crc32(key.encode()) % len(_TAB20)]
+
+
+def colours(names: Iterable) -> dict:
+    """``{name: colour}`` for every distinct name."""
+    return {name: colour(name) for name in dict.fromkeys(names)}
