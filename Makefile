@@ -1,10 +1,11 @@
-# Two entry points for a fresh machine: `make demo` (main job on the default data) and `make test`.
+# Entry points for a fresh machine: `make demo` (main job on the default data), `make test`
+# (everything), `make test-fast` (without the slow end-to-end tests) and `make lab`.
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test lab bench clean
+.PHONY: install demo test test-fast lab bench clean
 
 $(STAMP): pyproject.toml requirements/constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -22,8 +23,16 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not slow"
+
+# The notebooks are jupytext py:percent files, not paired with .ipynb: jupytext's contents
+# manager (a server extension of the lab extra) opens each .py as a notebook, listed once; the
+# settings override makes a double click open it as a notebook.
+LAB_SETTINGS := $(VENV)/share/jupyter/lab/settings/overrides.json
 lab: $(STAMP)
-	$(BIN)/jupytext --sync notebooks/*.py
+	mkdir -p $(dir $(LAB_SETTINGS))
+	cp notebooks/.jupyterlab-overrides.json $(LAB_SETTINGS)
 	$(BIN)/jupyter lab --notebook-dir=notebooks $(if $(filter 0,$(shell id -u)),--allow-root,)
 
 bench: $(STAMP)

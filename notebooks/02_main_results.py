@@ -115,7 +115,7 @@ if not summary.empty:
     display(compare.format_side_by_side(sbs))
     fig = plots.rmse_vs_horizon(summary, reported, panel_map=experiments.paper_datasets(),
                                 title=f"Table I: ours (solid, {plots.ci_phrase(summary)}) and reported (dashed)")
-    out.figure(fig, "table1_rmse_vs_horizon")
+    out.figure(plots.add_note(fig, note), "table1_rmse_vs_horizon")
 
 # %%
 fig = plots.reported_vs_horizon(reported, list(TABLE1),

@@ -118,7 +118,7 @@ if not summary.empty:
         ax.set_title(f"{dataset}: ablations, ours (bars, {ci}) and reported NGSIM (◇)" if is_ngsim
                      else f"{dataset}: ablations ({ci})")
     fig.tight_layout()
-    out.figure(fig, "table2_ablations")
+    out.figure(plots.add_note(fig, note), "table2_ablations")
 
 # %% [markdown]
 # ## Speed thresholds of the adaptive visual sector
@@ -159,7 +159,7 @@ else:
         ax.set_ylabel("RMSE (m)")
         ax.set_title(f"{dataset}: GAVA against the speed thresholds ({plots.ci_phrase(thresholds)})")
     fig.tight_layout()
-    out.figure(fig, "thresholds_sweep")
+    out.figure(plots.add_note(fig, results.budget_note(gava_runs)), "thresholds_sweep")
 
 # %%
 manifest = out.finish()

@@ -75,6 +75,9 @@ if len(left_out):
     print(f"left out {left_out['run_dir'].nunique()} run(s) with other overrides:",
           left_out.groupby("setting")["run_dir"].nunique().to_dict())
 print(f"{len(runs)} runs of {EXPERIMENTS}; models {sorted(set(runs['model']))}")
+note = results.budget_note(runs)
+if note:
+    print(note)
 if runs.empty:
     out.missing(f"runs of {EXPERIMENTS}", VM_PAIR)
 elif not np.isfinite(runs[metric].astype(float)).any():
@@ -95,7 +98,7 @@ def per_group_figure(summary: pd.DataFrame, title: str):
         ax.set_title(f"{dataset}" + ("" if pd.isna(share) else f", AV penetration {share:g}"), fontsize=9)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    return fig
+    return plots.add_note(fig, note)
 
 
 # %% [markdown]
@@ -167,7 +170,7 @@ if rates:
     fig.suptitle(f"{', '.join(sorted(set(pen_runs['model'])))} against AV penetration ({plots.ci_phrase(penetration)})",
                  fontsize=10)
     fig.tight_layout()
-    out.figure(fig, "av_penetration")
+    out.figure(plots.add_note(fig, results.budget_note(pen_runs)), "av_penetration")
 
 # %% [markdown]
 # ## Where the visual matrix helps: GAVA against GAVA (-VM)
@@ -199,7 +202,7 @@ elif gain_tables:
         ax.set_title(f"visual-matrix gain by {name} (" + ("n = 1 pair, no CI" if pairs <= 1 else
                                                           f"95% CI over {pairs} paired seeds") + ")", fontsize=9)
     fig.tight_layout()
-    out.figure(fig, "vm_gain")
+    out.figure(plots.add_note(fig, note), "vm_gain")
 
 # %%
 manifest = out.finish()

@@ -100,3 +100,39 @@ def test_resume_without_checkpoint_fails_clearly(tmp_path):
     cfg = compose("train", overrides=[*TINY, f"paths.output_dir={tmp_path}", "ckpt_path=last"])
     with pytest.raises(FileNotFoundError, match="last.ckpt"):
         train(cfg)
+
+
+def test_an_eval_logged_to_a_file_reads_well_and_holds_the_rmse_table(trained, tmp_path):
+    import subprocess
+    import sys
+
+    run_dir, _, _ = trained
+    log_path = tmp_path / "eval.log"
+    with open(log_path, "w") as log:
+        result = subprocess.run([sys.executable, "-m", "gava_lab.cli", "eval", f"run_dir={run_dir}",
+                                 f"hydra.run.dir={tmp_path / 'eval_run'}", "trainer.limit_test_batches=8"],
+                                stdout=log, stderr=subprocess.STDOUT, timeout=600)
+    text = log_path.read_text()
+    assert result.returncode == 0, text[-3000:]
+    lines = text.splitlines()
+    assert max(len(line) for line in lines) <= 500, max(lines, key=len)[:300]
+    assert "\r" not in text and "\x1b[" not in text and "Tip:" not in text
+    assert any(line.startswith("RMSE (m)") for line in lines) and any(line.startswith("GAVA ") for line in lines)
+    # the table is in the run's own log file too, and the eval is linked to its run
+    assert "RMSE (m)" in (tmp_path / "eval_run" / "eval.log").read_text()
+    recorded = json.loads((tmp_path / "eval_run" / "metrics.json").read_text())
+    assert recorded["kind"] == "eval" and recorded["seed"] == 7 and recorded["evaluated_run"] == str(run_dir.resolve())
+
+
+def test_eval_tests_the_baselines_with_the_runs_speed_bins(tmp_path):
+    run_dir = tmp_path / "run"
+    cfg = compose("train", overrides=[*TINY, "model=constant_velocity", "model.name=CV run",
+                                      "metrics.speed_thresholds_kmh=[20,50,80]", f"paths.output_dir={run_dir}"])
+    trained = train(cfg)
+    bins = ["<20 km/h", "20-50 km/h", "50-80 km/h", ">=80 km/h"]
+    assert list(trained["models"]["Constant velocity"]["rmse_by_speed"]) == bins
+    # this invocation's defaults cut at 30/60/90 km/h: the run's bins must win for every model
+    result = evaluate(compose("eval", overrides=[f"run_dir={run_dir}", f"paths.output_dir={tmp_path / 'eval'}",
+                                                 *TINY[-2:]]))
+    for name in ("CV run", "Constant velocity"):
+        assert list(result["models"][name]["rmse_by_speed"]) == bins, name

@@ -31,6 +31,14 @@ FIXED: dict[str, tuple] = {
     # target automation types
     "human": _TAB10[7], "ACC": _TAB10[9], "CACC": _TAB10[6],
 }
+# maneuver modes (Fig. 3): lateral by hue family, longitudinal by shade; none is red (the
+# ground truth) or grey (the neighbours)
+_MODE_COLOURS = {"keep": (_TAB20[0], _TAB20[1], _TAB20[18]), "left": (_TAB20[4], _TAB20[5], _TAB20[16]),
+                 "right": (_TAB20[8], _TAB20[9], _TAB20[2])}
+for _lat, _shades in _MODE_COLOURS.items():
+    for _lon, _shade in zip(("normal", "braking", "accelerating"), _shades):
+        FIXED[f"{_lat}/{_lon}"] = _shade
+FIXED["single"] = _TAB10[0]
 
 
 def colour(name) -> tuple:

@@ -38,6 +38,15 @@ def ci_phrase(summary: pd.DataFrame) -> str:
     return "95% CI over seeds" if (n > 1).all() else "95% CI where n > 1"
 
 
+def add_note(fig, note: str | None, width: int = 140):
+    """``note`` (e.g. ``results.budget_note``) in small type under the figure; nothing for None."""
+    if note:
+        import textwrap
+
+        fig.text(0.0, -0.02, textwrap.fill(note, width), ha="left", va="top", fontsize=7, style="italic")
+    return fig
+
+
 def legend_outside(ax, **kwargs) -> None:
     """The legend to the right of the axes, off the data."""
     if ax.get_legend_handles_labels()[0]:
@@ -60,7 +69,7 @@ def rmse_vs_horizon(
     itself) and whose ``hue`` appears among the measured ones are drawn dashed.
     """
     panels = list(dict.fromkeys(summary[panel]))
-    fig, axes = plt.subplots(1, max(len(panels), 1), figsize=(4.8 * max(len(panels), 1), 3.8), squeeze=False)
+    fig, axes = plt.subplots(1, max(len(panels), 1), figsize=(6.8 * max(len(panels), 1), 3.8), squeeze=False)
     names = list(summary[hue]) + (list(reported[hue]) if reported is not None else [])
     cmap = colours(names)
     horizons = [int(m.split("_")[1].rstrip("s")) for m in metrics]
@@ -93,7 +102,7 @@ def reported_vs_horizon(reported: pd.DataFrame, models: Sequence[str] | None = N
     """The paper's numbers alone (dashed, hollow markers), one panel per dataset."""
     rows = reported if models is None else reported[reported["model"].isin(list(models))]
     panels = list(dict.fromkeys(rows["dataset"]))
-    fig, axes = plt.subplots(1, max(len(panels), 1), figsize=(4.8 * max(len(panels), 1), 3.8), squeeze=False)
+    fig, axes = plt.subplots(1, max(len(panels), 1), figsize=(6.8 * max(len(panels), 1), 3.8), squeeze=False)
     cmap = colours(list(rows["model"]))
     horizons = [int(m.split("_")[1].rstrip("s")) for m in metrics]
     for ax, dataset in zip(axes[0], panels):
