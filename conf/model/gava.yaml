@@ -1,25 +1,7 @@
 # GAVA (Liao et al., ICRA 2024) trained as CS-LSTM/STDAN are: MSE pre-training, then NLL + CE.
 defaults:
+  - predictor
   - net: gava
   - _self_
 
-_target_: gava_lab.models.lit.TrajectoryPredictor
 name: GAVA
-# the network's means/sigmas are read in units of 10 m (see gava_lab.models.lit): faster training
-output_scale: 10.0
-# means are offsets from a constant-velocity rollout of the target (docs/model.md, output parametrisation)
-kinematic_prior: true
-net:
-  n_lon: ${data.lon_classes}
-optimizer:
-  _target_: torch.optim.Adam
-  _partial_: true
-  lr: 0.001
-  weight_decay: 0.0
-scheduler: null
-scheduler_monitor: val/rmse_5s
-loss:
-  pretrain_epochs: 1
-  teacher_forcing: true
-  ce_weight: 1.0
-metrics: ${metrics}

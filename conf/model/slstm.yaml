@@ -1,26 +1,9 @@
 # S-LSTM (fully connected social pooling, as compared by Deo & Trivedi 2018), trained as CS-LSTM:
 # Adam lr 1e-3, MSE pre-training then NLL + CE (published: model.loss.pretrain_epochs=5
-# trainer.max_epochs=8). The default keeps GAVA's 1 pre-training epoch for the short trainer.
+# trainer.max_epochs=8).
 defaults:
+  - predictor
   - net: slstm
   - _self_
 
-_target_: gava_lab.models.lit.TrajectoryPredictor
-# the same output parametrisation as GAVA (docs/model.md); the published one: output_scale=1, kinematic_prior=false
-output_scale: 10.0
-kinematic_prior: true
 name: S-LSTM
-net:
-  n_lon: ${data.lon_classes}
-optimizer:
-  _target_: torch.optim.Adam
-  _partial_: true
-  lr: 0.001
-  weight_decay: 0.0
-scheduler: null
-scheduler_monitor: val/rmse_5s
-loss:
-  pretrain_epochs: 1
-  teacher_forcing: true
-  ce_weight: 1.0
-metrics: ${metrics}

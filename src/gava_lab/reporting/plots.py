@@ -53,6 +53,32 @@ def legend_outside(ax, **kwargs) -> None:
         ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, **kwargs)
 
 
+def _horizon_panels(panels: list, metrics: Sequence[str]):
+    """A row of RMSE-against-horizon axes, one per panel, and the horizons in seconds."""
+    fig, axes = plt.subplots(1, max(len(panels), 1), figsize=(6.8 * max(len(panels), 1), 3.8), squeeze=False)
+    return fig, axes[0], [int(m.split("_")[1].rstrip("s")) for m in metrics]
+
+
+def _draw_reported(ax, horizons, rows: pd.DataFrame, metrics: Sequence[str], hue: str, cmap: dict) -> None:
+    for _, row in rows.iterrows():
+        ax.plot(horizons, [row[m] for m in metrics], linestyle="--", marker="o", markerfacecolor="none",
+                color=cmap[row[hue]], label=f"{row[hue]} (paper)")
+
+
+def _finish_horizon_panels(fig, axes, panels: list, horizons, title: str | None):
+    for ax, value in zip(axes, panels):
+        ax.set_title(str(value))
+        ax.set_xlabel("prediction horizon (s)")
+        ax.set_ylabel("RMSE (m)")
+        ax.set_xticks(horizons)
+        ax.grid(alpha=0.3)
+        legend_outside(ax)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
 def rmse_vs_horizon(
     summary: pd.DataFrame,
     reported: pd.DataFrame | None = None,
@@ -69,32 +95,18 @@ def rmse_vs_horizon(
     itself) and whose ``hue`` appears among the measured ones are drawn dashed.
     """
     panels = list(dict.fromkeys(summary[panel]))
-    fig, axes = plt.subplots(1, max(len(panels), 1), figsize=(6.8 * max(len(panels), 1), 3.8), squeeze=False)
-    names = list(summary[hue]) + (list(reported[hue]) if reported is not None else [])
-    cmap = colours(names)
-    horizons = [int(m.split("_")[1].rstrip("s")) for m in metrics]
-    for ax, value in zip(axes[0], panels):
+    fig, axes, horizons = _horizon_panels(panels, metrics)
+    cmap = colours(list(summary[hue]) + (list(reported[hue]) if reported is not None else []))
+    for ax, value in zip(axes, panels):
         part = summary[summary[panel] == value]
         for _, row in part.iterrows():
-            means = [row[m] for m in metrics]
-            ax.errorbar(horizons, means, yerr=_ci([row[f"{m}_ci95"] for m in metrics]), marker="o", capsize=3,
-                        color=cmap[row[hue]], label=f"{row[hue]} (ours, {seeds_label(row['n'])})")
+            ax.errorbar(horizons, [row[m] for m in metrics], yerr=_ci([row[f"{m}_ci95"] for m in metrics]),
+                        marker="o", capsize=3, color=cmap[row[hue]], label=f"{row[hue]} (ours, {seeds_label(row['n'])})")
         if reported is not None:
             paper_value = (panel_map or {}).get(value, value)
-            rep = reported[(reported[reported_panel] == paper_value) & reported[hue].isin(set(part[hue]))]
-            for _, row in rep.iterrows():
-                ax.plot(horizons, [row[m] for m in metrics], linestyle="--", marker="o", markerfacecolor="none",
-                        color=cmap[row[hue]], label=f"{row[hue]} (paper)")
-        ax.set_title(str(value))
-        ax.set_xlabel("prediction horizon (s)")
-        ax.set_ylabel("RMSE (m)")
-        ax.set_xticks(horizons)
-        ax.grid(alpha=0.3)
-        legend_outside(ax)
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    return fig
+            rows = reported[(reported[reported_panel] == paper_value) & reported[hue].isin(set(part[hue]))]
+            _draw_reported(ax, horizons, rows, metrics, hue, cmap)
+    return _finish_horizon_panels(fig, axes, panels, horizons, title)
 
 
 def reported_vs_horizon(reported: pd.DataFrame, models: Sequence[str] | None = None, title: str | None = None,
@@ -102,23 +114,11 @@ def reported_vs_horizon(reported: pd.DataFrame, models: Sequence[str] | None = N
     """The paper's numbers alone (dashed, hollow markers), one panel per dataset."""
     rows = reported if models is None else reported[reported["model"].isin(list(models))]
     panels = list(dict.fromkeys(rows["dataset"]))
-    fig, axes = plt.subplots(1, max(len(panels), 1), figsize=(6.8 * max(len(panels), 1), 3.8), squeeze=False)
+    fig, axes, horizons = _horizon_panels(panels, metrics)
     cmap = colours(list(rows["model"]))
-    horizons = [int(m.split("_")[1].rstrip("s")) for m in metrics]
-    for ax, dataset in zip(axes[0], panels):
-        for _, row in rows[rows["dataset"] == dataset].iterrows():
-            ax.plot(horizons, [row[m] for m in metrics], linestyle="--", marker="o", markerfacecolor="none",
-                    color=cmap[row["model"]], label=f"{row['model']} (paper)")
-        ax.set_title(str(dataset))
-        ax.set_xlabel("prediction horizon (s)")
-        ax.set_ylabel("RMSE (m)")
-        ax.set_xticks(horizons)
-        ax.grid(alpha=0.3)
-        legend_outside(ax)
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    return fig
+    for ax, dataset in zip(axes, panels):
+        _draw_reported(ax, horizons, rows[rows["dataset"] == dataset], metrics, "model", cmap)
+    return _finish_horizon_panels(fig, axes, panels, horizons, title)
 
 
 def grouped_bars(

@@ -1,0 +1,27 @@
+# The base of the trained models (model/{gava,cslstm,slstm,stdan}.yaml extend it): the shared
+# LightningModule, output parametrisation, optimiser, loss schedule and metrics. A model config
+# names its network (net: ...) and what differs.
+_target_: gava_lab.models.lit.TrajectoryPredictor
+name: ???
+# the network's means/sigmas are read in units of 10 m (see gava_lab.models.lit): faster training
+output_scale: 10.0
+# means are offsets from a constant-velocity rollout of the target (docs/model.md, output
+# parametrisation); the peers' published parametrisation: output_scale=1, kinematic_prior=false
+kinematic_prior: true
+net:
+  n_lon: ${data.lon_classes}
+optimizer:
+  _target_: torch.optim.Adam
+  _partial_: true
+  lr: 0.001
+  weight_decay: 0.0
+scheduler: null
+scheduler_monitor: val/rmse_5s
+# MSE pre-training, then NLL + maneuver cross-entropy (CS-LSTM's schedule). One pre-training
+# epoch so that the short default trainer reaches the NLL phase; the published schedules are in
+# each model's comment.
+loss:
+  pretrain_epochs: 1
+  teacher_forcing: true
+  ce_weight: 1.0
+metrics: ${metrics}
