@@ -6,6 +6,7 @@ import torch
 from hydra.utils import instantiate
 from torch.utils.data import DataLoader, Dataset
 
+from gava_lab.callbacks import ValidationHistory
 from gava_lab.config import compose
 from gava_lab.data.batch import FUT_STEPS, synthetic_batch
 from gava_lab.models.lit import TrajectoryPredictor
@@ -80,11 +81,12 @@ def test_without_teacher_forcing_and_with_a_scheduler(tmp_path):
         "+model.scheduler.patience=0",
     )
     model = instantiate(cfg.model)
-    quiet_trainer(max_epochs=1, limit_train_batches=1, limit_val_batches=1, num_sanity_val_steps=1).fit(
-        model, train_dataloaders=loader(), val_dataloaders=loader()
-    )
+    history = ValidationHistory()
+    quiet_trainer(max_epochs=1, limit_train_batches=1, limit_val_batches=1, num_sanity_val_steps=1,
+                  callbacks=[history]).fit(model, train_dataloaders=loader(), val_dataloaders=loader())
     assert torch.isfinite(model.trainer.logged_metrics["train/nll_epoch"])
-    assert [h["epoch"] for h in model.val_history] == [0]  # the sanity check is not recorded
+    assert [h["epoch"] for h in history.history] == [0]  # the sanity check is not recorded
+    assert {"val/rmse_1s", "val/lat_acc"} <= set(history.history[0])
 
 
 def test_test_step_fills_the_full_metric_set(tmp_path):

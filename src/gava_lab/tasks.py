@@ -8,7 +8,7 @@ from typing import Any
 
 import lightning as L
 from hydra.utils import instantiate
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from gava_lab.models.lit import TrajectoryPredictor
 from gava_lab.progress import progress_bar as progress
@@ -39,9 +39,11 @@ def instantiate_group(group: DictConfig | None) -> list[Any]:
 
 
 def build_datamodule(cfg: DictConfig) -> L.LightningDataModule:
-    from gava_lab.data.pipeline import prepare_store
-
-    return instantiate(cfg.data, store_dir=prepare_store(cfg))
+    """``cfg.data`` given the dataset, preprocessing and cache folder: its ``prepare_data()``
+    builds the sample store (in ``fit``/``test``, on the first process only)."""
+    return instantiate(cfg.data, _recursive_=False, dataset=OmegaConf.to_container(cfg.dataset, resolve=True),
+                       preprocessing=OmegaConf.to_container(cfg.preprocessing, resolve=True),
+                       data_dir=str(cfg.paths.data_dir))
 
 
 def eval_trainer(cfg: DictConfig, progress_bar: bool = True) -> L.Trainer:

@@ -17,6 +17,7 @@ from hydra.utils import instantiate
 from lightning.pytorch.callbacks import ModelCheckpoint
 from omegaconf import DictConfig, OmegaConf
 
+from gava_lab.callbacks import RunConfigInCheckpoint, ValidationHistory
 from gava_lab.models.lit import TrajectoryPredictor
 from gava_lab.runs import TRAIN, git_state, last_checkpoint, save_config, save_metrics, trainer_budget
 from gava_lab.tasks import build_datamodule, instantiate_group, report, route_lightning_logs_to_root, test_baselines
@@ -44,15 +45,11 @@ def run_relative(path: str, run_dir: Path) -> str:
     return str(resolved.relative_to(run_dir.resolve())) if resolved.is_relative_to(run_dir.resolve()) else str(resolved)
 
 
-def best_validation(model: TrajectoryPredictor, checkpoint: ModelCheckpoint | None) -> dict[str, float]:
+def best_validation(history: ValidationHistory, checkpoint: ModelCheckpoint | None) -> dict[str, float]:
     """The validation metrics of the epoch the checkpoint callback ranks best (else the last)."""
-    history = [h for h in model.val_history if checkpoint is None or checkpoint.monitor in h]
-    if not history:
-        return {}
-    if checkpoint is None or checkpoint.monitor is None:
-        return history[-1]
-    pick = min if checkpoint.mode == "min" else max
-    return pick(history, key=lambda h: h[checkpoint.monitor])
+    if checkpoint is None:
+        return history.best(None)
+    return history.best(checkpoint.monitor, checkpoint.mode)
 
 
 def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None) -> dict[str, Any]:
@@ -71,10 +68,11 @@ def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None) -> dict[str
 
     datamodule = build_datamodule(cfg)
     model: TrajectoryPredictor = instantiate(cfg.model)
-    model.run_config = OmegaConf.to_container(cfg, resolve=True)
+    history = ValidationHistory()
+    recorders = [RunConfigInCheckpoint(OmegaConf.to_container(cfg, resolve=True)), history]
     trainer: L.Trainer = instantiate(
         cfg.trainer,
-        callbacks=[*instantiate_group(cfg.get("callbacks")), *(extra_callbacks or [])],
+        callbacks=[*instantiate_group(cfg.get("callbacks")), *recorders, *(extra_callbacks or [])],
         logger=instantiate_group(cfg.get("logger")),
     )
 
@@ -105,7 +103,7 @@ def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None) -> dict[str
         "epochs": trainer.current_epoch,
         "global_step": trainer.global_step,
         "train_time_s": round(train_time, 2),
-        "validation": best_validation(model, checkpoint),
+        "validation": best_validation(history, checkpoint),
         "store_dir": str(Path(datamodule.store_dir).resolve()) if hasattr(datamodule, "store_dir") else None,
         "models": results,
     }

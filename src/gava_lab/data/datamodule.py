@@ -181,11 +181,15 @@ class StoreBatches(Dataset):
 
 
 class TrajectoryDataModule(L.LightningDataModule):
-    """Train/val/test loaders over a sample store directory (see :mod:`gava_lab.data.pipeline`)."""
+    """Train/val/test loaders over a sample store directory (see :mod:`gava_lab.data.pipeline`).
+
+    Give ``store_dir``, or the ``dataset`` and ``preprocessing`` configs and the ``data_dir``
+    of the cache: ``prepare_data()`` then builds (or finds) the store itself.
+    """
 
     def __init__(
         self,
-        store_dir: str | Path,
+        store_dir: str | Path | None = None,
         batch_size: int = 128,
         eval_batch_size: int | None = None,
         features: Sequence[str] = DEFAULT_FEATURES,
@@ -193,9 +197,15 @@ class TrajectoryDataModule(L.LightningDataModule):
         num_workers: int = 0,
         seed: int = 0,
         mmap: bool = True,
+        dataset: dict | None = None,
+        preprocessing: dict | None = None,
+        data_dir: str | Path | None = None,
     ) -> None:
         super().__init__()
-        self.store_dir = Path(store_dir)
+        if store_dir is None and (dataset is None or data_dir is None):
+            raise ValueError("TrajectoryDataModule: give store_dir, or dataset (+ preprocessing) and data_dir")
+        self.store_dir = Path(store_dir) if store_dir is not None else None
+        self.source = {"dataset": dataset, "preprocessing": preprocessing, "data_dir": data_dir}
         self.batch_size = batch_size
         self.eval_batch_size = eval_batch_size or batch_size
         self.feature_names = tuple(features)
@@ -206,7 +216,23 @@ class TrajectoryDataModule(L.LightningDataModule):
         self.store: SampleStore | None = None
         self.datasets: dict[str, StoreBatches] = {}
 
+    def prepare_data(self) -> None:
+        """Build the sample store of ``(dataset, preprocessing, data_dir)`` unless given or cached."""
+        if self.store_dir is None:
+            self.store_dir = self._prepare_store()
+
+    def _prepare_store(self) -> Path:
+        from omegaconf import OmegaConf
+
+        from gava_lab.data.pipeline import prepare_store
+
+        cfg = OmegaConf.create({"dataset": self.source["dataset"], "preprocessing": self.source["preprocessing"] or {},
+                                "paths": {"data_dir": str(self.source["data_dir"])}})
+        return prepare_store(cfg)
+
     def setup(self, stage: str | None = None) -> None:
+        if self.store_dir is None:  # processes where prepare_data did not run find the cached store
+            self.store_dir = self._prepare_store()
         if self.store is None:
             self.store = SampleStore.load(self.store_dir, mmap=self.mmap)
             self.datasets = {

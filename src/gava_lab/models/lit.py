@@ -78,9 +78,7 @@ class TrajectoryPredictor(L.LightningModule):
         self.val_rmse = HorizonRMSE()
         self.val_maneuver = ManeuverAccuracy()
         self.test_metrics = TrajectoryMetrics(**metrics)
-        self.test_results: dict | None = None
-        self.val_history: list[dict[str, float]] = []  # one entry per validation epoch (no sanity check)
-        self.run_config: dict | None = None  # set by gava_lab.train; stored in checkpoints
+        self.test_results: dict | None = None  # the full metric set of the last test epoch
 
     def forward(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         """The network's output with means and sigmas in metres."""
@@ -130,8 +128,6 @@ class TrajectoryPredictor(L.LightningModule):
         values = {f"val/{k}": v for k, v in horizon_values(rmse).items() if v is not None}
         values["val/lat_acc"] = float(maneuver["lat"])
         values["val/lon_acc"] = float(maneuver["lon"])
-        if not self.trainer.sanity_checking:
-            self.val_history.append({"epoch": self.current_epoch, **values})
         if "val/rmse_5s" in values:
             self.log("val/rmse_5s", values.pop("val/rmse_5s"), prog_bar=True)
         self.log_dict(values)
@@ -167,7 +163,3 @@ class TrajectoryPredictor(L.LightningModule):
                 "frequency": 1,
             },
         }
-
-    def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
-        if self.run_config is not None:
-            checkpoint["run_config"] = self.run_config
