@@ -14,7 +14,6 @@ import pandas as pd
 import pytest
 
 from gava_lab import results
-from gava_lab.config import CONF_DIR
 from gava_lab.reporting import compare, experiments
 from gava_lab.reporting.notebooks import run_notebook
 
@@ -22,7 +21,6 @@ pytestmark = pytest.mark.slow
 
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
 SWEEP_SPEC = Path(__file__).parent / "data" / "tiny_sweep.yaml"
-BEST = CONF_DIR / "experiment" / "best" / "tiny_sweep_test.yaml"
 TINY = [
     "simulation=tiny", "trainer.max_epochs=1", "trainer.limit_train_batches=2", "trainer.limit_val_batches=2",
     "trainer.limit_test_batches=2", "data.batch_size=16", "data.eval_batch_size=64",
@@ -47,12 +45,7 @@ def tiny_results(tmp_path_factory):
     _cli("train", "-m", "experiment=table2_gava,table2_no_vm,table1_gava", "seed=1,2", paths, *TINY,
          "model.net.d_model=16")
     _cli("train", "-m", "experiment=table1_cslstm", "seed=1,2", paths, *TINY)
-    try:
-        _cli("sweep", str(SWEEP_SPEC), paths, "--sweep-dir", str(home / "logs" / "sweeps" / "tiny_sweep_test"))
-    finally:
-        BEST.unlink(missing_ok=True)
-        if BEST.parent.is_dir() and not any(BEST.parent.iterdir()):
-            BEST.parent.rmdir()
+    _cli("sweep", str(SWEEP_SPEC), paths, "--sweep-dir", str(home / "logs" / "sweeps" / "tiny_sweep_test"))
     return home
 
 

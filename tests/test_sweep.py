@@ -15,15 +15,15 @@ from gava_lab.config import CONF_DIR, compose
 from gava_lab.sweep import SweepSpec, suggest_overrides
 
 SPEC = Path(__file__).parent / "data" / "tiny_sweep.yaml"
-BEST = CONF_DIR / "experiment" / "best" / "tiny_sweep_test.yaml"
+IN_SOURCE = CONF_DIR / "experiment" / "best"
 
 
 @pytest.fixture()
 def cleanup_best():
+    """A sweep writes its best config under its own directory, never into conf/."""
+    before = IN_SOURCE.exists()
     yield
-    BEST.unlink(missing_ok=True)
-    if BEST.parent.is_dir() and not any(BEST.parent.iterdir()):
-        BEST.parent.rmdir()
+    assert IN_SOURCE.exists() == before, f"a sweep wrote into the source tree: {IN_SOURCE}"
 
 
 def sweep_command(sweep_dir, *extra):
@@ -83,8 +83,10 @@ def test_killed_study_resumes_with_completed_trials_kept(tmp_path, cleanup_best)
     for number, (params, value) in kept.items():
         assert (trials[number].params, trials[number].value) == (params, value)
     assert all(t.state in (TrialState.COMPLETE, TrialState.FAIL) for t in trials)
-    assert BEST.is_file()
-    best = compose("train", ["experiment=best/tiny_sweep_test", "paths.output_dir=."])
+    assert (sweep_dir / "conf" / "experiment" / "best" / "tiny_sweep_test.yaml").is_file()
+    assert "hydra.searchpath" in result.stdout  # the printed command finds it
+    best = compose("train", ["experiment=best/tiny_sweep_test", "paths.output_dir=.",
+                             f"hydra.searchpath=[file://{sweep_dir.resolve() / 'conf'}]"])
     study = load(sweep_dir)
     assert best.model.optimizer.lr == pytest.approx(study.best_trial.params["model.optimizer.lr"])
     assert best.trainer.max_epochs == 2
