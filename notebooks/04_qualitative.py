@@ -102,8 +102,10 @@ if picked:
     titles = [f"{r.kind}: {SPLIT} sample {r.sample_index}, {r.speed_kmh:.0f} km/h, labels {r.lat_label}/{r.lon_label}, "
               f"{r.neighbours} neighbours" for r in table.itertuples()]
     fig = scenes.qualitative_figure(batch, output, titles)
-    fig.suptitle(f"{cfg.model.get('name')} ({run.experiment or 'no experiment'}, seed {run.seed}): "
-                 "predicted modes with probabilities and 1-sigma ellipses", fontsize=10, y=1.01)
+    fig_title = (f"{cfg.model.get('name')} ({run.experiment or 'no experiment'}, seed {run.seed}): "
+                 "predicted modes with probabilities and 1-sigma ellipses")
+    fig.suptitle(fig_title, fontsize=10, y=1.01)
+    print("Fig. 3:", fig_title)
     out.figure(fig, "fig3_qualitative")
     out.table(table, "fig3_scenes", floatfmt=".2f", title="The scenes of Fig. 3 and the most probable mode's error")
     display(table)

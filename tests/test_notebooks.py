@@ -143,9 +143,19 @@ def test_03_ablations_match_the_registry(tiny_results):
 def test_04_qualitative(tiny_results):
     out, manifest = execute("04_qualitative", tiny_results)
     expect(manifest, "fig3_qualitative.png", "fig3_scenes.csv")
+    import re
+
+    import nbformat
+
+    executed = nbformat.read(tiny_results / "executed" / "04_qualitative.ipynb", as_version=4)
+    printed = "".join(o.get("text", "") for c in executed.cells if c.cell_type == "code" for o in c.get("outputs", []))
+    (title,) = re.findall(r"^Fig\. 3: (.*)$", printed, flags=re.M)
+    # the model's name, its experiment and seed; no job number, no hash
+    assert title.startswith("GAVA (table") and "seed" in title and not re.search(r"[0-9a-f]{8}", title)
     scenes = pd.read_csv(out / "fig3_scenes.csv")
     lane_change = scenes[scenes["kind"] == "lane change"]
     assert len(lane_change) == 1 and lane_change["lat_label"].iloc[0] in ("left", "right")
+    assert scenes["sample_index"].is_unique
 
 
 def test_05_optuna(tiny_results):

@@ -74,15 +74,15 @@ def _write_run(directory, *, model="GAVA", seed=1, task="table1_gava", store="/n
     import yaml
 
     directory.mkdir(parents=True)
-    config = {"task_name": task if kind == "train" else "eval", "seed": seed if config_seed is None else config_seed,
+    config = {"task_name": task if kind in ("train", "trial") else "eval", "seed": seed if config_seed is None else config_seed,
               "dataset": {"name": "sumo"}, "trainer": {"max_epochs": 1, "limit_train_batches": 20,
                                                         "limit_test_batches": 5}}
     (directory / "config.yaml").write_text(yaml.safe_dump(config))
     metrics = {"model": model, "store_dir": str(store),
                "models": {model: {"rmse_1s": rmse, "rmse_5s": rmse, "num_samples": test_samples},
                           "Constant velocity": {"rmse_1s": cv, "rmse_5s": cv, "num_samples": test_samples}}}
-    if kind == "train":
-        metrics.update({"kind": "train", "experiment": task, "seed": seed, "epochs": 1,
+    if kind in ("train", "trial"):
+        metrics.update({"kind": kind, "experiment": task, "seed": seed, "epochs": 1,
                         "budget": budget or {"max_epochs": 1, "limit_train_batches": 20, "limit_test_batches": 5,
                                              "epochs": 1, "train_batches": 20, "test_samples": test_samples}})
     elif kind == "old_eval":  # written before evals recorded their run's seed
@@ -170,3 +170,10 @@ def test_results_on_a_missing_path_is_one_line(tmp_path):
                             capture_output=True, text=True, timeout=120)
     assert result.returncode != 0
     assert result.stderr.strip() == f"gava-lab results: {tmp_path / 'nope'}: no such directory"
+
+
+def test_sweep_trials_stay_out_of_the_tables_unless_asked(tmp_path):
+    _write_run(tmp_path / "logs" / "table1_gava" / "runs" / "a", seed=1)
+    _write_run(tmp_path / "logs" / "sweeps" / "s" / "trials" / "0000", seed=1, kind="trial", rmse=9.0)
+    assert collect(tmp_path / "logs")["run_kind"].tolist() == ["train"]
+    assert sorted(collect(tmp_path / "logs", include_trials=True)["run_kind"]) == ["train", "trial"]

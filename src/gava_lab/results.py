@@ -5,7 +5,8 @@ A run directory is any directory holding ``metrics.json`` and ``config.yaml``, r
 :class:`gava_lab.runs.RunDir`; Hydra multiruns simply nest them. Rules:
 
 - training runs only by default; evaluations (``gava-lab eval``) with ``include_evals``, then
-  with the seed and experiment of the run they tested and the dataset they tested on;
+  with the seed and experiment of the run they tested and the dataset they tested on; sweep
+  trials (hyperparameter search, ``kind: trial``) with ``include_trials``;
 - a deterministic baseline (constant velocity) tested inside several runs on the same test
   split (dataset, store, test samples) is ONE measurement: one row, no seed;
 - ``n`` counts distinct training seeds (runs repeated with one seed are averaged first); with
@@ -29,7 +30,7 @@ from scipy import stats
 
 from gava_lab.data.prediction import RMSE_COLUMNS
 from gava_lab.reporting.compare import mean_ci_cell
-from gava_lab.runs import EVAL, RunDir, below_campaign_budget, describe_budget, describe_campaign
+from gava_lab.runs import EVAL, TRIAL, RunDir, below_campaign_budget, describe_budget, describe_campaign
 
 ID_COLUMNS = ("run_dir", "kind", "run_kind", "model", "variant", "experiment", "dataset", "seed", "av_penetration")
 RECORD_COLUMNS = ("store_dir", "evaluated_run", "commit", "dirty", "epochs", "train_batches", "test_samples",
@@ -99,15 +100,17 @@ def dedupe_baselines(frame: pd.DataFrame) -> pd.DataFrame:
     return pd.concat([frame[~baseline], frame.loc[kept.index]]).sort_index().reset_index(drop=True)
 
 
-def collect(root: str | Path, include_baselines: bool = False, include_evals: bool = False) -> pd.DataFrame:
+def collect(root: str | Path, include_baselines: bool = False, include_evals: bool = False,
+            include_trials: bool = False) -> pd.DataFrame:
     """One row per training run (plus, with ``include_baselines``, one per baseline and test
-    split; with ``include_evals``, one per evaluation, ``run_kind == 'eval'``)."""
+    split; with ``include_evals``, one per evaluation, ``run_kind == 'eval'``; with
+    ``include_trials``, one per sweep trial, ``run_kind == 'trial'``)."""
     root = Path(root)
     if not root.exists():
         raise FileNotFoundError(f"{root}: no such results root")
     rows = []
     for run in RunDir.find(root):
-        if run.kind == EVAL and not include_evals:
+        if (run.kind == EVAL and not include_evals) or (run.kind == TRIAL and not include_trials):
             continue
         rows.extend(read_run(run, include_baselines))
     frame = pd.DataFrame(rows)

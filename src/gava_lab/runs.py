@@ -39,7 +39,7 @@ METRICS_FILE = "metrics.json"
 CHECKPOINT_DIR = "checkpoints"
 BEST_CHECKPOINT = "best.ckpt"
 LAST_CHECKPOINT = "last.ckpt"
-TRAIN, EVAL = "train", "eval"
+TRAIN, EVAL, TRIAL = "train", "eval", "trial"  # TRIAL: a training run of an Optuna sweep
 
 # The budget of the results campaign (the paper-scale runs, ``trainer=gpu``): every epoch of
 # every batch, for this many epochs, tested on the whole test split. Runs below it are marked in
@@ -201,7 +201,8 @@ class RunDir:
     """One run directory, read lazily: ``config`` and ``metrics`` (plain dicts), the facts the
     registry and the notebooks need, and the checkpoints.
 
-    ``kind``: ``train`` (a training run) or ``eval`` (``gava-lab eval`` of another run; then
+    ``kind``: ``train`` (a training run), ``trial`` (a training run of an Optuna sweep, with
+    the trial's hyperparameters) or ``eval`` (``gava-lab eval`` of another run; then
     ``evaluated`` is that run and ``seed`` / ``experiment`` are inherited from it).
     """
 
@@ -279,7 +280,7 @@ class RunDir:
     def seed(self) -> int | None:
         """The training seed (an eval records the seed of the run it tested; older evals
         recorded their own config's seed, so theirs is read from the evaluated run)."""
-        if self.kind == TRAIN:
+        if self.kind != EVAL:
             return self.metrics.get("seed", self.config.get("seed"))
         if self.metrics.get("kind") == EVAL:
             return self.metrics.get("seed")

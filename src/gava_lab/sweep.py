@@ -135,7 +135,7 @@ def _objective(spec: SweepSpec, directory: Path):
         trial.set_user_attr("overrides", overrides)
         trial.set_user_attr("run_dir", str(run_dir))
         pruning = PyTorchLightningPruningCallback(trial, monitor=spec.objective)
-        summary = train(cfg, extra_callbacks=[pruning])
+        summary = train(cfg, extra_callbacks=[pruning], kind="trial")
         value = summary.get("validation", {}).get(spec.objective)
         if value is None:
             raise RuntimeError(f"trial {trial.number}: the run logged no {spec.objective!r}")

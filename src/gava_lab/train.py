@@ -52,12 +52,13 @@ def best_validation(history: ValidationHistory, checkpoint: ModelCheckpoint | No
     return history.best(checkpoint.monitor, checkpoint.mode)
 
 
-def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None) -> dict[str, Any]:
+def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None, kind: str = TRAIN) -> dict[str, Any]:
     """Fit ``cfg.model`` on ``cfg.data``, test the best checkpoint and the baselines, and write
     ``config.yaml`` and ``metrics.json`` into the run directory. Returns the metrics summary.
 
     ``extra_callbacks`` (e.g. an Optuna pruning callback) join the configured callbacks. The
     summary's ``validation`` holds the val metrics of the best epoch of this invocation.
+    ``kind`` is recorded (``trial`` for sweep trials, which the results registry leaves out).
     """
     route_lightning_logs_to_root()
     L.seed_everything(cfg.seed, workers=True)
@@ -90,7 +91,7 @@ def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None) -> dict[str
     test_baselines(cfg, datamodule, results)
 
     summary = {
-        "kind": TRAIN,
+        "kind": kind,
         "task_name": cfg.get("task_name"),
         "experiment": cfg.get("task_name"),
         "seed": cfg.seed,
