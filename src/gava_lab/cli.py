@@ -21,20 +21,20 @@ from typing import Callable
 
 from omegaconf import DictConfig
 
-from gava_lab.config import conf_dir, register_resolvers
+from gava_lab.config import conf_dir, is_terminal, register_resolvers
 
 
 def _simulate(cfg: DictConfig) -> None:
     from gava_lab.data.sumo import simulate
 
-    path = simulate(cfg.simulation, cfg.out_dir, force=cfg.force)
+    path = simulate(cfg.simulation, cfg.out_dir, force=cfg.force, progress=is_terminal())
     print(f"NGSIM-format trajectories: {path}")
 
 
 def _preprocess(cfg: DictConfig) -> None:
     from gava_lab.data.pipeline import load_summary, prepare_store
 
-    store_dir = prepare_store(cfg, force=cfg.get("force", False))
+    store_dir = prepare_store(cfg, force=cfg.get("force", False), progress=is_terminal())
     print(f"sample store: {store_dir}")
     print(load_summary(store_dir))
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
@@ -13,6 +14,12 @@ def register_resolvers() -> None:
     """Resolvers used in ``conf/``: ``${len:${data.features}}``."""
     if not OmegaConf.has_resolver("len"):
         OmegaConf.register_new_resolver("len", lambda seq: len(seq))
+
+
+def is_terminal(stream=None) -> bool:
+    """Whether ``stream`` (default: standard error, where progress bars go) is a terminal."""
+    stream = sys.stderr if stream is None else stream
+    return bool(getattr(stream, "isatty", lambda: False)())
 
 
 def conf_dir() -> Path:

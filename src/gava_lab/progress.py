@@ -10,18 +10,14 @@ return or a cursor code, so ``gava-lab train > train.log 2>&1`` stays readable.
 from __future__ import annotations
 
 import logging
-import sys
 from typing import Any
 
 from lightning.pytorch.callbacks import TQDMProgressBar
 from lightning.pytorch.callbacks.progress import ProgressBar
 
+from gava_lab.config import is_terminal
+
 log = logging.getLogger(__name__)
-
-
-def is_terminal(stream=None) -> bool:
-    stream = sys.stderr if stream is None else stream
-    return bool(getattr(stream, "isatty", lambda: False)())
 
 
 class LineProgress(ProgressBar):
@@ -60,7 +56,7 @@ class LineProgress(ProgressBar):
         log.info("epoch %d: batch %d/%s%s", trainer.current_epoch, batch_idx + 1,
                  _count(self.total_train_batches), tail)
 
-    def on_validation_epoch_end(self, trainer, pl_module) -> None:
+    def on_validation_end(self, trainer, pl_module) -> None:  # after the module has logged its epoch
         if self._enabled and not trainer.sanity_checking:
             log.info("epoch %d: validation %s", trainer.current_epoch,
                      self._scalars(trainer.callback_metrics, "val/") or "done")

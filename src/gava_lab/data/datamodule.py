@@ -224,11 +224,12 @@ class TrajectoryDataModule(L.LightningDataModule):
     def _prepare_store(self) -> Path:
         from omegaconf import OmegaConf
 
+        from gava_lab.config import is_terminal
         from gava_lab.data.pipeline import prepare_store
 
         cfg = OmegaConf.create({"dataset": self.source["dataset"], "preprocessing": self.source["preprocessing"] or {},
                                 "paths": {"data_dir": str(self.source["data_dir"])}})
-        return prepare_store(cfg)
+        return prepare_store(cfg, progress=is_terminal())
 
     def setup(self, stage: str | None = None) -> None:
         if self.store_dir is None:  # processes where prepare_data did not run find the cached store

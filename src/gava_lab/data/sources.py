@@ -23,9 +23,11 @@ class SumoSource:
 
     def files(self) -> list[Path]:
         if self._file is None:
+            from gava_lab.config import is_terminal
             from gava_lab.data.sumo import simulate
 
-            self._file = Path(simulate(self.simulation, self.out_dir))
+            # a progress bar only in a terminal: in a log file it is carriage-return fragments
+            self._file = Path(simulate(self.simulation, self.out_dir, progress=is_terminal()))
         return [self._file]
 
     def read(self) -> pd.DataFrame:
