@@ -11,7 +11,7 @@ import pytest
 from scipy import stats
 
 from gava_lab.config import compose
-from gava_lab.results import budget_note, collect, format_table1, format_table2, mean_ci, summarize
+from gava_lab.results import budget_note, collect, dedupe_baselines, format_table1, format_table2, mean_ci, summarize
 from gava_lab.runs import RunDir, below_campaign_budget, trainer_budget
 
 TINY = [
@@ -52,7 +52,7 @@ def test_collect_over_a_multirun(tmp_path):
     assert frame["rmse_1s"].notna().all() and (frame["rmse_1s"] > 0).all()  # tiny scenario: no 5 s futures in test
     with_cv = collect(tmp_path / "logs", include_baselines=True)
     # constant velocity tested in all four runs on the same test split: one measurement
-    assert len(with_cv) == 5 and (with_cv["kind"] == "baseline").sum() == 1
+    assert len(with_cv) == 8 and (dedupe_baselines(with_cv)["kind"] == "baseline").sum() == 1
     table = format_table2(summarize(frame))
     assert "GAVA (-VM)" in table and "seeds" in table
     # one sweep folder holds Hydra's multirun.yaml and every job; results accepts it
@@ -113,14 +113,16 @@ def test_a_deterministic_baseline_tested_in_four_runs_is_one_row(tmp_path):
     for seed in (1, 2, 3, 4):
         _write_run(tmp_path / "logs" / f"run{seed}", seed=seed, rmse=1.0 + seed / 10, store=tmp_path / "store")
     frame = collect(tmp_path / "logs", include_baselines=True)
-    cv = frame[frame["model"] == "Constant velocity"]
-    assert len(cv) == 1 and cv["seed"].isna().all()
+    assert (frame["model"] == "Constant velocity").sum() == 4 and frame.loc[frame["kind"] == "baseline", "seed"].isna().all()
+    cv = dedupe_baselines(frame)
+    cv = cv[cv["model"] == "Constant velocity"]
+    assert len(cv) == 1
     summary = summarize(frame).set_index("model")
     assert summary.loc["Constant velocity", "n"] == 1 and math.isnan(summary.loc["Constant velocity", "rmse_1s_ci95"])
     assert summary.loc["GAVA", "n"] == 4 and summary.loc["GAVA", "rmse_1s_ci95"] > 0
     # another test split (store) is another measurement
     _write_run(tmp_path / "logs" / "other", seed=1, store=tmp_path / "other_store", cv=2.5)
-    assert (collect(tmp_path / "logs", include_baselines=True)["model"] == "Constant velocity").sum() == 2
+    assert (dedupe_baselines(collect(tmp_path / "logs", include_baselines=True))["model"] == "Constant velocity").sum() == 2
 
 
 def test_seeds_count_distinct_training_seeds(tmp_path):

@@ -8,7 +8,8 @@ A run directory is any directory holding ``metrics.json`` and ``config.yaml``, r
   with the seed and experiment of the run they tested and the dataset they tested on; sweep
   trials (hyperparameter search, ``kind: trial``) with ``include_trials``;
 - a deterministic baseline (constant velocity) tested inside several runs on the same test
-  split (dataset, store, test samples) is ONE measurement: one row, no seed;
+  split (dataset, store, test samples) is ONE measurement: no seed, and :func:`summarize`
+  (or :func:`dedupe_baselines`) keeps one row of it, so it counts n = 1;
 - ``n`` counts distinct training seeds (runs repeated with one seed are averaged first); with
   n = 1 there is no confidence interval and tables say so;
 - runs below the campaign budget (:data:`gava_lab.runs.CAMPAIGN_BUDGET`) are flagged and tables
@@ -116,7 +117,6 @@ def collect(root: str | Path, include_baselines: bool = False, include_evals: bo
     frame = pd.DataFrame(rows)
     if frame.empty:
         return pd.DataFrame(columns=list(ID_COLUMNS) + list(RECORD_COLUMNS) + list(RMSE_COLUMNS))
-    frame = dedupe_baselines(frame)
     front = [c for c in (*ID_COLUMNS, *RECORD_COLUMNS) if c in frame.columns]
     return frame[front + [c for c in frame.columns if c not in front]]
 
@@ -138,9 +138,10 @@ def summarize(
     """Mean, 95% CI half-width and ``n`` for each metric, per group.
 
     ``n`` counts distinct training seeds: runs of one seed are averaged first, then the
-    interval is taken over the seeds. Rows without a seed (baselines, deduplicated per test
-    split by :func:`collect`) are one measurement each.
+    interval is taken over the seeds. Rows without a seed (baselines) are one measurement per
+    test split (:func:`dedupe_baselines`).
     """
+    frame = dedupe_baselines(frame)
     rows = []
     for key, group in frame.groupby(list(by), dropna=False, sort=False):
         row = dict(zip(by, key if isinstance(key, tuple) else (key,)))
@@ -244,6 +245,7 @@ def main(argv: list[str] | None = None) -> None:
     frame = collect(args.root, include_baselines=args.baselines, include_evals=args.evals)
     if frame.empty:
         raise SystemExit(f"gava-lab results: no run directories (metrics.json + config.yaml) under {args.root}")
+    frame = dedupe_baselines(frame)
     if args.csv:
         frame.to_csv(args.csv, index=False)
     by = ("dataset", "model", "run_kind") if args.evals else ("dataset", "model")
