@@ -62,7 +62,7 @@ def clean_future(fut: torch.Tensor, fut_mask: torch.Tensor) -> torch.Tensor:
 
 
 def mode_log_weights(lat_prob: torch.Tensor, lon_prob: torch.Tensor) -> torch.Tensor:
-    """(B, n_lon * n_lat) ``log P(lat) + log P(lon)`` in the mode order ``m = lon * n_lat + lat``.
+    """(B, n_lon * n_lat) ``log P(lat) + log P(lon)`` in the mode order of ``gava_lab.data.prediction``.
 
     A zero probability gives exactly ``-inf`` (the mode drops out) with a zero, not NaN, gradient.
     """

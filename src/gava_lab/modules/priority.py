@@ -21,7 +21,7 @@ class ManeuverGenerator(nn.Module):
     """Maneuver classifiers and a multimodal bivariate-Gaussian trajectory decoder.
 
     ``forward(h_tilde (B, T_h, d), steps (B, T_h) bool)`` ->
-    ``traj`` (B, M, T_f, 5) with M = n_lat * n_lon, mode m = lon * n_lat + lat;
+    ``traj`` (B, M, T_f, 5) with M = n_lat * n_lon in the mode order of ``gava_lab.data.prediction``;
     ``lat_prob`` (B, n_lat); ``lon_prob`` (B, n_lon). Each mode's maneuver one-hot is
     concatenated with the mapped future feature (as CS-LSTM/STDAN do at inference) and all
     modes are decoded by one LSTM pass over B * M sequences.

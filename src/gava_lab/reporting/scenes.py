@@ -20,7 +20,7 @@ from matplotlib.patches import Ellipse, Rectangle
 
 from gava_lab.data.batch import DEFAULT_FEATURES
 from gava_lab.data.datamodule import StoreBatches, TrajectoryDataModule
-from gava_lab.data.prediction import LAT_NAMES, LON_NAMES, STEPS_PER_SECOND, mode_name, mode_probabilities
+from gava_lab.data.prediction import HORIZONS_S, LAT_NAMES, LON_NAMES, STEPS_PER_SECOND, mode_name, mode_probabilities
 from gava_lab.reporting import palette
 from gava_lab.reporting.sector import VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
 
@@ -115,7 +115,7 @@ def _vehicle(ax, u: float, v: float, facecolour, zorder: int = 4) -> None:
 
 
 def draw_scene(ax, batch: dict[str, torch.Tensor], output: dict[str, torch.Tensor], i: int, title: str = "",
-               ellipse_seconds: Sequence[int] = (1, 2, 3, 4, 5)) -> None:
+               ellipse_seconds: Sequence[int] = HORIZONS_S) -> None:
     """One scene: neighbours (grey rectangles) and the target (yellow) at the present, their
     histories, the ground truth future (red dashed), every mode's mean (width and opacity by
     probability, legend with the probability) and its 1-sigma ellipses at ``ellipse_seconds``.
