@@ -179,3 +179,21 @@ def test_sweep_trials_stay_out_of_the_tables_unless_asked(tmp_path):
     _write_run(tmp_path / "logs" / "sweeps" / "s" / "trials" / "0000", seed=1, kind="trial", rmse=9.0)
     assert collect(tmp_path / "logs")["run_kind"].tolist() == ["train"]
     assert sorted(collect(tmp_path / "logs", include_trials=True)["run_kind"]) == ["train", "trial"]
+
+
+def test_a_moved_tree_finds_its_store_from_the_run_root(tmp_path):
+    import json
+    import shutil
+
+    from gava_lab.runs import store_record
+
+    old = tmp_path / "old"
+    (old / "data" / "cache" / "s").mkdir(parents=True)
+    run = _write_run(old / "logs" / "table1_gava" / "runs" / "t")
+    metrics = json.loads((run / "metrics.json").read_text())
+    metrics.update(store_record(old / "data" / "cache" / "s", old))
+    assert metrics["store_from_root"] == "data/cache/s"
+    (run / "metrics.json").write_text(json.dumps(metrics))
+    shutil.move(old, tmp_path / "new")
+    moved = RunDir(tmp_path / "new" / "logs" / "table1_gava" / "runs" / "t")
+    assert moved.store_dir == tmp_path / "new" / "data" / "cache" / "s"

@@ -17,7 +17,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from gava_lab.runs import EVAL, RunDir, git_state, load_run, save_config, save_metrics, trainer_budget
+from gava_lab.runs import EVAL, RunDir, git_state, load_run, save_config, save_metrics, store_record, trainer_budget
 from gava_lab.tasks import build_datamodule, eval_trainer, report, route_lightning_logs_to_root, test_baselines
 
 DATA_KEYS = ("dataset", "preprocessing", "data")
@@ -55,7 +55,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
                    "limit_test_batches": data_cfg.trainer.get("limit_test_batches"),
                    "test_samples": (model.test_results or {}).get("num_samples")},
         "model": model.name,
-        "store_dir": str(Path(datamodule.store_dir).resolve()) if hasattr(datamodule, "store_dir") else None,
+        **store_record(getattr(datamodule, "store_dir", None), cfg.paths.get("root_dir")),
         "models": results,
     }
     if trainer.is_global_zero:

@@ -191,6 +191,17 @@ def describe_budget(budget: dict) -> str:
     return ", ".join(p for p in parts if p) or "unknown budget"
 
 
+def store_record(store_dir: str | os.PathLike | None, root_dir: str | os.PathLike | None) -> dict[str, str | None]:
+    """``store_dir`` (absolute) and ``store_from_root`` (relative to the run root, when inside)
+    for a run's ``metrics.json``."""
+    if store_dir is None:
+        return {"store_dir": None, "store_from_root": None}
+    store = Path(store_dir).resolve()
+    root = Path(root_dir).resolve() if root_dir is not None else None
+    relative = str(store.relative_to(root)) if root is not None and store.is_relative_to(root) else None
+    return {"store_dir": str(store), "store_from_root": relative}
+
+
 def describe_campaign(campaign: dict = CAMPAIGN_BUDGET) -> str:
     batches = "all" if _full(campaign["limit_train_batches"]) else campaign["limit_train_batches"]
     test = "the whole test split" if _full(campaign["limit_test_batches"]) else f"{campaign['limit_test_batches']} test batches"
@@ -325,9 +336,15 @@ class RunDir:
 
     @property
     def store_dir(self) -> Path | None:
-        """The sample store the run was tested on, or None when it no longer exists."""
-        recorded = self.metrics.get("store_dir")
-        return self._resolve(recorded) if recorded else None
+        """The sample store the run was tested on, or None when it no longer exists: the
+        recorded absolute path, else its path from the run root (``store_from_root``; a tree
+        of ``logs/`` and ``data/`` moved as a whole)."""
+        for key in ("store_dir", "store_from_root"):
+            recorded = self.metrics.get(key)
+            found = self._resolve(recorded) if recorded else None
+            if found is not None:
+                return found
+        return None
 
     @property
     def overrides(self) -> list[str] | None:

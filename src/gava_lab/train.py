@@ -19,7 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from gava_lab.callbacks import RunConfigInCheckpoint, ValidationHistory
 from gava_lab.models.lit import TrajectoryPredictor
-from gava_lab.runs import TRAIN, git_state, last_checkpoint, save_config, save_metrics, trainer_budget
+from gava_lab.runs import TRAIN, git_state, last_checkpoint, save_config, save_metrics, store_record, trainer_budget
 from gava_lab.tasks import build_datamodule, instantiate_group, report, route_lightning_logs_to_root, test_baselines
 
 log = logging.getLogger(__name__)
@@ -105,7 +105,7 @@ def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None, kind: str =
         "global_step": trainer.global_step,
         "train_time_s": round(train_time, 2),
         "validation": best_validation(history, checkpoint),
-        "store_dir": str(Path(datamodule.store_dir).resolve()) if hasattr(datamodule, "store_dir") else None,
+        **store_record(getattr(datamodule, "store_dir", None), cfg.paths.get("root_dir")),
         "models": results,
     }
     if trainer.is_global_zero:
