@@ -129,9 +129,13 @@ elif not automation.empty:
               display=compare.format_summary(automation, [*by, "group", "num_samples"]))
     display(compare.format_summary(automation, [*by, "group", "num_samples"]))
     without = [g for g in groups.AUTOMATION_ORDER if g not in set(automation["group"])]
-    caption = f"; no test samples of {', '.join(without)}" if without else ""
-    if without:
-        print(f"no test target of type {without}: those bars are absent, not zero")
+    valued = set(automation.loc[automation[metric].notna(), "group"])
+    no_value = [g for g in groups.AUTOMATION_ORDER if g in set(automation["group"]) and g not in valued]
+    caption = "".join([f"; no test samples of {', '.join(without)}" if without else "",
+                       f"; no {HORIZON_S} s future for {', '.join(no_value)}" if no_value else ""])
+    if without or no_value:
+        print(f"no bar (absent, not zero) for {without + no_value}: no test target of that type, "
+              f"or none with a {HORIZON_S} s future")
     out.figure(per_group_figure(automation, f"RMSE at {HORIZON_S} s by the target's automation type "
                                             f"({plots.ci_phrase(automation)}{caption})"), "automation")
     if set(automation["group"]) <= {"human"}:
