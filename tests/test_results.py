@@ -197,3 +197,20 @@ def test_a_moved_tree_finds_its_store_from_the_run_root(tmp_path):
     shutil.move(old, tmp_path / "new")
     moved = RunDir(tmp_path / "new" / "logs" / "table1_gava" / "runs" / "t")
     assert moved.store_dir == tmp_path / "new" / "data" / "cache" / "s"
+
+
+def test_an_old_main_job_run_is_table1_gava(tmp_path):
+    import json
+
+    import yaml
+
+    run = _write_run(tmp_path / "logs" / "train" / "runs" / "old", task="train")
+    metrics = json.loads((run / "metrics.json").read_text())
+    for key in ("kind", "experiment", "budget"):
+        metrics.pop(key)
+    (run / "metrics.json").write_text(json.dumps(metrics))
+    (run / ".hydra").mkdir()
+    (run / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(["seed=3"]))
+    assert RunDir(run).experiment == "table1_gava"
+    (run / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(["model/net/visual_matrix=uniform"]))
+    assert RunDir(run).experiment is None

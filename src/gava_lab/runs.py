@@ -208,6 +208,17 @@ def describe_campaign(campaign: dict = CAMPAIGN_BUDGET) -> str:
     return f"{campaign['max_epochs']} epochs x {batches} batches, {test}"
 
 
+def main_experiment() -> str | None:
+    """The experiment ``gava-lab train`` / ``gava-lab demo`` run by default: the ``experiment``
+    entry of ``conf/train.yaml``'s defaults list."""
+    from gava_lab.config import conf_dir
+
+    for entry in (yaml.safe_load((conf_dir() / "train.yaml").read_text()) or {}).get("defaults", []):
+        if isinstance(entry, dict) and "experiment" in entry:
+            return entry["experiment"]
+    return None
+
+
 class RunDir:
     """One run directory, read lazily: ``config`` and ``metrics`` (plain dicts), the facts the
     registry and the notebooks need, and the checkpoints.
@@ -285,7 +296,17 @@ class RunDir:
         if self.kind == EVAL:
             return self.evaluated.experiment if self.evaluated is not None else None
         task = self.config.get("task_name") or self.metrics.get("task_name")
-        return None if task in (None, TRAIN) else task  # "train": an old run of no experiment
+        if task == TRAIN:  # written before runs recorded their experiment
+            return main_experiment() if self._was_the_main_job() else None
+        return task
+
+    def _was_the_main_job(self) -> bool:
+        """An old ``gava-lab train`` / ``demo`` run of GAVA without an experiment or model
+        override: the main job, which is experiment ``table1_gava``."""
+        overrides = self.overrides or []
+        chosen = {item.partition("=")[0].lstrip("+~") for item in overrides}
+        return self.model == "GAVA" and not chosen & {"experiment", "model", "model/net/interaction",
+                                                      "model/net/visual_matrix", "model/net/node_features"}
 
     @property
     def seed(self) -> int | None:
