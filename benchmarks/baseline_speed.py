@@ -13,15 +13,21 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
+from pathlib import Path
 
 import torch
 from hydra.utils import instantiate
 from model_speed import median_seconds, stand_in_loss
 
 from gava_lab.config import compose
-from gava_lab.data.batch import LAT_CLASSES, synthetic_batch
+from gava_lab.data.batch import LAT_CLASSES
+from gava_lab.reporting.experiments import table_experiments
 
-TABLE1_EXPERIMENTS = ("table1_slstm", "table1_cslstm", "table1_cslstm_m", "table1_stdan", "table1_gava")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from helpers import synthetic_batch  # noqa: E402  (random contract batches, shared with the tests)
+
+TABLE1_EXPERIMENTS = tuple(table_experiments(1).values())  # from conf/experiment/ (report.table: 1)
 
 
 def build(experiment: str, lon_classes: int) -> tuple[str, torch.nn.Module, int]:

@@ -13,14 +13,19 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
+from pathlib import Path
 import statistics
 import time
 
 import torch
 from hydra.utils import instantiate
 
-from gava_lab.data.batch import DEFAULT_FEATURES, synthetic_batch
+from gava_lab.data.batch import DEFAULT_FEATURES
 from gava_lab.models.gava import compose_net_config
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from helpers import synthetic_batch  # noqa: E402  (random contract batches, shared with the tests)
 
 
 def stand_in_loss(out: dict[str, torch.Tensor]) -> torch.Tensor:

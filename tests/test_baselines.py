@@ -11,9 +11,9 @@ from gava_lab.data.batch import (
     FUT_STEPS,
     GRID_ROWS,
     LAT_CLASSES,
-    synthetic_batch,
 )
 from gava_lab.data.prediction import mode_index
+from helpers import synthetic_batch
 from gava_lab.metrics import TrajectoryMetrics
 from gava_lab.models.cslstm import CSLSTM
 from gava_lab.models.lit import TrajectoryPredictor

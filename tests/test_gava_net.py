@@ -14,7 +14,8 @@ from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 
 from gava_lab.config import CONF_DIR, register_resolvers
-from gava_lab.data.batch import DEFAULT_FEATURES, synthetic_batch
+from gava_lab.data.batch import DEFAULT_FEATURES
+from helpers import synthetic_batch
 from gava_lab.models.gava import GAVA, compose_net_config
 from gava_lab.modules.interaction import InteractionAwareModule, OwnHistoryNodeEncoder
 from gava_lab.modules.nodes import SceneNodes

@@ -8,7 +8,8 @@ from torch.utils.data import DataLoader, Dataset
 
 from gava_lab.callbacks import ValidationHistory
 from gava_lab.config import compose
-from gava_lab.data.batch import FUT_STEPS, synthetic_batch
+from gava_lab.data.batch import FUT_STEPS
+from helpers import synthetic_batch
 from gava_lab.models.lit import TrajectoryPredictor
 
 

@@ -4,7 +4,8 @@ import pytest
 import torch
 from torch.distributions import MultivariateNormal
 
-from gava_lab.data.batch import FUT_STEPS, synthetic_batch
+from gava_lab.data.batch import FUT_STEPS
+from helpers import synthetic_batch
 from gava_lab.data.prediction import mode_index, select_mode
 from gava_lab.losses import (
     TrajectoryLoss,

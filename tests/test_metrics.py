@@ -3,7 +3,8 @@ import math
 import pytest
 import torch
 
-from gava_lab.data.batch import FUT_STEPS, HIST_STEPS, synthetic_batch
+from gava_lab.data.batch import FUT_STEPS, HIST_STEPS
+from helpers import synthetic_batch
 from gava_lab.data.prediction import horizon_index, mode_index
 from gava_lab.metrics import (
     HorizonRMSE,

@@ -8,7 +8,8 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from gava_lab.data.batch import DEFAULT_FEATURES, synthetic_batch
+from gava_lab.data.batch import DEFAULT_FEATURES
+from helpers import synthetic_batch
 from gava_lab.layers import GLU, DenseGATLayer, MaskedMultiHeadAttention
 from gava_lab.modules.context import ContextAwareModule
 from gava_lab.modules.interaction import InteractionAwareModule, OwnHistoryNodeEncoder, backward_difference

@@ -18,7 +18,8 @@ import torch  # noqa: E402
 import yaml  # noqa: E402
 
 from gava_lab.data import prediction  # noqa: E402
-from gava_lab.data.batch import EGO_CELL, GRID_ROWS, synthetic_batch  # noqa: E402
+from gava_lab.data.batch import EGO_CELL, GRID_ROWS  # noqa: E402
+from helpers import synthetic_batch  # noqa: E402
 from gava_lab.modules.vision import AdaptiveVisualMatrix  # noqa: E402
 from gava_lab.reporting import compare, groups, notebooks, outputs, paper, runinfo, scenes, sector  # noqa: E402
 

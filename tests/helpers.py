@@ -1,0 +1,60 @@
+"""Helpers shared by the tests (and the speed benchmarks): random batches that satisfy the
+batch contract of ``gava_lab.data.batch``."""
+
+from __future__ import annotations
+
+import torch
+
+from gava_lab.data.batch import (
+    DEFAULT_FEATURES,
+    EGO_CELL,
+    FUT_STEPS,
+    GRID_CELLS,
+    GRID_ROWS,
+    HIST_STEPS,
+    LAT_CLASSES,
+    LON_CLASSES,
+)
+
+
+def synthetic_batch(
+    batch_size: int = 8,
+    n_features: int = len(DEFAULT_FEATURES),
+    n_lon: int = LON_CLASSES,
+    seed: int = 0,
+) -> dict[str, torch.Tensor]:
+    """A random batch that satisfies the contract, for unit tests of models and losses."""
+    g = torch.Generator().manual_seed(seed)
+    b, th, tf, gc = batch_size, HIST_STEPS, FUT_STEPS, GRID_CELLS
+    t = torch.arange(-th + 1, 1, dtype=torch.float32) * 0.2
+    speed = 5 + 25 * torch.rand(b, generator=g)
+    hist = torch.randn(b, th, n_features, generator=g) * 0.1
+    hist[..., 1] += speed[:, None] * t  # moving ahead
+    if n_features > 2:
+        hist[..., 2] += speed[:, None]
+    nbr_cell = torch.rand(b, gc, generator=g) < 0.3
+    nbr_cell[:, EGO_CELL] = False
+    nbrs = torch.randn(b, gc, th, n_features, generator=g)
+    row = torch.arange(gc) % GRID_ROWS
+    lane = torch.arange(gc) // GRID_ROWS
+    nbrs[..., 0] += ((lane - 1) * 3.7)[None, :, None]
+    nbrs[..., 1] += ((row - 6) * 4.572)[None, :, None]
+    nbrs = nbrs * nbr_cell[..., None, None]
+    fut_t = torch.arange(1, tf + 1, dtype=torch.float32) * 0.2
+    fut = torch.stack([0.05 * torch.randn(b, tf, generator=g), speed[:, None] * fut_t], -1)
+    return {
+        "hist": hist,
+        "hist_mask": torch.ones(b, th, dtype=torch.bool),
+        "nbrs": nbrs,
+        "nbrs_mask": nbr_cell[..., None].expand(b, gc, th).clone(),
+        "nbrs_cell_mask": nbr_cell,
+        "nbrs_automation": torch.where(nbr_cell, torch.randint(0, 3, (b, gc), generator=g), -1),
+        "fut": fut,
+        "fut_mask": torch.ones(b, tf, dtype=torch.bool),
+        "lat_label": torch.randint(0, LAT_CLASSES, (b,), generator=g),
+        "lon_label": torch.randint(0, n_lon, (b,), generator=g),
+        "speed": speed,
+        "automation": torch.randint(0, 3, (b,), generator=g),
+        "vehicle_class": torch.full((b,), 2, dtype=torch.long),
+        "index": torch.arange(b),
+    }
