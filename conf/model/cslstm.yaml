@@ -3,8 +3,8 @@
 # 5 epochs then NLL + CE for 3; for that schedule add
 #   model.loss.pretrain_epochs=5 trainer.max_epochs=8
 defaults:
-  - predictor
   - net: cslstm
+  - predictor   # after the net: its net.n_lon follows data.lon_classes
   - _self_
 
 name: CS-LSTM

@@ -2,8 +2,8 @@
 # Adam lr 1e-3, MSE pre-training then NLL + CE (published: model.loss.pretrain_epochs=5
 # trainer.max_epochs=8).
 defaults:
-  - predictor
   - net: slstm
+  - predictor   # after the net: its net.n_lon follows data.lon_classes
   - _self_
 
 name: S-LSTM

@@ -3,8 +3,8 @@
 # pre-training for 6 of 20 epochs; for that schedule add
 #   model.loss.pretrain_epochs=6 trainer.max_epochs=20 data.lon_classes=3
 defaults:
-  - predictor
   - net: stdan
+  - predictor   # after the net: its net.n_lon follows data.lon_classes
   - _self_
 
 name: STDAN
