@@ -9,7 +9,7 @@ import torch
 import torch.nn.functional as F
 from hydra.utils import instantiate
 
-from gava_lab.data.batch import synthetic_batch
+from helpers import synthetic_batch
 from gava_lab.data.grid import DETECTION_AREAS, DetectionArea
 from gava_lab.models.gava import compose_net_config
 from gava_lab.modules.interaction import InteractionAwareModule, slot_neighbours

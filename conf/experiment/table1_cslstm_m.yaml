@@ -8,3 +8,6 @@ model:
   name: CS-LSTM(M)
   net:
     use_maneuvers: true
+report:
+  table: 1
+  order: 3   # place among the table's rows (Table II: the paper's column order)

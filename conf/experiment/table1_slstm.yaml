@@ -8,3 +8,6 @@ model:
   name: S-LSTM
   net:
     use_maneuvers: false
+report:
+  table: 1
+  order: 4   # place among the table's rows (Table II: the paper's column order)

@@ -6,3 +6,6 @@ defaults:
 task_name: table1_stdan
 model:
   name: STDAN
+report:
+  table: 1
+  order: 1   # place among the table's rows (Table II: the paper's column order)

@@ -9,3 +9,6 @@ defaults:
 task_name: table2_learned_vm
 model:
   name: GAVA (learned VM)
+report:
+  table: 2
+  order: 5   # ours, after the paper's columns (no reported values)

@@ -12,3 +12,6 @@ model:
   name: GAVA (-IaM)
   net:
     use_neighbours: false
+report:
+  table: 2
+  order: 0   # place among the table's rows (Table II: the paper's column order)

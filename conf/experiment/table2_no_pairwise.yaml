@@ -9,3 +9,6 @@ defaults:
 task_name: table2_no_pairwise
 model:
   name: GAVA (-pairwise)
+report:
+  table: 2
+  order: 4   # ours, after the paper's columns (no reported values)

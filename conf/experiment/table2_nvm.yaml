@@ -7,3 +7,6 @@ defaults:
 task_name: table2_nvm
 model:
   name: GAVA (+NVM)
+report:
+  table: 2
+  order: 2   # place among the table's rows (Table II: the paper's column order)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
@@ -15,6 +16,12 @@ def register_resolvers() -> None:
         OmegaConf.register_new_resolver("len", lambda seq: len(seq))
 
 
+def is_terminal(stream=None) -> bool:
+    """Whether ``stream`` (default: standard error, where progress bars go) is a terminal."""
+    stream = sys.stderr if stream is None else stream
+    return bool(getattr(stream, "isatty", lambda: False)())
+
+
 def conf_dir() -> Path:
     if not (CONF_DIR / "train.yaml").is_file() and not (CONF_DIR / "simulate.yaml").is_file():
         raise FileNotFoundError(
@@ -23,15 +30,17 @@ def conf_dir() -> Path:
     return CONF_DIR
 
 
-def compose(config_name: str, overrides: list[str] | None = None) -> DictConfig:
-    """Compose a config from ``conf/`` outside a Hydra app (tests, notebooks, sweeps)."""
+def compose(config_name: str, overrides: list[str] | None = None, config_dir: str | Path | None = None) -> DictConfig:
+    """Compose a config from ``conf/`` (or ``config_dir``) outside a Hydra app (tests,
+    notebooks, sweeps)."""
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
     register_resolvers()
     GlobalHydra.instance().clear()
-    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+    directory = Path(config_dir).resolve() if config_dir is not None else conf_dir()
+    with initialize_config_dir(config_dir=str(directory), version_base="1.3"):
         return hydra_compose(config_name=config_name, overrides=overrides or [], return_hydra_config=False)
 
 

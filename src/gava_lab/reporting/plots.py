@@ -1,7 +1,9 @@
 """Plots over summaries (``results.summarize`` frames: ``<metric>``, ``<metric>_ci95``, ``n``).
 
-Measured values are solid with 95% CI error bars (none with one seed); reported values from the
-paper are dashed with hollow markers, so the two are never mistaken for each other.
+Measured values are solid with 95% CI error bars, and without any bar where there is one seed
+(labels then say ``n = 1, no CI``); reported values from the paper are dashed with hollow
+markers, so the two are never mistaken for each other. Colours come from
+:mod:`gava_lab.reporting.palette` (fixed per model and variant); legends sit outside the axes.
 """
 
 from __future__ import annotations
@@ -13,19 +15,68 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from gava_lab.reporting.paper import RMSE_COLUMNS
-from gava_lab.reporting.tables import HORIZONS_S
+from gava_lab.data.prediction import HORIZONS_S, RMSE_COLUMNS
+from gava_lab.reporting.palette import colours
 
 
-def colours(names: Sequence[str]) -> dict[str, tuple]:
-    """A stable colour per name (tab10, then tab20)."""
-    palette = list(plt.get_cmap("tab10").colors) + list(plt.get_cmap("tab20").colors)
-    return {name: palette[i % len(palette)] for i, name in enumerate(dict.fromkeys(names))}
-
-
-def _ci(values) -> np.ndarray:
+def _ci(values) -> np.ndarray | None:
+    """Error-bar half-widths; None (no bars at all) when no value has an interval."""
     arr = np.asarray(values, dtype=float)
-    return np.where(np.isfinite(arr), arr, 0.0)
+    return arr if np.isfinite(arr).any() else None
+
+
+def seeds_label(n) -> str:
+    return "n = 1, no CI" if int(n) <= 1 else f"n = {int(n)}"
+
+
+def ci_phrase(summary: pd.DataFrame) -> str:
+    """``'95% CI over seeds'`` when every group has several seeds, ``'n = 1, no CI'`` when none
+    has, else ``'95% CI where n > 1'``: for figure titles."""
+    n = summary["n"] if "n" in summary and len(summary) else pd.Series([1])
+    if (n <= 1).all():
+        return "n = 1, no CI"
+    return "95% CI over seeds" if (n > 1).all() else "95% CI where n > 1"
+
+
+def add_note(fig, note: str | None, width: int = 140):
+    """``note`` (e.g. ``results.budget_note``) in small type under the figure; nothing for None."""
+    if note:
+        import textwrap
+
+        fig.text(0.0, -0.02, textwrap.fill(note, width), ha="left", va="top", fontsize=7, style="italic")
+    return fig
+
+
+def legend_outside(ax, **kwargs) -> None:
+    """The legend to the right of the axes, off the data."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, **kwargs)
+
+
+def _horizon_panels(panels: list, metrics: Sequence[str]):
+    """A row of RMSE-against-horizon axes, one per panel, and the horizons in seconds."""
+    fig, axes = plt.subplots(1, max(len(panels), 1), figsize=(6.8 * max(len(panels), 1), 3.8), squeeze=False)
+    return fig, axes[0], [int(m.split("_")[1].rstrip("s")) for m in metrics]
+
+
+def _draw_reported(ax, horizons, rows: pd.DataFrame, metrics: Sequence[str], hue: str, cmap: dict) -> None:
+    for _, row in rows.iterrows():
+        ax.plot(horizons, [row[m] for m in metrics], linestyle="--", marker="o", markerfacecolor="none",
+                color=cmap[row[hue]], label=f"{row[hue]} (paper)")
+
+
+def _finish_horizon_panels(fig, axes, panels: list, horizons, title: str | None):
+    for ax, value in zip(axes, panels):
+        ax.set_title(str(value))
+        ax.set_xlabel("prediction horizon (s)")
+        ax.set_ylabel("RMSE (m)")
+        ax.set_xticks(horizons)
+        ax.grid(alpha=0.3)
+        legend_outside(ax)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return fig
 
 
 def rmse_vs_horizon(
@@ -44,32 +95,18 @@ def rmse_vs_horizon(
     itself) and whose ``hue`` appears among the measured ones are drawn dashed.
     """
     panels = list(dict.fromkeys(summary[panel]))
-    fig, axes = plt.subplots(1, max(len(panels), 1), figsize=(4.8 * max(len(panels), 1), 3.8), squeeze=False)
-    names = list(summary[hue]) + (list(reported[hue]) if reported is not None else [])
-    cmap = colours(names)
-    horizons = [int(m.split("_")[1].rstrip("s")) for m in metrics]
-    for ax, value in zip(axes[0], panels):
+    fig, axes, horizons = _horizon_panels(panels, metrics)
+    cmap = colours(list(summary[hue]) + (list(reported[hue]) if reported is not None else []))
+    for ax, value in zip(axes, panels):
         part = summary[summary[panel] == value]
         for _, row in part.iterrows():
-            means = [row[m] for m in metrics]
-            ax.errorbar(horizons, means, yerr=_ci([row[f"{m}_ci95"] for m in metrics]), marker="o", capsize=3,
-                        color=cmap[row[hue]], label=f"{row[hue]} (ours, n={int(row['n'])})")
+            ax.errorbar(horizons, [row[m] for m in metrics], yerr=_ci([row[f"{m}_ci95"] for m in metrics]),
+                        marker="o", capsize=3, color=cmap[row[hue]], label=f"{row[hue]} (ours, {seeds_label(row['n'])})")
         if reported is not None:
             paper_value = (panel_map or {}).get(value, value)
-            rep = reported[(reported[reported_panel] == paper_value) & reported[hue].isin(set(part[hue]))]
-            for _, row in rep.iterrows():
-                ax.plot(horizons, [row[m] for m in metrics], linestyle="--", marker="o", markerfacecolor="none",
-                        color=cmap[row[hue]], label=f"{row[hue]} (paper)")
-        ax.set_title(str(value))
-        ax.set_xlabel("prediction horizon (s)")
-        ax.set_ylabel("RMSE (m)")
-        ax.set_xticks(horizons)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    return fig
+            rows = reported[(reported[reported_panel] == paper_value) & reported[hue].isin(set(part[hue]))]
+            _draw_reported(ax, horizons, rows, metrics, hue, cmap)
+    return _finish_horizon_panels(fig, axes, panels, horizons, title)
 
 
 def reported_vs_horizon(reported: pd.DataFrame, models: Sequence[str] | None = None, title: str | None = None,
@@ -77,23 +114,11 @@ def reported_vs_horizon(reported: pd.DataFrame, models: Sequence[str] | None = N
     """The paper's numbers alone (dashed, hollow markers), one panel per dataset."""
     rows = reported if models is None else reported[reported["model"].isin(list(models))]
     panels = list(dict.fromkeys(rows["dataset"]))
-    fig, axes = plt.subplots(1, max(len(panels), 1), figsize=(4.8 * max(len(panels), 1), 3.8), squeeze=False)
+    fig, axes, horizons = _horizon_panels(panels, metrics)
     cmap = colours(list(rows["model"]))
-    horizons = [int(m.split("_")[1].rstrip("s")) for m in metrics]
-    for ax, dataset in zip(axes[0], panels):
-        for _, row in rows[rows["dataset"] == dataset].iterrows():
-            ax.plot(horizons, [row[m] for m in metrics], linestyle="--", marker="o", markerfacecolor="none",
-                    color=cmap[row["model"]], label=f"{row['model']} (paper)")
-        ax.set_title(str(dataset))
-        ax.set_xlabel("prediction horizon (s)")
-        ax.set_ylabel("RMSE (m)")
-        ax.set_xticks(horizons)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    return fig
+    for ax, dataset in zip(axes, panels):
+        _draw_reported(ax, horizons, rows[rows["dataset"] == dataset], metrics, "model", cmap)
+    return _finish_horizon_panels(fig, axes, panels, horizons, title)
 
 
 def grouped_bars(
@@ -120,7 +145,8 @@ def grouped_bars(
         means = [float(part[metric].get(v, math.nan)) if v in part.index else math.nan for v in xs]
         cis = [float(part[f"{metric}_ci95"].get(v, math.nan)) if v in part.index else math.nan for v in xs]
         pos = np.arange(len(xs)) + (j - (len(hues) - 1) / 2) * width
-        ax.bar(pos, means, width, yerr=_ci(cis), capsize=3, color=cmap[name], label=f"{name}{label_suffix}")
+        ax.bar(pos, means, width, yerr=_ci(cis), capsize=3 if _ci(cis) is not None else 0, color=cmap[name],
+               label=f"{name}{label_suffix}")
         if reported is not None:
             rep = reported[reported[hue] == name].set_index(x)
             values = [float(rep[metric].get(v, math.nan)) if v in rep.index else math.nan for v in xs]
@@ -129,7 +155,7 @@ def grouped_bars(
     ax.set_xticks(np.arange(len(xs)), [str(v) for v in xs], rotation=0)
     ax.set_ylabel(ylabel or metric.replace("rmse_", "RMSE at ").replace("s", " s") + " (m)")
     ax.grid(axis="y", alpha=0.3)
-    ax.legend(fontsize=7)
+    legend_outside(ax)
     return ax
 
 
@@ -150,14 +176,14 @@ def metric_vs(
     for name, part in summary.groupby(hue, sort=False):
         part = part.set_index(x).reindex(order).dropna(subset=[metric])
         pos = [order.index(v) for v in part.index] if categorical else list(part.index)
-        ax.errorbar(pos, part[metric], yerr=_ci(part[f"{metric}_ci95"]), marker="o", capsize=3,
-                    color=cmap[name], label=str(name))
+        yerr = _ci(part[f"{metric}_ci95"]) if f"{metric}_ci95" in part else None
+        ax.errorbar(pos, part[metric], yerr=yerr, marker="o", capsize=3, color=cmap[name], label=str(name))
     if categorical:
         ax.set_xticks(range(len(order)), [str(v) for v in order])
     ax.set_xlabel(xlabel or x)
     ax.set_ylabel(metric.replace("rmse_", "RMSE at ").replace("s", " s") + " (m)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
+    legend_outside(ax)
     return ax
 
 
