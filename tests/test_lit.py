@@ -36,11 +36,14 @@ def quiet_trainer(**kwargs):
 
 
 def compose_train(tmp_path, *overrides):
-    return compose("train", overrides=[f"paths.output_dir={tmp_path}", *overrides])
+    # synthetic batches hold CS-LSTM's 13 x 3 grid
+    return compose("train", overrides=[f"paths.output_dir={tmp_path}", "preprocessing/detection_area=cslstm",
+                                       *overrides])
 
 
 @pytest.mark.parametrize(
-    "experiment", ["table2_gava", "table2_no_iam", "table2_no_vm", "table2_nvm"]
+    "experiment", ["table2_gava", "table2_no_iam", "table2_no_vm", "table2_nvm", "table2_no_pairwise",
+                   "table2_learned_vm"]
 )
 @pytest.mark.parametrize("pretrain_epochs", [1, 0])  # epoch 0 in the MSE phase / the NLL + CE phase
 def test_one_training_step_per_ablation(tmp_path, experiment, pretrain_epochs):

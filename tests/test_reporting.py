@@ -327,7 +327,8 @@ def test_tables_are_read_from_the_experiment_configs():
     assert experiments.table_experiments(1) == {"GAVA": "table1_gava", "STDAN": "table1_stdan",
                                                 "CS-LSTM": "table1_cslstm", "CS-LSTM(M)": "table1_cslstm_m",
                                                 "S-LSTM": "table1_slstm"}
-    assert list(experiments.table_experiments(2)) == ["GAVA (-IaM)", "GAVA (-VM)", "GAVA (+NVM)", "GAVA"]
+    assert list(experiments.table_experiments(2)) == ["GAVA (-IaM)", "GAVA (-VM)", "GAVA (+NVM)", "GAVA",
+                                                      "GAVA (-pairwise)", "GAVA (learned VM)"]  # ours last
     # the multirun presets run every experiment of their table (glob over the file names)
     for table, preset in ((1, "table1_models"), (2, "table2_ablation")):
         pattern = experiments.preset_params(preset)["experiment"]
@@ -386,7 +387,8 @@ def test_table_layouts_are_the_papers():
     assert layout["dataset"].tolist() == ["NGSIM"] * 5 + ["HighD"] * 5 + ["MoCAD"] * 5
     assert layout.loc[4, "GAVA"] == "3.13" and layout.loc[4, "time"] == "5 s"
     table2 = compare.table2_layout(paper.table2(), list(experiments.table_experiments(2)))
-    assert list(table2.columns) == ["time", "GAVA (-IaM)", "GAVA (-VM)", "GAVA (+NVM)", "GAVA"]
+    assert list(table2.columns) == ["time", "GAVA (-IaM)", "GAVA (-VM)", "GAVA (+NVM)", "GAVA", "GAVA (-pairwise)",
+                                    "GAVA (learned VM)"]
     assert table2["time"].tolist() == ["1 s", "2 s", "3 s", "4 s", "5 s"]
 
 
