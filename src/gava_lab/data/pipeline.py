@@ -1,8 +1,11 @@
 """From a dataset config to a cached sample store: read, preprocess, cache atomically.
 
 The cache directory is keyed by a hash of the raw input files' contents, the reader settings
-and the preprocessing settings, so a change of either builds a new store; a store is written to
-a temporary directory and renamed into place, so an interrupted run never leaves a corrupt one.
+and the preprocessing settings, so a change of either builds a new store. A store is written to
+a temporary directory, completion marker last, and renamed into place (``force=true`` builds
+beside the old store and swaps); a store without a complete marker is rebuilt, never used.
+Each run first removes what interrupted runs left: temporary ``.*.tmp-*`` directories and the
+lock files of stores that do not exist, each only while holding that store's lock.
 """
 
 from __future__ import annotations
@@ -10,15 +13,18 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import shutil
 from pathlib import Path
 from typing import Any
 
-from filelock import FileLock
+import numpy as np
+from filelock import FileLock, Timeout
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from gava_lab.data.preprocess import PREPROCESS_VERSION, PreprocessSettings, build_store, format_summary, summarize
-from gava_lab.data.store import SampleStore
+from gava_lab.data.errors import DataFormatError
+from gava_lab.data.store import SPLITS, SampleStore, incomplete_reason, leftover_dirs
 
 log = logging.getLogger(__name__)
 
@@ -51,6 +57,37 @@ def cache_key(files: list[Path], reader_settings: dict, settings: PreprocessSett
     return h.hexdigest()
 
 
+def _lock(cache_root: Path, store_name: str, timeout: float = -1) -> FileLock:
+    return FileLock(str(cache_root / f".{store_name}.lock"), timeout=timeout)
+
+
+def clean_cache(cache_root: Path) -> list[Path]:
+    """Remove leftovers of interrupted runs: temporary directories, and lock files of stores
+    that do not exist. Each store's are removed only while its lock is free (taken with timeout
+    0), so a build in progress elsewhere is never touched. Returns what was removed."""
+    removed: list[Path] = []
+    names = set(leftover_dirs(cache_root))
+    names |= {p.name[1:-len(".lock")] for p in cache_root.glob(".*.lock") if not (cache_root / p.name[1:-5]).is_dir()}
+    for name in sorted(names):
+        lock = _lock(cache_root, name, timeout=0)
+        try:
+            lock.acquire()
+        except Timeout:
+            continue
+        try:
+            for tmp in leftover_dirs(cache_root).get(name, []):
+                shutil.rmtree(tmp, ignore_errors=True)
+                removed.append(tmp)
+            if not (cache_root / name).exists():
+                Path(lock.lock_file).unlink(missing_ok=True)  # unlinked while held: no waiter can be on it
+                removed.append(Path(lock.lock_file))
+        finally:
+            lock.release()
+    if removed:
+        log.info("removed %d leftover(s) of interrupted runs from %s", len(removed), cache_root)
+    return removed
+
+
 def prepare_store(cfg: DictConfig, force: bool = False, progress: bool = True) -> Path:
     """Return the directory of the sample store for ``cfg.dataset`` + ``cfg.preprocessing``,
     building it if no valid cache exists."""
@@ -64,25 +101,53 @@ def prepare_store(cfg: DictConfig, force: bool = False, progress: bool = True) -
     cache_root = Path(cfg.paths.data_dir) / "cache"
     store_dir = cache_root / f"{name}-{key[:16]}"
     cache_root.mkdir(parents=True, exist_ok=True)
-    with FileLock(str(cache_root / f".{store_dir.name}.lock")):
-        if not force and (store_dir / "meta.json").is_file():
+    clean_cache(cache_root)
+    lock = _lock(cache_root, store_dir.name)
+    with lock:
+        problem = incomplete_reason(store_dir)
+        if not force and problem is None:
             log.info("using cached sample store %s", store_dir)
             return store_dir
+        if store_dir.exists() and problem is not None:
+            log.warning("sample store %s is incomplete (%s): rebuilding it", store_dir, problem)
         log.info("preprocessing %s into %s", [str(f) for f in files], store_dir)
-        if hasattr(source, "read_store"):
-            store = source.read_store()
-        else:
-            store = build_store(source.read(), settings, progress=progress)
-        store.meta.update(
-            {
-                "dataset": name,
-                "inputs": [{"file": f.name, "sha256": file_digest(f)} for f in files],
-                "reader_settings": reader_settings,
-                "cache_key": key,
-            }
-        )
-        store.save(store_dir)
+        try:
+            if hasattr(source, "read_store"):
+                store = source.read_store()
+            else:
+                store = build_store(source.read(), settings, progress=progress)
+            check_usable(store, files)
+            store.meta.update(
+                {
+                    "dataset": name,
+                    "inputs": [{"file": f.name, "sha256": file_digest(f)} for f in files],
+                    "reader_settings": reader_settings,
+                    "cache_key": key,
+                }
+            )
+            store.save(store_dir)
+        except BaseException:
+            if not store_dir.exists():
+                Path(lock.lock_file).unlink(missing_ok=True)  # no store: the lock file is stale
+            raise
     return store_dir
+
+
+def check_usable(store: SampleStore, files: list[Path]) -> None:
+    """Refuse a store without training or validation samples, saying why, before it is cached."""
+    counts = np.bincount(np.asarray(store.sample_split()), minlength=len(SPLITS))
+    empty = [split for split, n in zip(SPLITS, counts) if split in ("train", "val") and n == 0]
+    if not empty:
+        return
+    s = store.meta.get("settings", {})
+    need = s.get("t_h", 30) + s.get("d_s", 2)
+    longest = int(np.max(store.veh_num_frames, initial=0))
+    raise DataFormatError(
+        ", ".join(str(f) for f in files),
+        f"no {' and no '.join(empty)} samples ({counts[0]} train, {counts[1]} val, {counts[2]} test from "
+        f"{store.num_vehicles} vehicles; a sample needs a track of at least {need} frames at 10 Hz and the "
+        f"longest has {longest}); expected enough vehicles and frames for every split",
+    )
 
 
 def load_summary(store_dir: Path) -> str:

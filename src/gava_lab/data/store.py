@@ -21,6 +21,10 @@ Samples (S):
     ``sample_grid`` (S, 39) int32 vehicle index of each grid cell's occupant, -1 if empty.
 ``meta``: JSON-serialisable settings, input hash, split convention, units and counts.
 
+On disk a store is a directory of ``<array>.npy`` files, ``meta.json`` and, written last,
+``complete.json`` (each array's shape and dtype): a directory without it, or whose arrays do not
+match it, is incomplete and never loaded (:func:`incomplete_reason`).
+
 Sources that lack a quantity mark it unknown rather than invent it: NaN in ``feat`` (the
 CS-LSTM ``.mat`` layout has no speed, acceleration or class), ``veh_class`` 0, ``sample_lon3``
 -1 (no 3-class labels); ``meta["features_incomplete"]`` lists them. The DataModule fills
@@ -38,6 +42,9 @@ from pathlib import Path
 
 import numpy as np
 
+META_FILE = "meta.json"
+COMPLETE_FILE = "complete.json"  # written last: array names, shapes and dtypes
+TMP_INFIX = ".tmp-"
 FEAT_COLUMNS = ("speed", "accel", "lane", "vehicle_class", "automation")
 SPLITS = ("train", "val", "test")
 
@@ -92,18 +99,22 @@ class SampleStore:
         return row, inside & self.valid[row]
 
     def save(self, directory: str | os.PathLike) -> Path:
-        """Write atomically: into a temporary sibling directory, then rename into place."""
+        """Write atomically: into a temporary sibling directory, completion marker last, then
+        swap it into place by renames (an old store is moved aside first and deleted after)."""
         directory = Path(directory)
         directory.parent.mkdir(parents=True, exist_ok=True)
-        tmp = directory.parent / f".{directory.name}.tmp-{uuid.uuid4().hex[:8]}"
+        tmp = directory.parent / f".{directory.name}{TMP_INFIX}{uuid.uuid4().hex[:8]}"
         tmp.mkdir()
         try:
+            manifest = {}
             for name in self.array_names():
-                np.save(tmp / f"{name}.npy", np.ascontiguousarray(getattr(self, name)))
-            (tmp / "meta.json").write_text(json.dumps(self.meta, indent=2, sort_keys=True))
-            if directory.exists():
-                shutil.rmtree(directory)
-            os.replace(tmp, directory)
+                array = np.ascontiguousarray(getattr(self, name))
+                np.save(tmp / f"{name}.npy", array)
+                manifest[name] = {"shape": list(array.shape), "dtype": array.dtype.str}
+            (tmp / META_FILE).write_text(json.dumps(self.meta, indent=2, sort_keys=True))
+            _fsync_dir_files(tmp)
+            (tmp / COMPLETE_FILE).write_text(json.dumps(manifest, indent=2, sort_keys=True))
+            _swap_into_place(tmp, directory)
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
@@ -112,11 +123,77 @@ class SampleStore:
     @classmethod
     def load(cls, directory: str | os.PathLike, mmap: bool = True) -> "SampleStore":
         directory = Path(directory)
-        meta_path = directory / "meta.json"
-        if not meta_path.is_file():
-            raise FileNotFoundError(f"{directory}: not a sample store (no meta.json)")
+        problem = incomplete_reason(directory)
+        if problem is not None:
+            raise FileNotFoundError(f"{directory}: not a complete sample store ({problem}); "
+                                    "preprocess again (gava-lab preprocess force=true)")
         arrays = {
             name: np.load(directory / f"{name}.npy", mmap_mode="r" if mmap else None)
             for name in cls.array_names()
         }
-        return cls(**arrays, meta=json.loads(meta_path.read_text()))
+        return cls(**arrays, meta=json.loads((directory / META_FILE).read_text()))
+
+
+def _fsync_dir_files(directory: Path) -> None:
+    """Flush the files of ``directory`` to disk, so the completion marker never precedes them."""
+    for path in directory.iterdir():
+        with open(path, "rb") as fh:
+            os.fsync(fh.fileno())
+
+
+def _swap_into_place(tmp: Path, directory: Path) -> None:
+    """Rename ``tmp`` onto ``directory``; an existing store is renamed aside first (a name that
+    :func:`leftover_dirs` recognises, so a kill between the renames leaves nothing trusted)."""
+    aside = None
+    if directory.exists():
+        aside = directory.parent / f".{directory.name}{TMP_INFIX}old-{uuid.uuid4().hex[:8]}"
+        os.replace(directory, aside)
+    try:
+        os.replace(tmp, directory)
+    except BaseException:
+        if aside is not None and not directory.exists():
+            os.replace(aside, directory)  # put the old store back
+        raise
+    if aside is not None:
+        shutil.rmtree(aside, ignore_errors=True)
+
+
+def incomplete_reason(directory: str | os.PathLike) -> str | None:
+    """None if ``directory`` holds a complete store: its completion marker, ``meta.json`` and
+    every array with the shape and dtype the marker records; else what is wrong."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        return "no such directory"
+    marker = directory / COMPLETE_FILE
+    if not marker.is_file():
+        return f"no {COMPLETE_FILE}: its writing was interrupted or it predates completion markers"
+    if not (directory / META_FILE).is_file():
+        return f"no {META_FILE}"
+    try:
+        manifest = json.loads(marker.read_text())
+    except ValueError:
+        return f"{COMPLETE_FILE} is not valid JSON"
+    for name in SampleStore.array_names():
+        path = directory / f"{name}.npy"
+        if name not in manifest:
+            return f"{COMPLETE_FILE} does not list {name}"
+        if not path.is_file():
+            return f"{path.name} is missing"
+        try:
+            array = np.load(path, mmap_mode="r")
+        except (ValueError, OSError) as err:
+            return f"{path.name} is unreadable ({err})"
+        expected = manifest[name]
+        if list(array.shape) != expected["shape"] or array.dtype.str != expected["dtype"]:
+            return (f"{path.name} holds {array.dtype.str} {list(array.shape)}, expected "
+                    f"{expected['dtype']} {expected['shape']}")
+    return None
+
+
+def leftover_dirs(cache_root: str | os.PathLike) -> dict[str, list[Path]]:
+    """Temporary directories of interrupted writes in ``cache_root``, by store name."""
+    out: dict[str, list[Path]] = {}
+    for path in Path(cache_root).glob(f".*{TMP_INFIX}*"):
+        if path.is_dir():
+            out.setdefault(path.name[1:].split(TMP_INFIX)[0], []).append(path)
+    return out
