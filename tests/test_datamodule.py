@@ -129,3 +129,52 @@ def test_unknown_kinematics_are_filled_causally(tracks):
     store.pos[cut:int(store.veh_offset[1])] += 5.0
     again = fill_kinematics(store)
     assert np.array_equal(again[:cut], filled[:cut])
+
+
+def test_epoch_sampler_orders_are_per_epoch_and_resumable():
+    from gava_lab.data.datamodule import EpochBatchSampler
+
+    sampler = EpochBatchSampler(100, 16, seed=3)
+    assert len(sampler) == 6
+    epoch0, epoch1 = list(sampler), list(sampler)  # without set_epoch: the next epoch each time
+    assert epoch0 != epoch1 and all(len(b) == 16 for b in epoch0 + epoch1)
+    assert len({i for b in epoch0 for i in b}) == 96
+    sampler.set_epoch(1)
+    assert list(sampler) == epoch1, "an epoch's order does not depend on the epochs before it"
+    again = EpochBatchSampler(100, 16, seed=3)
+    again.set_epoch(1)
+    again.resume(1, 4)
+    assert list(again) == epoch1[4:]
+    again.set_epoch(1)
+    assert list(again) == epoch1, "a resume applies to one iteration only"
+    other = EpochBatchSampler(100, 16, seed=4)
+    assert list(other) != epoch0
+    stale = EpochBatchSampler(100, 16, seed=3)
+    stale.resume(0, 4)
+    stale.set_epoch(1)
+    assert list(stale) == epoch1, "a resume point of another epoch is ignored"
+
+
+def test_validation_uses_a_fixed_random_subset(store_dir):
+    whole = TrajectoryDataModule(store_dir, val_subset=None).dataset("val").indices
+    dm = TrajectoryDataModule(store_dir, val_subset=40, val_subset_seed=0)
+    subset = dm.dataset("val").indices
+    assert subset.size == 40 and np.isin(subset, whole).all() and np.all(np.diff(subset) > 0)
+    assert not np.array_equal(subset, whole[:40]), "not the first samples in vehicle order"
+    store = dm.store
+    assert np.unique(store.sample_vehicle[subset]).size > np.unique(store.sample_vehicle[whole[:40]]).size
+    assert np.array_equal(TrajectoryDataModule(store_dir, val_subset=40, seed=9).dataset("val").indices, subset), \
+        "the training seed does not move the validation subset"
+    assert not np.array_equal(TrajectoryDataModule(store_dir, val_subset=40, val_subset_seed=1).dataset("val").indices,
+                              subset)
+    assert np.array_equal(TrajectoryDataModule(store_dir, val_subset=10**9).dataset("val").indices, whole)
+    batches = list(dm.val_dataloader())
+    assert sum(len(b["index"]) for b in batches) == 40
+
+
+@pytest.mark.parametrize("setting", ["batch_size=-1", "batch_size=0", "eval_batch_size=-5", "val_subset=0",
+                                     "batch_size=2.5"])
+def test_bad_loader_settings_name_the_setting(store_dir, setting):
+    name, value = setting.split("=")
+    with pytest.raises(ValueError, match=rf"data\.{name}: expected an integer"):
+        TrajectoryDataModule(store_dir, **{name: float(value) if "." in value else int(value)})

@@ -6,3 +6,6 @@ lon_classes: 2                   # 3 = STDAN's normal/braking/accelerating
 num_workers: 0
 seed: ${seed}
 mmap: true
+# validation: a fixed random subset of the val split, drawn once with val_subset_seed (null: all)
+val_subset: 20480
+val_subset_seed: 0

@@ -3,17 +3,25 @@
 Each batch is built in one pass of numpy fancy indexing into the dense per-vehicle arrays (see
 :mod:`gava_lab.data.store`): no per-sample Python work, nothing per-sample materialised on disk.
 Arrays are memory-mapped, so memory stays proportional to what the batches touch.
+
+Reproducible and resumable: epoch ``e``'s training order is a permutation drawn from a generator
+seeded with ``(seed, e)`` (:class:`EpochBatchSampler`), so no epoch depends on the earlier ones;
+the checkpoint records the epoch and how many of its batches were trained
+(:meth:`TrajectoryDataModule.state_dict`), and a resumed run trains exactly the remaining
+batches. Validation runs on a fixed random subset of ``val_subset`` samples of the val split,
+drawn once with ``val_subset_seed`` (the whole split when null), never the first batches in
+vehicle order.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Iterator, Sequence
 
 import lightning as L
 import numpy as np
 import torch
-from torch.utils.data import BatchSampler, DataLoader, Dataset, RandomSampler, SequentialSampler
+from torch.utils.data import BatchSampler, DataLoader, Dataset, Sampler, SequentialSampler
 
 from gava_lab.data.batch import DEFAULT_FEATURES, STATE_FEATURES
 from gava_lab.data.store import FEAT_COLUMNS, SPLITS, SampleStore
@@ -180,6 +188,48 @@ class StoreBatches(Dataset):
         }
 
 
+def epoch_seed(seed: int, epoch: int) -> int:
+    """A 64-bit generator seed for ``epoch`` of a run seeded with ``seed``."""
+    return int(np.random.SeedSequence([int(seed), int(epoch)]).generate_state(1, np.uint64)[0])
+
+
+class EpochBatchSampler(Sampler[list[int]]):
+    """Shuffled batches of the positions ``0 .. n-1``, the last partial batch dropped.
+
+    Epoch ``e`` uses ``torch.randperm`` from a generator seeded with :func:`epoch_seed` ``(seed,
+    e)``. Lightning calls :meth:`set_epoch` before each epoch; without it (e.g. under a
+    distributed wrapper) each iteration moves to the next epoch. :meth:`resume` makes the next
+    iteration of a given epoch skip the batches already trained.
+    """
+
+    def __init__(self, n: int, batch_size: int, seed: int) -> None:
+        self.n, self.batch_size, self.seed = int(n), int(batch_size), int(seed)
+        self.epoch = 0
+        self._resume: tuple[int, int] | None = None
+
+    def __len__(self) -> int:
+        return self.n // self.batch_size
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = int(epoch)
+
+    def resume(self, epoch: int, batches_done: int) -> None:
+        self._resume = (int(epoch), int(batches_done))
+
+    def order(self, epoch: int) -> torch.Tensor:
+        return torch.randperm(self.n, generator=torch.Generator().manual_seed(epoch_seed(self.seed, epoch)))
+
+    def __iter__(self) -> Iterator[list[int]]:
+        epoch, self.epoch = self.epoch, self.epoch + 1
+        skip = 0
+        if self._resume is not None and self._resume[0] == epoch:
+            skip = self._resume[1]
+        self._resume = None
+        order = self.order(epoch)
+        for b in range(skip, len(self)):
+            yield order[b * self.batch_size : (b + 1) * self.batch_size].tolist()
+
+
 class TrajectoryDataModule(L.LightningDataModule):
     """Train/val/test loaders over a sample store directory (see :mod:`gava_lab.data.pipeline`)."""
 
@@ -193,11 +243,23 @@ class TrajectoryDataModule(L.LightningDataModule):
         num_workers: int = 0,
         seed: int = 0,
         mmap: bool = True,
+        val_subset: int | None = None,
+        val_subset_seed: int = 0,
     ) -> None:
         super().__init__()
+        for name, value in (("batch_size", batch_size), ("eval_batch_size", eval_batch_size),
+                            ("val_subset", val_subset), ("num_workers", num_workers)):
+            minimum = 0 if name == "num_workers" else 1
+            if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < minimum):
+                raise ValueError(f"data.{name}: expected an integer >= {minimum}{' or null' if name != 'batch_size' else ''}, "
+                                 f"got {value!r}")
         self.store_dir = Path(store_dir)
         self.batch_size = batch_size
         self.eval_batch_size = eval_batch_size or batch_size
+        self.val_subset = val_subset
+        self.val_subset_seed = val_subset_seed
+        self.train_sampler: EpochBatchSampler | None = None
+        self._sampler_state: dict[str, int] | None = None
         self.feature_names = tuple(features)
         self.lon_classes = lon_classes
         self.num_workers = num_workers
@@ -212,6 +274,10 @@ class TrajectoryDataModule(L.LightningDataModule):
             self.datasets = {
                 split: StoreBatches(self.store, split, self.feature_names, self.lon_classes) for split in SPLITS
             }
+            val = self.datasets["val"]
+            if self.val_subset is not None and self.val_subset < len(val):
+                chosen = np.random.default_rng(self.val_subset_seed).choice(len(val), self.val_subset, replace=False)
+                val.indices = val.indices[np.sort(chosen)]
 
     def dataset(self, split: str) -> StoreBatches:
         self.setup()
@@ -222,8 +288,13 @@ class TrajectoryDataModule(L.LightningDataModule):
         if len(ds) == 0:
             raise ValueError(f"{self.store_dir}: the {split} split has no samples")
         if shuffle:
-            gen = torch.Generator().manual_seed(self.seed)
-            sampler = BatchSampler(RandomSampler(ds, generator=gen), self.batch_size, drop_last=True)
+            if len(ds) < self.batch_size:
+                raise ValueError(f"data.batch_size={self.batch_size}: the train split has only {len(ds)} samples")
+            sampler = EpochBatchSampler(len(ds), self.batch_size, self.seed)
+            if self._sampler_state is not None:
+                sampler.resume(self._sampler_state["epoch"], self._sampler_state["batches_done"])
+                self._sampler_state = None
+            self.train_sampler = sampler
         else:
             sampler = BatchSampler(SequentialSampler(ds), self.eval_batch_size, drop_last=False)
         return DataLoader(
@@ -232,7 +303,27 @@ class TrajectoryDataModule(L.LightningDataModule):
             batch_size=None,
             num_workers=self.num_workers,
             persistent_workers=self.num_workers > 0,
+            generator=torch.Generator().manual_seed(self.seed),  # loader iterators never draw from the global RNG
         )
+
+    def state_dict(self) -> dict[str, Any]:
+        """The training position, saved in checkpoints: the epoch and its batches already trained."""
+        trainer = self.trainer
+        if trainer is None or self.train_sampler is None:
+            return {}
+        done = trainer.fit_loop.epoch_loop.batch_progress.current.processed
+        return {"train_sampler": {"epoch": int(trainer.current_epoch), "batches_done": int(done),
+                                  "seed": self.seed, "batch_size": self.batch_size}}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        saved = state.get("train_sampler")
+        if not saved:
+            return
+        for key in ("seed", "batch_size"):
+            if saved[key] != getattr(self, key):
+                raise ValueError(f"data.{key}={getattr(self, key)} differs from the checkpoint's {saved[key]}: "
+                                 "an exact resume needs the same value")
+        self._sampler_state = {"epoch": saved["epoch"], "batches_done": saved["batches_done"]}
 
     def train_dataloader(self) -> DataLoader:
         return self._loader("train", shuffle=True)
