@@ -13,7 +13,7 @@ defaults:
   - callbacks: default
   - logger: default
   - _self_
-  - optional experiment: null
+  - experiment: null
 
 task_name: eval
 seed: 42

@@ -14,7 +14,7 @@ defaults:
   - callbacks: default
   - logger: default
   - _self_
-  - optional experiment: null
+  - experiment: null
 
 task_name: train
 seed: 42

@@ -67,3 +67,52 @@ def test_simulate_and_preprocess_tiny_scenario_end_to_end(tmp_path):
     assert [p.name for p in (home / "data" / "cache").iterdir() if p.is_dir()] == [store_dir.name]
     batch = next(iter(TrajectoryDataModule(store_dir, batch_size=8).train_dataloader()))
     assert batch["hist"].shape == (8, 16, 4) and batch["automation"].max() <= 2
+
+
+def cli(*args, env=None, cwd=None):
+    import os
+
+    return subprocess.run([sys.executable, "-m", "gava_lab.cli", *args], capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "OMP_NUM_THREADS": "1", **(env or {})}, cwd=cwd)
+
+
+def test_user_mistake_is_one_message_without_traceback_and_in_the_run_log(tmp_path):
+    bad = tmp_path / "bad.txt"
+    bad.write_text("1 2 3\n")
+    run_dir = tmp_path / "run"
+    result = cli("preprocess", "dataset=ngsim", f"dataset.paths=[{bad}]", f"paths.root_dir={tmp_path}",
+                 f"hydra.run.dir={run_dir}")
+    assert result.returncode == 1
+    assert "Traceback" not in result.stderr + result.stdout
+    assert result.stderr.strip().splitlines() == [
+        f"gava-lab preprocess: error: {bad}, line 1: expected 18 columns (or 19 with Automation_Type), found 3"
+    ]
+    assert "DataFormatError: " + str(bad) + ", line 1: expected 18 columns" in (run_dir / "preprocess.log").read_text()
+    full = cli("preprocess", "dataset=ngsim", f"dataset.paths=[{bad}]", f"paths.root_dir={tmp_path}",
+               env={"HYDRA_FULL_ERROR": "1"})
+    assert full.returncode != 0 and "Traceback" in full.stderr and "DataFormatError" in full.stderr
+
+
+def test_unknown_experiment_is_an_error_listing_the_available_ones(tmp_path):
+    result = cli("train", "experiment=table2_no_vmm", f"paths.root_dir={tmp_path}")
+    assert result.returncode != 0
+    assert "Could not find 'experiment/table2_no_vmm'" in result.stderr
+    assert "table2_no_vm\n" in result.stderr and "gava_sumo" in result.stderr
+    assert "Traceback" not in result.stderr
+    assert not (tmp_path / "data").exists(), "nothing was trained"
+
+
+def test_missing_mandatory_setting_and_bad_batch_size_name_the_setting(tmp_path, ngsim_txt):
+    result = cli("preprocess", "dataset=ngsim", f"paths.root_dir={tmp_path}")
+    assert result.returncode == 1 and "Traceback" not in result.stderr
+    assert "dataset.paths" in result.stderr
+    result = cli("train", "dataset=ngsim", f"dataset.paths=[{ngsim_txt}]", "data.batch_size=-1",
+                 f"paths.root_dir={tmp_path}")
+    assert result.returncode == 1 and "Traceback" not in result.stderr
+    assert result.stderr.strip().splitlines()[-1] == "gava-lab train: error: data.batch_size: expected an integer >= 1, got -1"
+
+
+def test_dataset_paths_as_a_string_is_one_file(tmp_path, ngsim_txt):
+    result = cli("preprocess", "dataset=ngsim", f"dataset.paths={ngsim_txt}", f"paths.root_dir={tmp_path}")
+    assert result.returncode == 0, result.stderr
+    assert "sample store:" in result.stdout

@@ -96,3 +96,16 @@ def test_kill_mid_epoch_and_resume_equals_uninterrupted(home, uninterrupted):
     assert resumed["global_step"] == uninterrupted["global_step"]
     assert resumed["epochs"] == uninterrupted["epochs"]
     assert resumed["models"] == uninterrupted["models"]
+
+
+def test_eval_of_a_run_trained_on_ngsim(home, uninterrupted):
+    """The run's dataset config (ngsim, with paths) replaces eval's default (sumo, without)."""
+    out = home / "eval"
+    result = subprocess.run(
+        [sys.executable, "-m", "gava_lab.cli", "eval", f"run_dir={home / 'uninterrupted'}", "trainer.limit_test_batches=2",
+         "callbacks.progress_bar.refresh_rate=0", f"paths.root_dir={home}", f"hydra.run.dir={out}"],
+        capture_output=True, text=True, timeout=300, env=environment(),
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    evaluated = json.loads((out / "metrics.json").read_text())
+    assert evaluated["models"] == uninterrupted["models"]

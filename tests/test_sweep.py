@@ -83,6 +83,14 @@ def test_killed_study_resumes_with_completed_trials_kept(tmp_path, cleanup_best)
     for number, (params, value) in kept.items():
         assert (trials[number].params, trials[number].value) == (params, value)
     assert all(t.state in (TrialState.COMPLETE, TrialState.FAIL) for t in trials)
+    for trial in trials:  # the killed trial's folder is marked, never left looking like a run
+        run_dir = Path(trial.user_attrs["run_dir"])
+        if trial.state == TrialState.COMPLETE:
+            assert (run_dir / "metrics.json").is_file()
+        else:
+            assert not run_dir.exists()
+            marked = run_dir.with_name(run_dir.name + ".interrupted")
+            assert not marked.exists() or (marked / "INTERRUPTED.json").is_file()
     assert BEST.is_file()
     best = compose("train", ["experiment=best/tiny_sweep_test", "paths.output_dir=."])
     study = load(sweep_dir)
@@ -101,3 +109,26 @@ def test_two_workers_share_one_storage(tmp_path, cleanup_best):
     assert all(t.state == TrialState.COMPLETE for t in trials)
     run_dirs = {t.user_attrs["run_dir"] for t in trials}
     assert len(run_dirs) == 4 and all((Path(d) / "metrics.json").is_file() for d in run_dirs)
+
+
+def test_interrupted_trial_folder_is_marked_not_left_as_a_run(tmp_path):
+    from optuna.storages.journal import JournalFileBackend
+
+    from gava_lab.sweep import fail_interrupted_trials
+
+    storage = optuna.storages.JournalStorage(JournalFileBackend(str(tmp_path / "study.journal")))
+    study = optuna.create_study(study_name="s", storage=storage)
+    finished, killed = study.ask(), study.ask()
+    for trial in (finished, killed):
+        run_dir = tmp_path / "trials" / f"{trial.number:04d}"
+        (run_dir / "checkpoints").mkdir(parents=True)
+        (run_dir / "config.yaml").write_text("seed: 1\n")
+        (run_dir / "checkpoints" / "last.ckpt").write_bytes(b"weights")
+        trial.set_user_attr("run_dir", str(run_dir))
+    (tmp_path / "trials" / "0000" / "metrics.json").write_text("{}")
+    study.tell(finished, 1.0)
+    assert fail_interrupted_trials(study) == 1
+    assert study.trials[killed.number].state == TrialState.FAIL
+    assert sorted(p.name for p in (tmp_path / "trials").iterdir()) == ["0000", "0001.interrupted"]
+    assert (tmp_path / "trials" / "0001.interrupted" / "INTERRUPTED.json").is_file()
+    assert fail_interrupted_trials(study) == 0

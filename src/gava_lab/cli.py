@@ -12,6 +12,12 @@ Commands and their primary configs in ``conf/``:
 
 Hydra's own flags work after the command, e.g. ``gava-lab train --cfg job`` or ``-m`` for
 multiruns.
+
+A user's mistake (malformed input, a bad setting, a missing file) prints one line,
+``gava-lab <command>: error: <message>``, to stderr, is written to the run's log file (e.g.
+``preprocess.log``) and exits with status 1, without a traceback; ``HYDRA_FULL_ERROR=1`` shows
+the full one. Errors in composing the config (unknown override keys, ``experiment=<unknown>``,
+which lists the available experiments) are reported by Hydra the same way.
 """
 
 from __future__ import annotations
@@ -22,6 +28,56 @@ from typing import Callable
 from omegaconf import DictConfig
 
 from gava_lab.config import conf_dir, register_resolvers
+
+
+FULL_ERROR_ENV = "HYDRA_FULL_ERROR"
+
+
+def user_error_message(err: BaseException) -> str | None:
+    """The message of an error caused by the user's input or settings, None for anything else.
+
+    Readers raise :class:`~gava_lab.data.errors.DataFormatError` (a ``ValueError``) and
+    ``FileNotFoundError``; settings are checked with ``ValueError``; omegaconf raises for missing or
+    unknown keys; Hydra wraps errors of the constructors it calls (the cause is reported).
+    """
+    from hydra.errors import InstantiationException
+    from omegaconf.errors import OmegaConfBaseException
+
+    if isinstance(err, InstantiationException) and err.__cause__ is not None:
+        return user_error_message(err.__cause__)
+    if isinstance(err, (ValueError, FileNotFoundError, NotADirectoryError, OmegaConfBaseException)):
+        return str(err)
+    return None
+
+
+def _log_to_files(message: str) -> None:
+    """Write ``message`` to the log files of the root logger only (the console gets one line)."""
+    import logging
+
+    record = logging.LogRecord("gava_lab.cli", logging.ERROR, __file__, 0, message, None, None)
+    for handler in logging.getLogger().handlers:
+        if isinstance(handler, logging.FileHandler):
+            handler.handle(record)
+
+
+def report_user_errors(command: str, task: Callable[..., object]) -> Callable[..., object]:
+    """``task`` with a user's mistake turned into one message and exit status 1."""
+    import functools
+    import os
+
+    @functools.wraps(task)
+    def wrapper(*args, **kwargs):
+        try:
+            return task(*args, **kwargs)
+        except Exception as err:
+            message = user_error_message(err)
+            if message is None or os.environ.get(FULL_ERROR_ENV) == "1":
+                raise
+            _log_to_files(f"{type(err).__name__}: {message}")
+            print(f"gava-lab {command}: error: {message}", file=sys.stderr, flush=True)
+            raise SystemExit(1) from None
+
+    return wrapper
 
 
 def _simulate(cfg: DictConfig) -> None:
@@ -102,7 +158,7 @@ def main(argv: list[str] | None = None) -> None:
     if command in PLAIN_COMMANDS:
         import importlib
 
-        importlib.import_module(PLAIN_COMMANDS[command][0]).main(argv[1:])
+        report_user_errors(command, importlib.import_module(PLAIN_COMMANDS[command][0]).main)(argv[1:])
         return
     if command not in COMMANDS:
         print(f"gava-lab: unknown command {command!r}\n\n{usage()}", file=sys.stderr)
@@ -111,7 +167,9 @@ def main(argv: list[str] | None = None) -> None:
     register_resolvers()
     os.environ[COMMAND_ENV] = command
     sys.argv = [sys.argv[0], *argv[1:]]
-    app = hydra.main(config_path=str(conf_dir()), config_name=config_name, version_base="1.3")(task)
+    app = hydra.main(config_path=str(conf_dir()), config_name=config_name, version_base="1.3")(
+        report_user_errors(command, task)
+    )
     app()
 
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, open_dict
 
 from gava_lab.runs import load_run, save_config, save_metrics
 from gava_lab.train import build_datamodule, eval_trainer, report, route_lightning_logs_to_root, test_baselines
@@ -28,7 +28,12 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     model, run_cfg = load_run(run_dir, checkpoint=ckpt_path or "best")
     data_cfg = cfg
     if cfg.get("use_run_data", True):
-        data_cfg = OmegaConf.merge(cfg, {k: run_cfg[k] for k in DATA_KEYS if k in run_cfg})
+        # replace, not merge: the run's dataset may have keys this invocation's default lacks
+        data_cfg = cfg.copy()
+        with open_dict(data_cfg):
+            for key in DATA_KEYS:
+                if key in run_cfg:
+                    data_cfg[key] = run_cfg[key]
     datamodule = build_datamodule(data_cfg)
 
     trainer = eval_trainer(cfg)

@@ -24,8 +24,11 @@ Search space entries, keyed by a config key (``model.optimizer.lr``) or a config
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import multiprocessing as mp
+import os
+import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -36,6 +39,7 @@ from hydra.utils import instantiate
 from optuna.trial import TrialState
 
 from gava_lab.config import CONF_DIR, compose
+from gava_lab.runs import METRICS_FILE, write_atomic
 
 log = logging.getLogger(__name__)
 FINISHED = (TrialState.COMPLETE, TrialState.PRUNED)
@@ -163,12 +167,33 @@ def _worker(spec: SweepSpec, directory: str, n_trials: int, index: int, seed_off
     )
 
 
+INTERRUPTED_SUFFIX = ".interrupted"
+INTERRUPTED_FILE = "INTERRUPTED.json"
+
+
+def mark_interrupted_run(run_dir: Path, trial_number: int) -> Path | None:
+    """Rename an interrupted trial's run directory to ``<name>.interrupted`` with a note inside,
+    so that a folder of checkpoints without ``metrics.json`` is never taken for a run."""
+    if not run_dir.is_dir() or (run_dir / METRICS_FILE).is_file():
+        return None
+    target = run_dir.with_name(run_dir.name + INTERRUPTED_SUFFIX)
+    if target.exists():
+        shutil.rmtree(target)
+    os.replace(run_dir, target)
+    note = {"trial": trial_number, "state": "FAIL",
+            "reason": "the process running this trial was killed; the study redoes it as a new trial"}
+    write_atomic(target / INTERRUPTED_FILE, json.dumps(note, indent=2) + "\n")
+    return target
+
+
 def fail_interrupted_trials(study: optuna.Study) -> int:
     """Mark trials left RUNNING by a killed process as FAIL (local journal storage only: no other
-    process may be running them)."""
+    process may be running them) and their run directories as interrupted."""
     stale = study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))
     for trial in stale:
         study._storage.set_trial_state_values(trial._trial_id, TrialState.FAIL)
+        if trial.user_attrs.get("run_dir"):
+            mark_interrupted_run(Path(trial.user_attrs["run_dir"]), trial.number)
     return len(stale)
 
 

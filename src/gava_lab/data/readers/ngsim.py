@@ -17,7 +17,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -264,12 +264,16 @@ class NGSIMSource:
     ``max_lane`` caps lane ids (CS-LSTM merges US-101's lanes >= 6 into lane 6).
     """
 
-    paths: Sequence[str]
+    paths: Sequence[str] | str
     max_lane: int | None = None
     name: str = "ngsim"
 
     def files(self) -> list[Path]:
-        files = [Path(p) for p in self.paths]
+        """``paths`` as files; one path given as a string (``dataset.paths=a.txt``) is one file."""
+        paths = [self.paths] if isinstance(self.paths, (str, os.PathLike)) else self.paths
+        if isinstance(paths, Mapping) or not all(isinstance(p, (str, os.PathLike)) for p in paths):
+            raise ValueError(f"dataset.paths: expected a file or a list of files, got {self.paths!r}")
+        files = [Path(p) for p in paths]
         if not files:
             raise ValueError("dataset.paths is empty: name at least one NGSIM trajectory file")
         for f in files:
