@@ -1,0 +1,143 @@
+"""Export of a sample store to the peers' ``.mat`` layouts (see :mod:`gava_lab.data.readers.mat`).
+
+Export (:func:`export_mat`) writes ``TrainSet.mat``, ``ValSet.mat``, ``TestSet.mat`` (v5) in
+either layout, in feet, from a store: each file's ``traj`` rows are the samples of that split
+(grid ids of every neighbour, as CS-LSTM writes them) and its ``tracks`` hold the split's
+vehicles (all their valid frames), as CS-LSTM builds them, so the peers' loaders see exactly the
+neighbours that our DataModule uses (STDAN's own files hold every vehicle in every file; ours
+follow the store's split convention). Values are written in double precision (the peers'
+scripts write single, whose 24-bit mantissa would lose ~1e-4 ft at 2000 ft).
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from gava_lab.data.ngsim_format import METRES_PER_FOOT
+from gava_lab.data.readers.mat import LAYOUTS, MAT_V5_LIMIT, SPLIT_FILE_NAMES
+from gava_lab.data.store import FEAT_COLUMNS, SPLITS, SampleStore
+
+
+def _savemat_atomic(path: Path, variables: dict) -> None:
+    import scipy.io
+
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        with open(tmp, "wb") as fh:
+            scipy.io.savemat(fh, variables, format="5", do_compression=False, oned_as="column")
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def export_mat(store: SampleStore, directory: str | os.PathLike, layout: str = "cslstm") -> dict[str, Path]:
+    """Write ``TrainSet.mat``, ``ValSet.mat``, ``TestSet.mat`` (MATLAB v5, feet) in the ``cslstm``
+    or ``stdan`` layout; returns split -> path. See the module doc for what each file holds."""
+    if layout not in ("cslstm", "stdan"):
+        raise ValueError(f"layout must be 'cslstm' or 'stdan', got {layout!r}")
+    lay = LAYOUTS[layout]
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    rec = np.asarray(store.veh_recording, dtype=np.int64)
+    vid = np.asarray(store.veh_id, dtype=np.int64)
+    if rec.size and (rec.min() < 1 or vid.min() < 1):
+        bad = int(np.flatnonzero((rec < 1) | (vid < 1))[0])
+        raise ValueError(f"vehicle {vid[bad]} of recording {rec[bad]}: the .mat layouts index cells by "
+                         "recording and vehicle id, which must be >= 1")
+    sv = np.asarray(store.sample_vehicle, dtype=np.int64)
+    sf = np.asarray(store.sample_frame, dtype=np.int64)
+    row, ok = store.row_of(sv, sf)
+    if not ok.all():
+        i = int(np.flatnonzero(~ok)[0])
+        raise ValueError(f"sample {i}: vehicle index {sv[i]} has no valid row at frame {sf[i]}")
+    feat = np.asarray(store.feat)
+    if layout == "stdan":
+        lon3 = np.asarray(store.sample_lon3)
+        if lon3.size and lon3.min() < 0:
+            raise ValueError("the store has no 3-class longitudinal labels (sample_lon3 = -1, e.g. imported from "
+                             "the CS-LSTM layout); it cannot be written in the STDAN layout")
+    valid = np.asarray(store.valid)
+    lat_of_row = np.zeros(valid.size, dtype=np.float64)
+    lon_of_row = np.zeros(valid.size, dtype=np.float64)
+    lat_of_row[row] = np.asarray(store.sample_lat) + 1
+    lon_of_row[row] = np.asarray(store.sample_lon3 if layout == "stdan" else store.sample_lon) + 1
+    restrict = store.meta.get("split", {}).get("restrict_neighbours_to_split", True)
+    veh_split = np.asarray(store.veh_split)
+    split_of_sample = veh_split[sv]
+    offset, first, num = store.veh_offset, store.veh_first_frame, store.veh_num_frames
+
+    out = {}
+    gappy = 0
+    for k, split in enumerate(SPLITS):
+        sel = np.flatnonzero(split_of_sample == k)
+        r = row[sel]
+        g = np.asarray(store.sample_grid[sel])
+        cross = (g >= 0) & (rec[np.maximum(g, 0)] != rec[sv[sel]][:, None])
+        if cross.any():
+            i = int(sel[np.flatnonzero(cross.any(1))[0]])
+            raise ValueError(f"sample {i}: a grid neighbour of another recording cannot be written as a vehicle id")
+        xy_ft = store.pos[r] / METRES_PER_FOOT
+        columns = [rec[sv[sel]], vid[sv[sel]], sf[sel], xy_ft[:, 0], xy_ft[:, 1]]
+        lane = np.nan_to_num(feat[r, FEAT_COLUMNS.index("lane")].astype(np.float64))
+        if layout == "stdan":
+            kin = {n_: feat[r, FEAT_COLUMNS.index(n_)].astype(np.float64) for n_ in ("speed", "accel", "vehicle_class")}
+            columns += [kin["speed"] / METRES_PER_FOOT, kin["accel"] / METRES_PER_FOOT, lane, kin["vehicle_class"]]
+        else:
+            columns += [lane]
+        columns += [lat_of_row[r], lon_of_row[r]]
+        traj = np.column_stack(columns + [np.where(g >= 0, vid[np.maximum(g, 0)], 0)]).astype(np.float64)
+        traj = traj.reshape(-1, lay.traj_columns)
+
+        members = veh_split == k
+        if not restrict:
+            members[g[g >= 0]] = True
+        members = np.flatnonzero(members)
+        keys = rec[members] * (vid.max() + 1) + vid[members]
+        order = np.argsort(keys, kind="stable")
+        twice = np.flatnonzero(np.diff(keys[order]) == 0)
+        if twice.size:
+            dup = members[order[twice[0]]]
+            raise ValueError(f"split {split}: vehicle {vid[dup]} of recording {rec[dup]} appears twice; one file "
+                             "can hold one track per vehicle")
+        shape = (int(rec[members].max(initial=0)), int(vid[members].max(initial=0)))
+        if traj.size:
+            shape = (max(shape[0], int(traj[:, 0].max())), max(shape[1], int(traj[:, 1].max())))
+        cells = np.empty(shape, dtype=object)
+        for idx in np.ndindex(shape):
+            cells[idx] = np.zeros((0, 0))
+        n_bytes = 0
+        for v in members:
+            rows = np.arange(offset[v], offset[v] + num[v])
+            keep = valid[rows]
+            gappy += int(not keep.all())
+            rows = rows[keep]
+            if rows.size == 0:
+                continue
+            frames = first[v] + (rows - offset[v])
+            xy_ft = store.pos[rows] / METRES_PER_FOOT
+            parts = [frames, xy_ft[:, 0], xy_ft[:, 1]]
+            if layout == "stdan":
+                f = feat[rows].astype(np.float64)
+                parts += [f[:, 0] / METRES_PER_FOOT, f[:, 1] / METRES_PER_FOOT, f[:, 2], f[:, 3],
+                          lat_of_row[rows], lon_of_row[rows]]
+            track = np.vstack(parts).astype(np.float64)
+            if layout == "stdan" and not np.isfinite(track).all():
+                raise ValueError(f"vehicle {vid[v]} of recording {rec[v]}: speed, acceleration, lane or class "
+                                 "unknown (NaN); the STDAN layout needs them for every frame")
+            cells[rec[v] - 1, vid[v] - 1] = track
+            n_bytes += track.nbytes
+        for name, size in (("traj", traj.nbytes), ("tracks", n_bytes + 64 * cells.size)):
+            if size > MAT_V5_LIMIT:
+                raise ValueError(f"split {split}: variable {name} needs {size / 2**30:.1f} GiB, beyond MAT v5's 4 GiB")
+        path = directory / f"{SPLIT_FILE_NAMES[split]}.mat"
+        _savemat_atomic(path, {"traj": traj, "tracks": cells})
+        out[split] = path
+    if gappy:
+        warnings.warn(f"{gappy} exported tracks have missing frames inside them; the peers' loaders index tracks "
+                      "by row, so their histories of these vehicles will be shifted", stacklevel=2)
+    return out
