@@ -116,7 +116,9 @@ def prepare_store(cfg: DictConfig, force: bool = False, progress: bool = True) -
                 store = source.read_store()
             else:
                 store = build_store(source.read(), settings, progress=progress)
-            check_usable(store, files)
+            # sources that name a file per split (dataset=mat) need samples in the splits they name
+            given = set(source.split_files()) if hasattr(source, "split_files") else set(SPLITS)
+            check_usable(store, files, [s for s in ("train", "val") if s in given])
             store.meta.update(
                 {
                     "dataset": name,
@@ -133,10 +135,10 @@ def prepare_store(cfg: DictConfig, force: bool = False, progress: bool = True) -
     return store_dir
 
 
-def check_usable(store: SampleStore, files: list[Path]) -> None:
-    """Refuse a store without training or validation samples, saying why, before it is cached."""
+def check_usable(store: SampleStore, files: list[Path], required=("train", "val")) -> None:
+    """Refuse a store without samples in the ``required`` splits, saying why, before it is cached."""
     counts = np.bincount(np.asarray(store.sample_split()), minlength=len(SPLITS))
-    empty = [split for split, n in zip(SPLITS, counts) if split in ("train", "val") and n == 0]
+    empty = [split for split, n in zip(SPLITS, counts) if split in required and n == 0]
     if not empty:
         return
     s = store.meta.get("settings", {})

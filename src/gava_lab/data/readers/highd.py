@@ -57,6 +57,16 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
+from gava_lab.data.checks import (
+    MAX_ID,
+    MAX_LANE_ID,
+    check_text,
+    field_count_line,
+    first_position_outlier,
+    raise_outlier,
+    ragged_csv_line,
+    undecodable_line,
+)
 from gava_lab.data.errors import DataFormatError
 from gava_lab.data.tracks import as_track_table
 
@@ -135,6 +145,10 @@ INTERPOLATED = ("x", "y", "width", "height", "xVelocity", "yVelocity", "xAcceler
 CLASS_CODES = {"car": 2, "truck": 3}
 LEFTWARDS, RIGHTWARDS = 1, 2  # highD drivingDirection: upper carriageway, lower carriageway
 OUTPUT_RATE_HZ = 10
+ROAD_MARGIN_M = 20.0  # boxes may lie this far beyond the outer lane markings
+# Largest plausible change of x (along the road) and y between two rows of a track: m per second
+# of frames between them plus a margin (twice highD's fastest speeds; lateral 10 m/s).
+POSITION_STEP_M = {"x": (150.0, 2.0), "y": (10.0, 1.0)}
 FILE_PATTERN = re.compile(r"^(\d+)_(recordingMeta|tracksMeta|tracks)\.csv$")
 
 
@@ -194,6 +208,31 @@ def find_recordings(paths: str | os.PathLike | Sequence[str | os.PathLike]) -> l
 
 
 def _read_csv(path: Path, needed: Sequence[str], numeric: Sequence[str]) -> pd.DataFrame:
+    if path.stat().st_size == 0:
+        raise DataFormatError(path, "the file is empty; expected a header line")
+    check_text(path)
+    ragged = field_count_line(path)  # pandas drops extra fields silently when reading some columns
+    if ragged is not None:
+        line, found, expected = ragged
+        raise DataFormatError(path, f"expected {expected} comma-separated fields as in the header, found {found}",
+                              row=line)
+    try:
+        return _parse_csv(path, needed, numeric)
+    except UnicodeDecodeError:
+        found = undecodable_line(path)
+        if found is None:
+            raise
+        raise DataFormatError(path, f"not ASCII/UTF-8 text: {found[1]}", row=found[0]) from None
+    except pd.errors.ParserError as err:
+        ragged = ragged_csv_line(path)
+        if ragged is None:
+            raise DataFormatError(path, f"malformed CSV ({err})") from None
+        line, found, expected = ragged
+        raise DataFormatError(path, f"expected {expected} comma-separated fields as in the header, found {found}",
+                              row=line) from None
+
+
+def _parse_csv(path: Path, needed: Sequence[str], numeric: Sequence[str]) -> pd.DataFrame:
     try:
         header = pd.read_csv(path, nrows=0).columns
     except pd.errors.EmptyDataError:
@@ -229,12 +268,13 @@ def _read_csv(path: Path, needed: Sequence[str], numeric: Sequence[str]) -> pd.D
     return frame
 
 
-def _integer_column(path: Path, frame: pd.DataFrame, name: str, minimum: int) -> np.ndarray:
+def _integer_column(path: Path, frame: pd.DataFrame, name: str, minimum: int, maximum: int = MAX_ID) -> np.ndarray:
     values = frame[name].to_numpy()
-    bad = np.flatnonzero((values != np.round(values)) | (values < minimum))
+    bad = np.flatnonzero((values != np.round(values)) | (values < minimum) | (values > maximum))
     if bad.size:
         raise DataFormatError(
-            path, f"expected an integer >= {minimum}, found {values[bad[0]]}", row=int(bad[0]) + 2, field=name
+            path, f"expected an integer {minimum}..{maximum}, found {values[bad[0]]:.6g}", row=int(bad[0]) + 2,
+            field=name,
         )
     return values.astype(np.int64)
 
@@ -318,6 +358,25 @@ def _highd_lane_to_ours(lane_id: np.ndarray, direction: np.ndarray, upper: np.nd
     return np.where(direction == RIGHTWARDS, lane_id - (n_markings + 1), n_markings + 1 - lane_id)
 
 
+def _check_positions(path: Path, raw: pd.DataFrame, rate: float, upper: np.ndarray, lower: np.ndarray) -> None:
+    """Boxes on the road's plausible extent, and no single-row jump along a track."""
+    y = raw["y"].to_numpy()
+    lo, hi = upper[0] - ROAD_MARGIN_M, lower[-1] + ROAD_MARGIN_M
+    off = np.flatnonzero((y < lo) | (y > hi))
+    if off.size:
+        i = int(off[0])
+        raise DataFormatError(path, f"y {y[i]:.6g} m lies off the road (expected {lo:.1f}..{hi:.1f} m: the lane "
+                              f"markings +-{ROAD_MARGIN_M:g} m)", row=i + 2, field="y")
+    vid, frame = raw["id"].to_numpy(), raw["frame"].to_numpy()
+    order = np.lexsort((frame, vid))
+    for name, (step_rate, margin) in POSITION_STEP_M.items():
+        values = raw[name].to_numpy()[order]
+        hit = first_position_outlier(vid[order], frame[order], values, step_rate, margin, rate_hz=rate)
+        if hit is not None:
+            raise_outlier(path, hit, values, frame[order].astype(np.int64), vid[order].astype(np.int64),
+                          lambda i: int(order[i]) + 2, name, "m", step_rate, margin)
+
+
 def read_highd_recording(files: HighDFiles, max_lane_mismatch: float = 0.01) -> pd.DataFrame:
     """One highD recording as the 10 Hz SI track table (both carriageways, see the module doc)."""
     rate, upper, lower = read_recording_meta(files)
@@ -326,7 +385,8 @@ def read_highd_recording(files: HighDFiles, max_lane_mismatch: float = 0.01) -> 
     raw = _read_csv(path, USED_TRACKS, USED_TRACKS)
     vid = _integer_column(path, raw, "id", 0)
     frame = _integer_column(path, raw, "frame", 0)
-    lane_id = _integer_column(path, raw, "laneId", 0)
+    lane_id = _integer_column(path, raw, "laneId", 0, 2 * MAX_LANE_ID)
+    _check_positions(path, raw, rate, upper, lower)
 
     order = np.lexsort((frame, vid))
     sv, sf = vid[order], frame[order]

@@ -51,6 +51,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from gava_lab.data.checks import MAX_ID, MAX_LANE_ID, first_frame_jump, first_position_outlier, frame_span
 from gava_lab.data.errors import DataFormatError
 from gava_lab.data.ngsim_format import METRES_PER_FOOT
 from gava_lab.data.preprocess import PreprocessSettings, summarize
@@ -86,6 +87,9 @@ STDAN4 = Layout("stdan4", 50, 4, lat=9, lon=10, grid=11, lon_classes=3,
                 traj_features=STDAN.traj_features, track_features={})
 LAYOUTS = {layout.name: layout for layout in (CSLSTM, STDAN, STDAN4)}
 SCALED_FEATURES = ("speed", "accel")  # feet -> metres like positions
+# Largest plausible change of a track's position between frames: metres per second of frames
+# between them plus a margin (x lateral: 9 m/s; y along the road: twice the fastest traffic).
+POSITION_STEP_M = {"x": (9.0, 9.0), "y": (91.0, 15.0)}
 TRAJ_COLUMN_NAMES = {0: "dataset id", 1: "vehicle id", 2: "frame", 3: "local x", 4: "local y"}
 
 
@@ -206,7 +210,13 @@ def read_mat_file(path: str | os.PathLike) -> MatContents:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such .mat file")
-    raw, version = _read_v73(path) if h5py.is_hdf5(path) else _read_v5(path)
+    if h5py.is_hdf5(path):
+        try:
+            raw, version = _read_v73(path)
+        except (OSError, RuntimeError, KeyError) as err:
+            raise DataFormatError(path, f"truncated or corrupt MATLAB v7.3 (HDF5) file: {err}") from None
+    else:
+        raw, version = _read_v5(path)
     for name in ("traj", "tracks"):
         if name not in raw:
             raise DataFormatError(
@@ -276,16 +286,63 @@ def _check_traj(contents: MatContents, layout: Layout) -> None:
     check(slice(layout.lon, layout.lon + 1), lambda b: (b >= 1) & (b <= layout.lon_classes),
           f"an integer 1..{layout.lon_classes}")
     check(slice(layout.grid, layout.grid + GRID_CELLS), lambda b: b >= 0, "a vehicle id or 0")
+    check(slice(1, 3), lambda b: b <= MAX_ID, f"an id or frame up to {MAX_ID}")
+    check(slice(layout.grid, layout.grid + GRID_CELLS), lambda b: b <= MAX_ID, f"a vehicle id up to {MAX_ID}")
+    lane = layout.traj_features["lane"]
+    wide = np.flatnonzero((traj[:, lane] < 0) | (traj[:, lane] > MAX_LANE_ID))
+    if wide.size:
+        r = int(wide[0])
+        raise DataFormatError(path, f"expected a lane id 0..{MAX_LANE_ID}, found {traj[r, lane]:.6g}", row=r + 1,
+                              field=f"traj column {lane + 1} (lane)")
+    order = np.lexsort((traj[:, 2], traj[:, 1], traj[:, 0]))
+    key = traj[order][:, :3]
+    dup = np.flatnonzero((key[1:] == key[:-1]).all(axis=1))
+    if dup.size:
+        first, second = sorted(order[dup[0]:dup[0] + 2])
+        ds, vid, frame = traj[second, :3]
+        raise DataFormatError(path, f"duplicate sample of vehicle {vid:.0f} (dataset {ds:.0f}) at frame {frame:.0f} "
+                              f"(also row {first + 1}); expected one traj row per vehicle and frame",
+                              row=int(second) + 1, field="traj")
 
 
-def _check_tracks(contents: MatContents) -> None:
-    for (ds, vid), a in contents.tracks.items():
-        field = f"tracks{{{ds},{vid}}}"
-        if not np.isfinite(a[:3]).all():
-            raise DataFormatError(contents.path, "frame, x and y must be finite numbers", field=field)
-        frames = a[0]
-        if np.any(frames != np.round(frames)) or np.any(np.diff(frames) <= 0):
-            raise DataFormatError(contents.path, "row 1 (frames) must hold increasing integers", field=field)
+def _check_tracks(contents: MatContents, scale: float) -> None:
+    """Finite increasing integer frames without jumps beyond the file's span, finite positions
+    without single-column outliers (``scale``: metres per file unit)."""
+    if not contents.tracks:
+        return
+    keys = list(contents.tracks)
+    arrays = [contents.tracks[k][:3] for k in keys]
+    lengths = np.array([a.shape[1] for a in arrays])
+    track = np.repeat(np.arange(len(keys)), lengths)
+    column = np.arange(lengths.sum()) - np.repeat(np.cumsum(lengths) - lengths, lengths)
+    frame, x, y = np.concatenate(arrays, axis=1) if arrays else np.zeros((3, 0))
+
+    def fail(i: int, message: str) -> None:
+        ds, vid = keys[track[i]]
+        raise DataFormatError(contents.path, f"column {column[i] + 1}: {message}", field=f"tracks{{{ds},{vid}}}")
+
+    finite = np.isfinite(frame) & np.isfinite(x) & np.isfinite(y)
+    if not finite.all():
+        fail(int(np.flatnonzero(~finite)[0]), "frame, x and y must be finite numbers")
+    same = track[1:] == track[:-1]
+    bad = np.flatnonzero((frame != np.round(frame)) | (frame < 0) | (frame > MAX_ID))
+    if bad.size:
+        fail(int(bad[0]), f"row 1 (frames) must hold increasing integers 0..{MAX_ID}, found {frame[bad[0]]:.6g}")
+    back = np.flatnonzero(same & (np.diff(frame) <= 0))
+    if back.size:
+        fail(int(back[0]) + 1, "row 1 (frames) must hold increasing integers")
+    span = frame_span(frame)
+    jump = first_frame_jump(track, frame, span)
+    if jump is not None:
+        fail(jump, f"frame {frame[jump]:.0f} comes {frame[jump] - frame[jump - 1]:.0f} frames after frame "
+             f"{frame[jump - 1]:.0f}, more than the file's tracks span ({span} frames); expected a typo-free frame")
+    for name, values, (rate, margin) in (("x", x, POSITION_STEP_M["x"]), ("y", y, POSITION_STEP_M["y"])):
+        hit = first_position_outlier(track, frame, values, rate / scale, margin / scale)
+        if hit is not None:
+            bad_i, other = hit
+            fail(bad_i, f"{name} {values[bad_i]:.6g} at frame {frame[bad_i]:.0f} is implausibly far from "
+                 f"{values[other]:.6g} at frame {frame[other]:.0f}; expected a change of at most {rate / scale:.4g} "
+                 f"per second plus {margin / scale:.4g} (file units)")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -357,7 +414,7 @@ def import_mat(
     lay = layouts[splits[0]]
     for c in contents.values():
         _check_traj(c, lay)
-        _check_tracks(c)
+        _check_tracks(c, scale)
 
     # Vehicle instances (split index, dataset id, vehicle id) of every referenced track, encoded
     # as one sortable int64 key: ((dataset id * id_span) + vehicle id) * 3 + split index.

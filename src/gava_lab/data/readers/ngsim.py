@@ -22,6 +22,17 @@ from typing import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
+from gava_lab.data.checks import (
+    MAX_ID,
+    MAX_LANE_ID,
+    check_text,
+    first_frame_jump,
+    first_position_outlier,
+    frame_span,
+    ragged_csv_line,
+    raise_outlier,
+    undecodable_line,
+)
 from gava_lab.data.errors import DataFormatError
 from gava_lab.data.ngsim_format import (
     AUTOMATION_COLUMN,
@@ -36,6 +47,10 @@ from gava_lab.data.tracks import as_track_table
 MAX_SPEED_FT_S = 150.0  # about 165 km/h
 VEHICLE_LENGTH_FT = (7.0, 90.0)  # median over vehicles; metres would give about 4.5
 SPEED_POSITION_RATIO = (0.5, 2.0)  # median path speed / median v_Vel
+MAX_LATERAL_FT = 1000.0  # |Local_X|: about 90 lanes
+# Largest plausible change of a position between two rows of a vehicle: ft per second of frames
+# between them, plus a margin for measurement noise (twice the largest speed; lateral: 30 ft/s).
+POSITION_STEP_FT = {"Local_Y": (2 * MAX_SPEED_FT_S, 50.0), "Local_X": (30.0, 30.0)}
 
 
 def _is_csv(path: Path) -> bool:
@@ -45,7 +60,8 @@ def _is_csv(path: Path) -> bool:
 
 
 def _diagnose_fields(path: Path, expected: Sequence[int], sep: str | None, skip_header: bool) -> None:
-    """Find the first line whose field count is wrong or whose field is not a number."""
+    """Find the first line whose field count is wrong (or differs from the first line's) or
+    whose field is not a number."""
     names = list(NGSIM_COLUMNS) + [AUTOMATION_COLUMN]
     with open(path, "r", encoding="latin-1") as fh:
         lines = fh.readlines()
@@ -54,6 +70,8 @@ def _diagnose_fields(path: Path, expected: Sequence[int], sep: str | None, skip_
         if not line.strip():
             continue
         fields = line.split(sep) if sep else line.split()
+        if len(fields) in expected and len(expected) > 1:
+            expected = (len(fields),)  # every line as the first one
         if len(fields) not in expected:
             truncated = lineno == len(lines) and not line.endswith("\n")
             hint = " (the file looks truncated)" if truncated else ""
@@ -72,14 +90,25 @@ def _diagnose_fields(path: Path, expected: Sequence[int], sep: str | None, skip_
                     ) from None
 
 
+def _undecodable(path: Path) -> None:
+    found = undecodable_line(path)
+    if found is not None:
+        raise DataFormatError(path, f"not ASCII/UTF-8 text: {found[1]}; expected NGSIM trajectory rows",
+                              row=found[0]) from None
+
+
 def _read_whitespace(path: Path) -> tuple[pd.DataFrame, int]:
     try:
         raw = pd.read_csv(path, sep=r"\s+", header=None, dtype=np.float64, engine="c")
     except pd.errors.EmptyDataError:
         raise DataFormatError(path, "the file is empty; expected NGSIM trajectory rows") from None
-    except (ValueError, pd.errors.ParserError):
-        _diagnose_fields(path, (len(NGSIM_COLUMNS), len(NGSIM_COLUMNS) + 1), None, False)
+    except UnicodeDecodeError:
+        _undecodable(path)
         raise
+    except (ValueError, pd.errors.ParserError) as err:
+        _undecodable(path)
+        _diagnose_fields(path, (len(NGSIM_COLUMNS), len(NGSIM_COLUMNS) + 1), None, False)
+        raise DataFormatError(path, f"unreadable NGSIM text ({err})") from None
     n_cols = raw.shape[1]
     if n_cols not in (len(NGSIM_COLUMNS), len(NGSIM_COLUMNS) + 1):
         raise DataFormatError(
@@ -97,7 +126,15 @@ def _read_csv(path: Path) -> tuple[pd.DataFrame, int]:
         raw = pd.read_csv(path, sep=",", header=0, low_memory=False, keep_default_na=False)
     except pd.errors.EmptyDataError:
         raise DataFormatError(path, "the file is empty; expected a header and NGSIM rows") from None
+    except UnicodeDecodeError:
+        _undecodable(path)
+        raise
     except pd.errors.ParserError as err:
+        ragged = ragged_csv_line(path)
+        if ragged is not None:
+            line, found, expected = ragged
+            raise DataFormatError(path, f"expected {expected} comma-separated fields as in the header, found {found}",
+                                  row=line) from None
         raise DataFormatError(path, f"malformed CSV ({err})") from None
     by_lower = {c.strip().lower(): c for c in raw.columns}
     rename = {}
@@ -111,6 +148,18 @@ def _read_csv(path: Path) -> tuple[pd.DataFrame, int]:
     extra = [c for c in raw.columns if c.strip().lower() not in known]
     if extra:
         raise DataFormatError(path, f"unexpected columns {extra} in the header", row=1)
+    location = by_lower.get("location")
+    if location is not None:
+        names = raw[location].astype(str).str.strip()
+        counts = names.value_counts(sort=False)
+        if len(counts) > 1:
+            second = int(np.flatnonzero((names != names.iloc[0]).to_numpy())[0])
+            listed = ", ".join(f"{name!r} ({n} rows)" for name, n in counts.items())
+            raise DataFormatError(
+                path, f"holds {len(counts)} recordings ({listed}); expected one location per file: write each "
+                f"location's rows to a file of its own and list the files in dataset.paths",
+                row=second + 2, field=location,
+            )
     raw = raw.rename(columns=rename)
     keep = [c for c in list(NGSIM_COLUMNS) + [AUTOMATION_COLUMN] if c in raw.columns]
     raw = raw[keep]
@@ -134,13 +183,26 @@ def _check_values(path: Path, raw: pd.DataFrame, header_lines: int, sorted_input
         raise DataFormatError(
             path, f"expected a finite number, found {values[r, c]}", row=int(r) + 1 + header_lines, field=raw.columns[c]
         )
-    for name in ("Vehicle_ID", "Frame_ID", "Lane_ID", "v_Class"):
+    bounds = {"Vehicle_ID": (1, MAX_ID), "Frame_ID": (1, MAX_ID), "Lane_ID": (1, MAX_LANE_ID), "v_Class": (0, 3)}
+    for name, (lo, hi) in bounds.items():
         col = raw[name].to_numpy()
-        bad = np.flatnonzero((col != np.round(col)) | (col < (0 if name == "v_Class" else 1)))
+        bad = np.flatnonzero((col != np.round(col)) | (col < lo))
         if bad.size:
             raise DataFormatError(
                 path, f"expected a positive integer, found {col[bad[0]]}", row=int(bad[0]) + 1 + header_lines, field=name
             )
+        bad = np.flatnonzero(col > hi)
+        if bad.size:
+            raise DataFormatError(
+                path, f"expected an integer {lo}..{hi}, found {col[bad[0]]:.0f}", row=int(bad[0]) + 1 + header_lines,
+                field=name,
+            )
+    wide = np.flatnonzero(np.abs(raw["Local_X"].to_numpy()) > MAX_LATERAL_FT)
+    if wide.size:
+        raise DataFormatError(
+            path, f"Local_X {raw['Local_X'].iloc[wide[0]]:.6g} ft lies outside any road (expected within "
+            f"+-{MAX_LATERAL_FT:g} ft of the left edge)", row=int(wide[0]) + 1 + header_lines, field="Local_X",
+        )
     if AUTOMATION_COLUMN in raw:
         col = raw[AUTOMATION_COLUMN].to_numpy()
         bad = np.flatnonzero(~np.isin(col, (0, 1, 2)))
@@ -176,9 +238,35 @@ def _check_values(path: Path, raw: pd.DataFrame, header_lines: int, sorted_input
                 row=row + 1 + header_lines,
                 field="Frame_ID",
             )
+    _check_continuity(path, raw, order, header_lines)
     raw = raw.iloc[order].reset_index(drop=True)
     _check_units(path, raw)
     return raw
+
+
+def _check_continuity(path: Path, raw: pd.DataFrame, order: np.ndarray, header_lines: int) -> None:
+    """Frame jumps beyond the recording's span and single-row position outliers, per vehicle."""
+    vid = raw["Vehicle_ID"].to_numpy()[order]
+    frame = raw["Frame_ID"].to_numpy()[order]
+
+    def line_of(i: int) -> int:
+        return int(order[i]) + 1 + header_lines
+
+    span = frame_span(frame)
+    jump = first_frame_jump(vid, frame, span)
+    if jump is not None:
+        raise DataFormatError(
+            path, f"vehicle {vid[jump]:.0f}: frame {frame[jump]:.0f} comes {frame[jump] - frame[jump - 1]:.0f} frames "
+            f"after its frame {frame[jump - 1]:.0f} (line {line_of(jump - 1)}), more than the recording spans "
+            f"({span} frames); expected a typo-free Frame_ID",
+            row=line_of(jump), field="Frame_ID",
+        )
+    for name, (rate, margin) in POSITION_STEP_FT.items():
+        values = raw[name].to_numpy()[order]
+        hit = first_position_outlier(vid, frame, values, rate, margin)
+        if hit is not None:
+            raise_outlier(path, hit, values, frame.astype(np.int64), vid.astype(np.int64), line_of, name, "ft",
+                          rate, margin)
 
 
 def _check_units(path: Path, raw: pd.DataFrame) -> None:
@@ -225,6 +313,7 @@ def read_ngsim_raw(path: str | os.PathLike) -> pd.DataFrame:
         raise FileNotFoundError(f"{path}: no such NGSIM file")
     if path.stat().st_size == 0:
         raise DataFormatError(path, "the file is empty; expected NGSIM trajectory rows")
+    check_text(path)
     csv = _is_csv(path)
     raw, header_lines = _read_csv(path) if csv else _read_whitespace(path)
     if len(raw) == 0:
