@@ -15,12 +15,15 @@ from gava_lab.train import train
 
 pytestmark = pytest.mark.slow
 
-# the small default configuration, on a shorter simulation and fewer batches
+# the small default configuration, on a shorter simulation and fewer batches (enough of them
+# for GAVA to beat constant velocity at 3-5 s whatever the shuffled order: at 60 batches per
+# epoch it is level with it at 3 s for some seeds)
+TRAIN_BATCHES = 100
 TINY = [
     "simulation.duration_s=240",
     "seed=7",
     "trainer.max_epochs=3",
-    "trainer.limit_train_batches=60",
+    f"trainer.limit_train_batches={TRAIN_BATCHES}",
     "trainer.limit_val_batches=5",
     "trainer.limit_test_batches=8",
     "callbacks.progress_bar.refresh_rate=0",
@@ -50,7 +53,7 @@ def test_gava_beats_constant_velocity(trained):
     assert (run_dir / "config.yaml").is_file()
     assert (run_dir / "checkpoints" / "last.ckpt").is_file()
     assert (run_dir / "csv" / "version_0" / "metrics.csv").is_file()
-    assert summary["epochs"] == 3 and summary["global_step"] == 3 * 60
+    assert summary["epochs"] == 3 and summary["global_step"] == 3 * TRAIN_BATCHES
     assert set(summary["validation"]) >= {"epoch", "val/rmse_5s"}
     gava, cv = summary["models"]["GAVA"], summary["models"]["Constant velocity"]
     assert gava["num_samples"] == cv["num_samples"] > 0
@@ -89,7 +92,7 @@ def test_resume_from_last_checkpoint(trained):
     )
     second = train(resumed)
     assert second["epochs"] == summary["epochs"] + 1
-    assert second["global_step"] == summary["global_step"] + 60
+    assert second["global_step"] == summary["global_step"] + TRAIN_BATCHES
     # the first invocation's logs survive the resume
     first_log = (run_dir / "csv" / "version_0" / "metrics.csv").read_text().splitlines()
     assert any(line.startswith("0,") for line in first_log[1:])
