@@ -84,6 +84,9 @@ def test_killed_study_resumes_with_completed_trials_kept(tmp_path, cleanup_best)
         assert (trials[number].params, trials[number].value) == (params, value)
     assert all(t.state in (TrialState.COMPLETE, TrialState.FAIL) for t in trials)
     for trial in trials:  # the killed trial's folder is marked, never left looking like a run
+        if "run_dir" not in trial.user_attrs:  # killed before it named its folder
+            assert trial.state == TrialState.FAIL
+            continue
         run_dir = Path(trial.user_attrs["run_dir"])
         if trial.state == TrialState.COMPLETE:
             assert (run_dir / "metrics.json").is_file()
