@@ -15,7 +15,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, open_dict
 
 from gava_lab.runs import EVAL, RunDir, git_state, load_run, save_config, save_metrics, store_record, trainer_budget
 from gava_lab.tasks import build_datamodule, eval_trainer, report, route_lightning_logs_to_root, test_baselines
@@ -31,8 +31,13 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     if run_dir is None and ckpt_path is None:
         raise ValueError("evaluate: set run_dir=<run directory> or ckpt_path=<checkpoint file>")
     model, run_cfg = load_run(run_dir, checkpoint=ckpt_path or "best")
+    # replace, not merge: the run's dataset may have keys this invocation's default lacks
     keys = [*RUN_KEYS, *(DATA_KEYS if cfg.get("use_run_data", True) else ())]
-    data_cfg = OmegaConf.merge(cfg, {k: run_cfg[k] for k in keys if k in run_cfg})
+    data_cfg = cfg.copy()
+    with open_dict(data_cfg):
+        for key in keys:
+            if key in run_cfg:
+                data_cfg[key] = run_cfg[key]
     datamodule = build_datamodule(data_cfg)
 
     trainer = eval_trainer(data_cfg)
