@@ -222,3 +222,14 @@ def test_sector_stats_command_prints_the_sensitivity_line(tmp_path) -> None:
     last = result.stdout.strip().splitlines()[-1]
     assert re.fullmatch(r"speed sensitivity: \d+\.\d% of neighbours change V between the lowest and highest speed bin",
                         last), last
+
+
+def test_mat_export_refuses_a_wide_store(tiny_sumo_stores, tmp_path) -> None:
+    from gava_lab.data.mat_export import export_mat
+    from gava_lab.data.store import SampleStore
+
+    with pytest.raises(ValueError, match="detection_area=cslstm"):
+        export_mat(SampleStore.load(tiny_sumo_stores["wide"]), tmp_path / "wide")
+    assert not (tmp_path / "wide").exists()
+    export_mat(SampleStore.load(tiny_sumo_stores["cslstm"]), tmp_path / "cslstm")
+    assert (tmp_path / "cslstm" / "TestSet.mat").is_file()

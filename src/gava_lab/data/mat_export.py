@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gava_lab.data.batch import GRID_CELLS
 from gava_lab.data.ngsim_format import METRES_PER_FOOT
 from gava_lab.data.readers.mat import LAYOUTS, MAT_V5_LIMIT, SPLIT_FILE_NAMES
 from gava_lab.data.store import FEAT_COLUMNS, SPLITS, SampleStore
@@ -41,6 +42,13 @@ def export_mat(store: SampleStore, directory: str | os.PathLike, layout: str = "
     if layout not in ("cslstm", "stdan"):
         raise ValueError(f"layout must be 'cslstm' or 'stdan', got {layout!r}")
     lay = LAYOUTS[layout]
+    grid_cells = np.asarray(store.sample_grid).shape[1]
+    if grid_cells != GRID_CELLS:
+        area = store.meta.get("settings", {}).get("detection_area", {}).get("name", "?")
+        raise ValueError(
+            f"the store's detection area {area!r} has {grid_cells} cells per sample; the peers' .mat layouts "
+            f"hold CS-LSTM's 13 x 3 grid ({GRID_CELLS}): preprocess with preprocessing/detection_area=cslstm"
+        )
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     rec = np.asarray(store.veh_recording, dtype=np.int64)
