@@ -48,7 +48,7 @@ from hydra.utils import instantiate
 from IPython.display import display
 
 from gava_lab.data.datamodule import store_detection_area
-from gava_lab.data.store import SampleStore
+from gava_lab.data.store import SampleStore, incomplete_reason
 from gava_lab.models.gava import compose_net_config
 from gava_lab.reporting import commands, scenes, sector
 from gava_lab.reporting.outputs import NotebookOutputs
@@ -68,9 +68,11 @@ display(parameters)
 
 # %%
 def stores_by_area(data_dir: str) -> dict[str, Path]:
-    """The newest cached SUMO store of each detection area."""
+    """The newest complete cached SUMO store of each detection area."""
     found: dict[str, tuple[float, Path]] = {}
     for meta in (Path(data_dir) / "cache").glob("sumo-*/meta.json"):
+        if incomplete_reason(meta.parent) is not None:
+            continue
         area = json.loads(meta.read_text()).get("settings", {}).get("detection_area", {}).get("name", "cslstm")
         if area not in found or meta.stat().st_mtime > found[area][0]:
             found[area] = (meta.stat().st_mtime, meta.parent)

@@ -125,7 +125,8 @@ def _sector_stats(cfg: DictConfig) -> None:
     split = cfg.get("split", "test")
     dataset = TrajectoryDataModule(store_dir, features=list(cfg.data.features)).dataset(split)
     thresholds = cfg.metrics.speed_thresholds_kmh or [30.0, 60.0, 90.0]
-    stats = sector_statistics(dataset, vm, thresholds, max_samples=int(cfg.get("samples", 20000)), seed=int(cfg.seed))
+    stats = sector_statistics(dataset, vm, thresholds, max_samples=int(cfg.get("samples", 20000)),
+                              seed=int(cfg.get("sample_seed", 0)))
     area = dataset.detection_area
     print(stats.format(
         f"store {store_dir.name}, {split} split; detection area {area.name}: {area.n_lanes} lanes x "
@@ -147,7 +148,7 @@ COMMANDS: dict[str, tuple[str, Callable[[DictConfig], object], str]] = {
     "demo": ("train", _demo, "the main job: simulate, preprocess, train and evaluate on the default data"),
     "sector-stats": ("train", _sector_stats,
                      "how the visual sector acts on a store's neighbours: fields per speed bin, speed sensitivity "
-                     "[+split=test +samples=20000]"),
+                     "[+split=test +samples=20000 +sample_seed=0]"),
 }
 
 
