@@ -22,6 +22,7 @@ TRAIN_BATCHES = 100
 TINY = [
     "simulation.duration_s=240",
     "seed=7",
+    "preprocessing/detection_area=cslstm",  # 13 x 3: this is a pipeline test; the wide area trains in test_notebooks
     "trainer.max_epochs=3",
     f"trainer.limit_train_batches={TRAIN_BATCHES}",
     "trainer.limit_val_batches=5",
