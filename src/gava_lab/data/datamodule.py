@@ -101,6 +101,7 @@ class StoreBatches(Dataset):
         t_h, t_f, d_s = s.get("t_h", 30), s.get("t_f", 50), s.get("d_s", 2)
         self.hist_offsets = np.arange(-t_h, 1, d_s, dtype=np.int64)
         self.fut_offsets = np.arange(d_s, t_f + 1, d_s, dtype=np.int64)
+        self.target_offsets = np.concatenate([self.hist_offsets, self.fut_offsets])
         self.restrict_neighbours = store.meta.get("split", {}).get("restrict_neighbours_to_split", True)
         self.detection_area = store_detection_area(store)
 
@@ -134,26 +135,26 @@ class StoreBatches(Dataset):
     def __len__(self) -> int:
         return int(self.indices.size)
 
-    def _gather(
-        self, vehicle: np.ndarray, frame: np.ndarray, offsets: np.ndarray, ref: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """States of ``vehicle`` (any shape, -1 = none) at ``frame + offsets``, with x, y made
-        relative to ``ref`` (broadcastable to ``vehicle.shape + (1, 2)``).
-
-        Returns states ``vehicle.shape + (len(offsets), C)`` (zero where invalid) and validity.
-        """
-        v = np.maximum(vehicle, 0)
-        rel = (frame - self.veh_first[v])[..., None] + offsets
-        inside = (rel >= 0) & (rel < self.veh_len[v][..., None]) & (vehicle >= 0)[..., None]
-        rows = np.where(inside, self.veh_offset[v][..., None] + rel, self.zero_row)
+    def _rows(self, vehicle: np.ndarray, frame: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Table rows (n, len(offsets)) of ``vehicle`` (n,) (each a vehicle of the store) at
+        ``frame + offsets``: the zero row where the vehicle has no valid row; and validity."""
+        rel = (frame - self.veh_first[vehicle])[:, None] + offsets
+        ok = (rel >= 0) & (rel < self.veh_len[vehicle][:, None])
+        rows = np.where(ok, self.veh_offset[vehicle][:, None] + rel, self.zero_row)
         if self.has_gaps:
-            ok = np.take(self.valid, rows)
+            ok = self.valid[rows]  # the zero row is invalid
             rows[~ok] = self.zero_row
-        else:
-            ok = inside
-        states = np.take(self.table, rows.ravel(), axis=0).reshape(rows.shape + (self.table.shape[1],))
-        states[..., :2] -= ref * ok[..., None]
-        return states, ok
+        return rows, ok
+
+    def _states(self, rows: np.ndarray, ok: np.ndarray, ref: np.ndarray) -> np.ndarray:
+        """Table rows (n, T) -> states (n, T, C) with x, y relative to ``ref`` (n, 2) at the
+        valid steps (invalid steps read the zero row and stay zero)."""
+        c = self.table.shape[1]
+        states = np.take(self.table, rows.ravel(), axis=0).reshape(rows.shape + (c,))
+        shift = np.zeros((ref.shape[0], 1, c), dtype=np.float32)
+        shift[:, 0, :2] = ref
+        states -= shift * ok[..., None]  # whole contiguous rows: faster than a strided x, y view
+        return states
 
     def __getitem__(self, batch_indices) -> dict[str, torch.Tensor]:
         st = self.store
@@ -163,34 +164,41 @@ class StoreBatches(Dataset):
         frame = np.asarray(st.sample_frame[idx], dtype=np.int64)
         present = self.veh_offset[veh] + frame - self.veh_first[veh]
         ref = self.table[present, :2]  # (B, 2)
+        b, t_h = veh.shape[0], self.hist_offsets.size
 
-        hist, hist_ok = self._gather(veh, frame, self.hist_offsets, ref[:, None, :])
+        # The target's history and future in one gather.
+        rows, ok = self._rows(veh, frame, self.target_offsets)
+        target = self._states(rows, ok, ref)
+        hist, hist_ok = np.ascontiguousarray(target[:, :t_h]), np.ascontiguousarray(ok[:, :t_h])
+        fut, fut_ok = np.ascontiguousarray(target[:, t_h:, :2]), np.ascontiguousarray(ok[:, t_h:])
 
         grid = np.asarray(st.sample_grid[idx], dtype=np.int64)  # (B, G)
+        g = grid.shape[1]
         occupied = grid >= 0
         if self.restrict_neighbours:
             occupied &= self.veh_split[np.maximum(grid, 0)] == self.split
-        grid = np.where(occupied, grid, -1)
         # Gather the occupied cells only (a few of the G cells) and scatter them into the grid.
-        sample_of, cell_of = np.nonzero(occupied)
-        occ_states, occ_ok = self._gather(grid[sample_of, cell_of], frame[sample_of], self.hist_offsets,
-                                          ref[sample_of, None, :])
-        nbrs = np.zeros(grid.shape + occ_states.shape[1:], dtype=np.float32)
-        nbr_ok = np.zeros(grid.shape + occ_ok.shape[1:], dtype=bool)
-        nbrs[sample_of, cell_of] = occ_states
-        nbr_ok[sample_of, cell_of] = occ_ok
-
-        fut, fut_ok = self._gather(veh, frame, self.fut_offsets, ref[:, None, :])
-        fut = fut[..., :2]
+        cell = np.flatnonzero(occupied)  # flat (sample, cell) index
+        sample_of = cell // g
+        nbr_veh = grid.ravel()[cell]
+        rows, occ_ok = self._rows(nbr_veh, frame[sample_of], self.hist_offsets)
+        nbrs = np.zeros((b * g, t_h, self.table.shape[1]), dtype=np.float32)
+        nbr_ok = np.zeros((b * g, t_h), dtype=bool)
+        cell_full = np.zeros(b * g, dtype=bool)
+        automation = np.full(b * g, -1, dtype=np.int64)
+        nbrs[cell] = self._states(rows, occ_ok, ref[sample_of])
+        nbr_ok[cell] = occ_ok
+        cell_full[cell] = occ_ok.all(-1)
+        automation[cell] = self.veh_automation[nbr_veh]
 
         return {
             "hist": torch.from_numpy(hist),
             "hist_mask": torch.from_numpy(hist_ok),
-            "nbrs": torch.from_numpy(nbrs),
-            "nbrs_mask": torch.from_numpy(nbr_ok),
-            "nbrs_cell_mask": torch.from_numpy(nbr_ok.all(-1)),
-            "nbrs_automation": torch.from_numpy(np.where(occupied, self.veh_automation[np.maximum(grid, 0)], -1)),
-            "fut": torch.from_numpy(np.ascontiguousarray(fut)),
+            "nbrs": torch.from_numpy(nbrs.reshape(b, g, t_h, -1)),
+            "nbrs_mask": torch.from_numpy(nbr_ok.reshape(b, g, t_h)),
+            "nbrs_cell_mask": torch.from_numpy(cell_full.reshape(b, g)),
+            "nbrs_automation": torch.from_numpy(automation.reshape(b, g)),
+            "fut": torch.from_numpy(fut),
             "fut_mask": torch.from_numpy(fut_ok),
             "lat_label": torch.from_numpy(st.sample_lat[idx].astype(np.int64)),
             "lon_label": torch.from_numpy(self.lon[idx].astype(np.int64)),
