@@ -176,6 +176,10 @@ class InteractionAwareModule(nn.Module):
         pair_valid = valid[..., :, None] & valid[..., None, :]
         return (d * pair_valid[..., None]).permute(0, 1, 4, 2, 3), valid
 
+    def expand_pairs(self, pair: torch.Tensor) -> torch.Tensor:
+        """The 1x1 convolution and ELU on pairs' D channels: (..., 3) -> (..., C)."""
+        return F.elu(F.linear(pair, self.expand.weight[:, :, 0, 0], self.expand.bias))
+
     def row_features(self, node: torch.Tensor, valid: torch.Tensor, neighbours: torch.Tensor) -> torch.Tensor:
         """Rows of Y = conv3x3(ELU(conv1x1(D)) at valid pairs) over the grid slots.
 
@@ -183,14 +187,16 @@ class InteractionAwareModule(nn.Module):
         from :func:`slot_neighbours` -> (M, 2C, P): for each row i, the mean of Y[:, i, j] over
         the valid j and Y[:, i, 0], the pair with the target. D and the 1x1 output are computed
         at the valid pairs only (a list, not an (M, C, P, P) tensor); the 3 x 3 kernel is linear,
-        so the mean over j is taken on the 1x1 output first.
+        so the mean over j is taken on the 1x1 output first, and the kernel's weights are applied
+        to every (padded) row once before the rows a, b read are gathered.
         """
         m, p, _ = node.shape
         w = valid.to(node.dtype)
         pm, pi, pj = torch.nonzero(valid[:, :, None] & valid[:, None, :], as_tuple=True)
         flat = node.reshape(m * p, -1)
-        pair = self.pair_features(flat[pm * p + pi], flat[pm * p + pj])  # (pairs, 3)
-        hidden = F.elu(F.linear(pair, self.expand.weight[:, :, 0, 0], self.expand.bias))  # (pairs, C)
+        # index_select, not [] indexing: its backward is an index_add, not an accumulating index_put
+        pair = self.pair_features(flat.index_select(0, pm * p + pi), flat.index_select(0, pm * p + pj))  # (pairs, 3)
+        hidden = self.expand_pairs(pair)  # (pairs, C)
         c = hidden.shape[1]
         row = pm * (p + 1) + pi  # row i' of the padded (M, P + 1) layout; row P stays the empty slot
         # Kernel column b reads column k = nb(j, b) for the valid j: column sums over j per b.
@@ -198,26 +204,30 @@ class InteractionAwareModule(nn.Module):
         # behind k holds a valid node. Each is an index_add over the pairs that count.
         count = w.new_zeros(m, p + 1, 3).scatter_add_(1, neighbours, w[..., None].expand(m, p, 3))[:, :p]
         pair_count = count.reshape(m * p, 3)[pm * p + pj]  # (pairs, 3), 0 or 1
-        target_cols = neighbours[:, 0][pm]  # (pairs, 3): the columns Y[:, i, 0] reads
-        col_sums, near_target = [], []
+        col_sums = []
         for k in range(3):
-            every = k == 1
-            sel = None if every else torch.nonzero(pair_count[:, k] > 0).flatten()
+            sel = None if k == 1 else torch.nonzero(pair_count[:, k] > 0).flatten()
             col_sums.append(hidden.new_zeros(m * (p + 1), c).index_add_(
-                0, row if every else row[sel], hidden if every else hidden[sel]))
-            hit = torch.nonzero(pj == target_cols[:, k]).flatten()
-            near_target.append(hidden.new_zeros(m * (p + 1), c).index_add_(0, row[hit], hidden[hit]))
-        col_sums, near_target = torch.stack(col_sums, -1), torch.stack(near_target, -1)  # (M (P + 1), C, 3)
-
-        rows_index = (torch.arange(m, device=node.device)[:, None] * (p + 1) + neighbours.reshape(m, 3 * p)).reshape(-1)
-
-        def rows_of(x: torch.Tensor) -> torch.Tensor:  # (M (P + 1), C, 3) -> (M, P, C, 3 rows a, 3 cols b)
-            return x[rows_index].reshape(m, p, 3, c, 3).transpose(2, 3)
-
-        weight, bias = self.conv.weight, self.conv.bias  # (C, C, 3 a, 3 b)
-        mean = torch.einsum("mpkab,ckab->mcp", rows_of(col_sums), weight) / w.sum(-1).clamp(min=1)[:, None, None]
-        with_target = torch.einsum("mpkab,ckab->mcp", rows_of(near_target), weight)
-        return torch.cat([mean + bias[:, None], with_target + bias[:, None]], dim=1)
+                0, row if sel is None else row[sel], hidden if sel is None else hidden.index_select(0, sel)))
+        # The entry with the target reads, for each b, the one pair (i, nb(0, b)): computed directly.
+        target_cols = neighbours[:, 0]  # (M, 3), P where that slot is empty
+        padded_valid = torch.cat([valid, valid.new_zeros(m, 1)], 1)
+        padded_node = torch.cat([node, node.new_zeros(m, 1, node.shape[-1])], 1)
+        target_node = padded_node.gather(1, target_cols[..., None].expand(m, 3, node.shape[-1]))  # (M, 3 b, 4)
+        both = valid[:, :, None] & padded_valid.gather(1, target_cols)[:, None, :]  # (M, P, 3 b)
+        near_target = self.expand_pairs(self.pair_features(node[:, :, None], target_node[:, None])) * both[..., None]
+        near_target = torch.cat([near_target, near_target.new_zeros(m, 1, 3, c)], 1).reshape(m * (p + 1), 3, c)
+        sums = torch.stack([torch.stack(col_sums, 1), near_target], 1)  # (M (P + 1), 2, 3 b, C)
+        # Apply the kernel at every padded row for each of its rows a: (M (P + 1), 3 a, 2, C_out).
+        weight, bias = self.conv.weight, self.conv.bias  # (C_out, C, 3 a, 3 b)
+        kernel = weight.permute(2, 3, 1, 0).reshape(3, 3 * c, -1)  # (a, b C, C_out)
+        applied = torch.einsum("rsx,axo->raso", sums.reshape(-1, 2, 3 * c), kernel)
+        # Row i reads row nb(i, a) of the kernel's row a; sum over a.
+        rows_index = (torch.arange(m, device=node.device)[:, None, None] * (p + 1) + neighbours) * 3 \
+            + torch.arange(3, device=node.device)  # (M, P, 3 a)
+        out = applied.reshape(-1, 2, weight.shape[0]).index_select(0, rows_index.reshape(-1)).reshape(m, p, 3, 2, -1).sum(2)
+        out = out / torch.stack([w.sum(-1).clamp(min=1)[:, None].expand(m, p), w.new_ones(m, p)], -1)[..., None]
+        return (out + bias).reshape(m, p, -1).transpose(1, 2)
 
     def forward(
         self, states: torch.Tensor, step_mask: torch.Tensor, node_mask: torch.Tensor, slots: torch.Tensor
