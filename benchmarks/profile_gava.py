@@ -29,6 +29,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=5)
     parser.add_argument("--row-limit", type=int, default=30)
     parser.add_argument("--inference", action="store_true", help="profile eval-mode inference instead")
+    parser.add_argument("--depth", type=int, default=1, help="name the modules down to this depth")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     store = SampleStore.load(args.store)
@@ -65,17 +66,21 @@ def main() -> None:
     def leave(module, args, output) -> None:
         module._profile_scope.__exit__(None, None, None)
 
-    hooks = [h for n, m in net.named_children()
-             for h in (m.register_forward_pre_hook(enter(n)), m.register_forward_hook(leave))]
+    scoped = [(n, m) for n, m in net.named_modules() if n and n.count(".") < args.depth]
+    hooks = [h for n, m in scoped for h in (m.register_forward_pre_hook(enter(n)), m.register_forward_hook(leave))]
     with profile(activities=[ProfilerActivity.CPU]) as prof:
         for batch in batches[2:]:
             step(batch)
     for h in hooks:
         h.remove()
     print(prof.key_averages().table(sort_by="self_cpu_time_total", row_limit=args.row_limit))
-    names = ["forward", "backward", "adam"] + [n for n, _ in net.named_children()]
+    names = ["forward", "backward", "adam"] + [n for n, _ in scoped]
     totals = {e.key: e.cpu_time_total / args.steps / 1e3 for e in prof.key_averages() if e.key in names}
-    print("ms per step:", {k: round(v, 1) for k, v in totals.items()}, f"load {os.getloadavg()[0]:.2f}")
+    print("forward scopes, ms per step (CPU total, children included):")
+    for name in names:
+        if name in totals:
+            print(f"  {name:<45} {totals[name]:7.1f}")
+    print(f"load average {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":
