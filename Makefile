@@ -38,10 +38,11 @@ lab: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/simulate_default.py
 	$(BIN)/python benchmarks/preprocess_throughput.py
-	$(BIN)/python benchmarks/loader_throughput.py
+	$(BIN)/python benchmarks/loader_throughput.py --detection-area cslstm
+	$(BIN)/python benchmarks/loader_throughput.py --detection-area wide
 	$(BIN)/python benchmarks/highd_throughput.py
-	$(BIN)/python benchmarks/model_speed.py --threads 1
-	$(BIN)/python benchmarks/baseline_speed.py --threads 1
+	$(BIN)/python benchmarks/model_speed.py --detection-area cslstm --threads 1
+	$(BIN)/python benchmarks/model_speed.py --detection-area wide --threads 1
 
 clean:
 	rm -rf $(VENV)

@@ -1,4 +1,4 @@
-"""Helpers shared by the tests (and the speed benchmarks): random batches that satisfy the
+"""Helpers shared by the tests: random batches that satisfy the
 batch contract of ``gava_lab.data.batch``."""
 
 from __future__ import annotations
