@@ -51,19 +51,14 @@ class AdaptiveVisualMatrix(nn.Module):
                 f"{len(thresholds)} speed thresholds need {bins} central_radii_m and "
                 f"central_half_angles_deg, got {len(central_radii_m)} and {len(central_half_angles_deg)}"
             )
-        for name, w in (("central", central_weight), ("fringe", fringe_weight), ("peripheral", peripheral_weight)):
-            if not 0.0 <= w <= 1.0:
-                raise ValueError(f"{name}_weight must lie in [0, 1], got {w}")
-        if fringe_radius_factor < 1 or fringe_extra_half_angle_deg < 0:
-            raise ValueError("the fringe sector must contain the central one")
+        self.fringe_radius_factor, self.fringe_extra_half_angle_deg, self.weights = _field_settings(
+            fringe_radius_factor, fringe_extra_half_angle_deg, central_weight, fringe_weight, peripheral_weight
+        )
         self.register_buffer("thresholds_kmh", torch.tensor(thresholds), persistent=False)
         self.register_buffer("radii_m", torch.tensor([float(v) for v in central_radii_m]), persistent=False)
         self.register_buffer(
             "half_angles_deg", torch.tensor([float(v) for v in central_half_angles_deg]), persistent=False
         )
-        self.fringe_radius_factor = fringe_radius_factor
-        self.fringe_extra_half_angle_deg = fringe_extra_half_angle_deg
-        self.weights = (central_weight, fringe_weight, peripheral_weight)
 
     def speed_bin(self, speed: torch.Tensor) -> torch.Tensor:
         """(B,) m/s -> (B,) long bin index; a speed equal to a threshold is in the upper bin."""
@@ -97,6 +92,18 @@ class AdaptiveVisualMatrix(nn.Module):
         v = torch.tensor([w_central, w_fringe, w_peripheral], dtype=positions.dtype, device=positions.device)[field]
         v[:, 0] = 1.0
         return v
+
+
+def _field_settings(
+    fringe_radius_factor: float, fringe_extra_half_angle_deg: float, *weights: float
+) -> tuple[float, float, tuple[float, ...]]:
+    """Checked fringe geometry and (central, fringe, peripheral) weights of a visual matrix."""
+    for name, w in zip(("central", "fringe", "peripheral"), weights):
+        if not 0.0 <= w <= 1.0:
+            raise ValueError(f"{name}_weight must lie in [0, 1], got {w}")
+    if fringe_radius_factor < 1 or fringe_extra_half_angle_deg < 0:
+        raise ValueError("the fringe sector must contain the central one")
+    return fringe_radius_factor, fringe_extra_half_angle_deg, tuple(weights)
 
 
 def distance_and_bearing(positions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -186,9 +193,9 @@ class LearnedVisualMatrix(nn.Module):
         self.radius_raw = nn.Parameter(radius_raw)
         self.angle_raw = nn.Parameter(angle_raw)
         self.edge_m, self.edge_deg = edge_m, edge_deg
-        self.fringe_radius_factor = fringe_radius_factor
-        self.fringe_extra_half_angle_deg = fringe_extra_half_angle_deg
-        self.weights = (central_weight, fringe_weight, peripheral_weight)
+        self.fringe_radius_factor, self.fringe_extra_half_angle_deg, self.weights = _field_settings(
+            fringe_radius_factor, fringe_extra_half_angle_deg, central_weight, fringe_weight, peripheral_weight
+        )
 
     def knot_values(self) -> tuple[torch.Tensor, torch.Tensor]:
         """(K,) radii in m and (K,) half-angles in degrees at the knot speeds."""
@@ -237,9 +244,8 @@ class LearnedVisualMatrix(nn.Module):
         w_central, w_fringe, w_peripheral = self.weights
         central, fringe = self.soft_fields(positions, speed)
         v = w_peripheral + (w_fringe - w_peripheral) * fringe + (w_central - w_fringe) * central
-        target = torch.zeros_like(v, dtype=torch.bool)
-        target[:, 0] = True
-        return torch.where(target, torch.ones_like(v), v)
+        v[:, 0] = 1.0
+        return v
 
 
 def _inv_softplus(x: torch.Tensor) -> torch.Tensor:
