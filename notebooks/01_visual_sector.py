@@ -163,16 +163,7 @@ if sensitivity:
 # (`gava-lab train experiment=table2_learned_vm`).
 
 # %%
-def newest_learned_run() -> Path | None:
-    candidates = []
-    for root in (Path(RESULTS_ROOT), Path("../results")):
-        if root.exists():
-            candidates += [c.parent for c in root.rglob("config.yaml")
-                           if "LearnedVisualMatrix" in c.read_text() and (c.parent / "checkpoints").is_dir()]
-    return max(candidates, key=lambda d: d.stat().st_mtime) if candidates else None
-
-
-learned_run = Path(RUN_DIR) if RUN_DIR is not None else newest_learned_run()
+learned_run = Path(RUN_DIR) if RUN_DIR is not None else sector.newest_learned_run([RESULTS_ROOT, "../results"])
 curves = {"hand-set (paper at the ends, linear between)": vm}
 if learned_run is None:
     out.missing("a run with the learned visual sector", "gava-lab train experiment=table2_learned_vm",

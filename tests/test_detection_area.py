@@ -233,3 +233,18 @@ def test_mat_export_refuses_a_wide_store(tiny_sumo_stores, tmp_path) -> None:
     assert not (tmp_path / "wide").exists()
     export_mat(SampleStore.load(tiny_sumo_stores["cslstm"]), tmp_path / "cslstm")
     assert (tmp_path / "cslstm" / "TestSet.mat").is_file()
+
+
+def test_newest_learned_run_reads_the_configs(tmp_path) -> None:
+    from gava_lab.reporting.sector import newest_learned_run
+
+    for name, target, ckpt in (("adaptive", "gava_lab.modules.vision.AdaptiveVisualMatrix", True),
+                               ("learned_no_ckpt", "gava_lab.modules.vision.LearnedVisualMatrix", False),
+                               ("learned", "gava_lab.modules.vision.LearnedVisualMatrix", True)):
+        run = tmp_path / "logs" / name
+        run.mkdir(parents=True)
+        (run / "config.yaml").write_text(f"model:\n  net:\n    visual_matrix:\n      _target_: {target}\n")
+        if ckpt:
+            (run / "checkpoints").mkdir()
+    assert newest_learned_run([tmp_path / "logs", tmp_path / "missing"]) == tmp_path / "logs" / "learned"
+    assert newest_learned_run([tmp_path / "missing"]) is None

@@ -10,6 +10,7 @@ target at the present step, x lateral to the right, y ahead; in these plots ahea
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -281,6 +282,22 @@ def sector_parameter_figure(vms, max_speed_kmh: float | None = None):
     return fig
 
 
+def newest_learned_run(roots) -> Path | None:
+    """The newest run directory under ``roots`` trained with the learned visual sector (its
+    ``config.yaml`` names :class:`~gava_lab.modules.vision.LearnedVisualMatrix`) that holds
+    checkpoints, or None."""
+    from omegaconf import OmegaConf
+
+    target = "gava_lab.modules.vision.LearnedVisualMatrix"
+    found = []
+    for root in map(Path, roots):
+        for config in root.rglob("config.yaml") if root.is_dir() else []:
+            vm = OmegaConf.select(OmegaConf.load(config), "model.net.visual_matrix._target_")
+            if vm == target and (config.parent / "checkpoints").is_dir():
+                found.append(config.parent)
+    return max(found, key=lambda d: d.stat().st_mtime) if found else None
+
+
 def learned_visual_matrix(run_dir):
     """The trained visual matrix of a run (``load_run``) when it is learned, else None."""
     from gava_lab.modules.vision import LearnedVisualMatrix
@@ -347,11 +364,9 @@ def sector_statistics(dataset, vm, thresholds_kmh, max_samples: int = 20000, see
         total += int(present.sum())
         if present.any():
             farthest = max(farthest, float(positions[:, 1:].norm(dim=-1)[present].max()))
-        for b in range(len(labels)):
-            rows = bins == b
-            samples[b] += int(rows.sum())
-            for f in range(3):
-                counts[b, f] += int(((field == f) & present & rows[:, None]).sum())
+        samples += np.bincount(bins.numpy(), minlength=len(labels))
+        neighbour_bin = bins[:, None].expand_as(present)[present].numpy()
+        counts += np.bincount(neighbour_bin * 3 + field[present].numpy(), minlength=3 * len(labels)).reshape(-1, 3)
     n_per_bin = counts.sum(1)
     share = counts / np.maximum(n_per_bin, 1)[:, None]
     per_bin = pd.DataFrame({
