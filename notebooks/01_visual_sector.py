@@ -50,7 +50,7 @@ from IPython.display import display
 from gava_lab.data.datamodule import store_detection_area
 from gava_lab.data.store import SampleStore, incomplete_reason
 from gava_lab.models.gava import compose_net_config
-from gava_lab.reporting import commands, scenes, sector
+from gava_lab.reporting import experiments, scenes, sector
 from gava_lab.reporting.outputs import NotebookOutputs
 
 out = NotebookOutputs("01_visual_sector", Path(OUT_DIR), dpi=80 if QUICK else 150)
@@ -83,7 +83,7 @@ stores = stores_by_area(DATA_DIR)
 store_dir = Path(STORE_DIR) if STORE_DIR is not None else stores.get(DETECTION_AREA)
 scene = area = None
 if store_dir is None or not (store_dir / "meta.json").is_file():
-    out.missing(f"a SUMO sample store with the {DETECTION_AREA} detection area", commands.SAMPLE_STORE,
+    out.missing(f"a SUMO sample store with the {DETECTION_AREA} detection area", experiments.SAMPLE_STORE,
                 f"None given (STORE_DIR) or cached in {DATA_DIR}/cache.")
 else:
     area = store_detection_area(SampleStore.load(store_dir))
@@ -100,7 +100,7 @@ else:
         if count >= MIN_NEIGHBOURS:
             break
     if best is None:
-        out.missing(f"samples in the store {store_dir}", commands.SAMPLE_STORE, f"Its splits {SPLITS} are empty.")
+        out.missing(f"samples in the store {store_dir}", experiments.SAMPLE_STORE, f"Its splits {SPLITS} are empty.")
     else:
         count, split, scene = best
         print(f"{split} sample {scene.index}: {count} neighbours in the {area.name} detection area "

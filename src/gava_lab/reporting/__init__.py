@@ -10,7 +10,8 @@
 - :mod:`~gava_lab.reporting.plots`, :mod:`~gava_lab.reporting.sector` (Fig. 1),
   :mod:`~gava_lab.reporting.scenes` (Fig. 3), :mod:`~gava_lab.reporting.study` (Optuna).
 - :mod:`~gava_lab.reporting.outputs`: atomic PNG/CSV/markdown writing, missing-piece notes.
-- :mod:`~gava_lab.reporting.commands`: the commands that produce each notebook's runs.
+- :mod:`~gava_lab.reporting.experiments`: the tables' experiments and the commands that produce
+  each notebook's runs, read from `conf/`.
 - :mod:`~gava_lab.reporting.notebooks`: headless execution with parameters (and its CLI).
 
 Submodules are imported on demand (``from gava_lab.reporting import plots``) so that importing
