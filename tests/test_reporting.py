@@ -19,6 +19,7 @@ import yaml  # noqa: E402
 
 from gava_lab.data import prediction  # noqa: E402
 from gava_lab.data.batch import EGO_CELL, GRID_ROWS  # noqa: E402
+from gava_lab.data.grid import DetectionArea  # noqa: E402
 from helpers import synthetic_batch  # noqa: E402
 from gava_lab.modules.vision import AdaptiveVisualMatrix  # noqa: E402
 from gava_lab.reporting import compare, groups, notebooks, outputs, paper, runinfo, scenes, sector  # noqa: E402
@@ -181,7 +182,7 @@ def test_visual_matrix_on_grid_is_the_modules_output():
     assert [int(vm.speed_bin(torch.tensor([s / 3.6]))[0]) for s in speeds] == [0, 1, 2, 3]
     grid = sector.visual_matrix_on_grid(vm, speeds)
     assert len(grid) == 4 * 39 and grid["speed_bin"].nunique() == 4
-    centres = torch.as_tensor(sector.grid_cell_centres(), dtype=torch.float32)
+    centres = torch.as_tensor(DetectionArea().cell_centres(sector.LANE_WIDTH_M), dtype=torch.float32)
     for speed in speeds:
         expected = vm(torch.cat([torch.zeros(1, 2), centres])[None], torch.tensor([speed / 3.6]))[0, 1:]
         expected[EGO_CELL] = 1.0

@@ -18,12 +18,10 @@ import pandas as pd
 import torch
 from matplotlib.patches import Rectangle, Wedge
 
-from gava_lab.data.grid import DetectionArea
+from gava_lab.data.grid import LANE_WIDTH_M, DetectionArea
 from gava_lab.metrics.trajectory import speed_bin_labels
 from gava_lab.modules.vision import KMH_PER_MS
 
-GRID_CELL_M = 4.572  # 15 ft, the cell of both detection-area presets (conf/preprocessing/detection_area)
-LANE_WIDTH_M = 3.66  # 12 ft (conf/simulation/default.yaml; NGSIM's lanes)
 VEHICLE_LENGTH_M = 4.5
 VEHICLE_WIDTH_M = 1.8
 
@@ -90,14 +88,6 @@ def visual_weights(vm, points: np.ndarray, speed_ms: float) -> np.ndarray:
     positions = torch.zeros(1, len(points) + 1, 2)
     positions[0, 1:] = torch.as_tensor(np.asarray(points, dtype=np.float32))
     return vm(positions, torch.tensor([float(speed_ms)]))[0, 1:].numpy()
-
-
-def grid_cell_centres(lane_width_m: float = LANE_WIDTH_M, cell_m: float = GRID_CELL_M,
-                      area: DetectionArea | None = None) -> np.ndarray:
-    """(G, 2) x, y of the detection area's cell centres in the batch's cell order (lane-major from
-    the left, each lane from behind to ahead); CS-LSTM's 13 x 3 grid by default."""
-    area = area or DetectionArea(cell_m=cell_m)
-    return area.cell_centres(lane_width_m)
 
 
 def visual_matrix_on_grid(vm, speeds_kmh, lane_width_m: float = LANE_WIDTH_M,
