@@ -3,6 +3,12 @@ import os
 import pytest
 
 os.environ.setdefault("GAVA_LAB_HOME", os.path.join(os.path.dirname(__file__), "..", ".pytest_home"))
+# The suite runs at one thread whatever the machine: this process and every process it starts
+# (CLI runs, DDP workers, notebooks). Floating-point results of training depend on the thread
+# count, and the exact-equality tests of resume and determinism compare two processes.
+TEST_THREADS = 1
+for _variable in ("OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_variable] = str(TEST_THREADS)
 
 
 @pytest.fixture()
@@ -26,4 +32,4 @@ def _single_torch_thread():
     """Tiny test tensors run fastest, and reproducibly, on one thread (2-core CI machines)."""
     import torch
 
-    torch.set_num_threads(1)
+    torch.set_num_threads(TEST_THREADS)

@@ -30,15 +30,6 @@ VARIANTS = {
 }
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    # tiny batches: on the shared 2-core machine a second intra-op thread only waits for a busy core
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
-
 def compose_train(tmp_path, *overrides):
     # synthetic batches hold CS-LSTM's 13 x 3 grid
     return compose("train", overrides=[f"paths.output_dir={tmp_path}", "preprocessing/detection_area=cslstm", *overrides])

@@ -19,14 +19,6 @@ from gava_lab.modules.vision import AdaptiveVisualMatrix, LearnedVisualMatrix
 SMALL = ["d_model=16", "n_heads=2", "priority.decoder_size=16"]
 
 
-@pytest.fixture(autouse=True)
-def single_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
-
 def test_presets() -> None:
     cslstm, wide = DETECTION_AREAS["cslstm"], DETECTION_AREAS["wide"]
     assert (cslstm.n_lanes, cslstm.n_rows, cslstm.n_cells, cslstm.ego_cell) == (3, 13, 39, 19)
@@ -67,8 +59,9 @@ def full_slot_rows(module: InteractionAwareModule, nodes: SceneNodes, area: Dete
     return torch.gather(rows, 2, index[:, None].expand(m, rows.shape[1], p)).reshape(b, -1, rows.shape[1], p)
 
 
+@pytest.mark.parametrize("row_groups", [1, 5], ids=["one-width", "grouped-by-width"])
 @pytest.mark.parametrize("area_name", ["cslstm", "wide"])
-def test_interaction_rows_equal_a_full_slot_convolution(area_name: str) -> None:
+def test_interaction_rows_equal_a_full_slot_convolution(area_name: str, row_groups: int) -> None:
     area = DETECTION_AREAS[area_name]
     torch.manual_seed(0)
     batch = synthetic_batch(6, area=area, seed=3)
@@ -78,7 +71,8 @@ def test_interaction_rows_equal_a_full_slot_convolution(area_name: str) -> None:
     batch["nbrs_mask"] = batch["nbrs_cell_mask"][..., None].expand_as(batch["nbrs_mask"]).clone()
     batch["nbrs_mask"][:, :, :3] &= torch.rand(batch["nbrs_mask"][:, :, :3].shape) < 0.7  # partial histories
     nodes = SceneNodes.from_batch(batch, area)
-    module = InteractionAwareModule(["x", "y", "speed", "accel"], area).eval()
+    # grouped: the 96 rows computed in 5 groups of rows of similar width, as large batches are
+    module = InteractionAwareModule(["x", "y", "speed", "accel"], area, row_groups=row_groups, min_group_rows=1).eval()
     node, valid = module.node_states(nodes.states, nodes.step_mask & nodes.node_mask[..., None])
     b, t, p, _ = node.shape
     neighbours = slot_neighbours(nodes.slots, nodes.node_mask, area)[:, None].expand(b, t, p, 3).reshape(b * t, p, 3)
@@ -86,6 +80,9 @@ def test_interaction_rows_equal_a_full_slot_convolution(area_name: str) -> None:
     reference = full_slot_rows(module, nodes, area)
     present = nodes.node_mask[:, None, None, :].expand_as(reference) & valid[:, :, None, :].expand_as(reference)
     assert present.sum() > 50
+    if row_groups > 1:  # the groups really have different widths
+        width = (valid.reshape(b * t, p) * torch.arange(1, p + 1)).amax(1)
+        assert len(set(width.tolist())) > 1
     assert torch.allclose(packed.reshape(b, t, -1, p)[present], reference[present], atol=1e-5)
     # the kernel's spatial part matters: neighbouring cells change a vehicle's row
     assert (slot_neighbours(nodes.slots, nodes.node_mask, area)[..., [0, 2]] < p).any()

@@ -34,16 +34,6 @@ VARIANTS = {
 }
 
 
-@pytest.fixture(autouse=True)
-def single_thread():
-    """One intra-op thread: these tiny ops gain nothing from more, and on a shared CPU a
-    descheduled OpenMP worker stalls every parallel region."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
-
 def build(overrides: Sequence[str] = (), seed: int = 0, features: Sequence[str] = DEFAULT_FEATURES) -> GAVA:
     torch.manual_seed(seed)
     return instantiate(compose_net_config([*SMALL, *overrides], features))
@@ -141,6 +131,30 @@ def test_samples_are_independent_of_the_batch() -> None:
         alone = net({k: v[i:i + 1] for k, v in batch.items()})
         for key in out:
             assert torch.allclose(alone[key][0], out[key][i], atol=1e-4), key
+
+
+@pytest.mark.parametrize("area_name", ["cslstm", "wide"])
+def test_eval_in_groups_of_similar_scenes_equals_one_pass(area_name: str) -> None:
+    from gava_lab.data.grid import DETECTION_AREAS
+
+    area = DETECTION_AREAS[area_name]
+    torch.manual_seed(0)
+    net = instantiate(compose_net_config(SMALL, detection_area=area_name))
+    batch = synthetic_batch(40, seed=5, area=area)
+    # scenes from empty to crowded, shuffled: the groups cut the batch out of order
+    crowd = torch.rand(40, generator=torch.Generator().manual_seed(1))
+    batch["nbrs_cell_mask"] &= torch.rand(batch["nbrs_cell_mask"].shape) < crowd[:, None]
+    net(batch)  # batch-norm statistics
+    net.eval()
+    with torch.no_grad():
+        net.eval_group_size = 40
+        whole = net(batch)
+        net.eval_group_size = 7
+        grouped = net(batch)
+    sizes = batch["nbrs_cell_mask"].sum(1)
+    assert sizes.min() < 2 and sizes.max() > 4 * sizes.min() + 4
+    for key in whole:
+        torch.testing.assert_close(grouped[key], whole[key], rtol=1e-5, atol=1e-5, msg=key)
 
 
 def test_all_ones_adaptive_matrix_equals_minus_vm() -> None:

@@ -27,17 +27,6 @@ from gava_lab.modules.vision import (
 KMH = 1 / 3.6  # m/s per km/h
 
 
-@pytest.fixture(autouse=True)
-def single_thread():
-    """One intra-op thread: these tiny ops gain nothing from more, and on a shared CPU a
-    descheduled OpenMP worker stalls every parallel region."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
-
-
 def polar(distance: float, bearing_deg: float) -> tuple[float, float]:
     """x (right), y (ahead) of a point at ``distance`` and ``bearing_deg`` from the heading."""
     rad = math.radians(bearing_deg)

@@ -40,6 +40,23 @@ def flat(value, prefix=""):
     return {prefix.rstrip("/"): float("nan") if value is None else value}
 
 
+def learning_figures(run_dir, summary) -> dict[str, float]:
+    """What the learning test asserts on, from a run of the TINY settings: GAVA's test RMSE over
+    constant velocity's at 1-5 s, and each validation figure's last epoch over its first
+    (``benchmarks/learning_margins.py`` measures these over seeds and thread counts)."""
+    import csv
+    from pathlib import Path
+
+    gava, cv = summary["models"]["GAVA"], summary["models"]["Constant velocity"]
+    figures = {f"gava_over_cv_{s}s": gava[f"rmse_{s}s"] / cv[f"rmse_{s}s"] for s in range(1, 6)}
+    with open(Path(run_dir) / "csv" / "version_0" / "metrics.csv") as f:
+        rows = list(csv.DictReader(f))
+    for key in ("val/rmse_1s", "val/rmse_3s", "val/rmse_5s", "val/mse_best", "val/nll_mixture"):
+        per_epoch = [float(r[key]) for r in rows if r.get(key)]
+        figures[f"{key.removeprefix('val/')}_last_over_first"] = per_epoch[-1] / per_epoch[0]
+    return figures
+
+
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
     run_dir = tmp_path_factory.mktemp("run")

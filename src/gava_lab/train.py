@@ -52,6 +52,22 @@ def best_validation(history: ValidationHistory, checkpoint: ModelCheckpoint | No
     return history.best(checkpoint.monitor, checkpoint.mode)
 
 
+def build_run(
+    cfg: DictConfig, extra_callbacks: list[Any] | None = None
+) -> tuple[L.LightningDataModule, TrajectoryPredictor, L.Trainer]:
+    """The DataModule, the model and the trainer of ``cfg`` (its callbacks, the run config in
+    every checkpoint, ``extra_callbacks``, and its loggers), as :func:`train` fits them."""
+    datamodule = build_datamodule(cfg)
+    model: TrajectoryPredictor = instantiate(cfg.model)
+    recorders = [RunConfigInCheckpoint(OmegaConf.to_container(cfg, resolve=True))]
+    trainer: L.Trainer = instantiate(
+        cfg.trainer,
+        callbacks=[*instantiate_group(cfg.get("callbacks")), *recorders, *(extra_callbacks or [])],
+        logger=instantiate_group(cfg.get("logger")),
+    )
+    return datamodule, model, trainer
+
+
 def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None, kind: str = TRAIN) -> dict[str, Any]:
     """Fit ``cfg.model`` on ``cfg.data``, test the best checkpoint and the baselines, and write
     ``config.yaml`` and ``metrics.json`` into the run directory. Returns the metrics summary.
@@ -67,15 +83,8 @@ def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None, kind: str =
     run_dir.mkdir(parents=True, exist_ok=True)
     save_config(cfg, run_dir)
 
-    datamodule = build_datamodule(cfg)
-    model: TrajectoryPredictor = instantiate(cfg.model)
     history = ValidationHistory()
-    recorders = [RunConfigInCheckpoint(OmegaConf.to_container(cfg, resolve=True)), history]
-    trainer: L.Trainer = instantiate(
-        cfg.trainer,
-        callbacks=[*instantiate_group(cfg.get("callbacks")), *recorders, *(extra_callbacks or [])],
-        logger=instantiate_group(cfg.get("logger")),
-    )
+    datamodule, model, trainer = build_run(cfg, [history, *(extra_callbacks or [])])
 
     start = time.perf_counter()
     if has_trainable_parameters(model):

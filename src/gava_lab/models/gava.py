@@ -53,7 +53,9 @@ class GAVA(nn.Module):
     is read, so no path leads from any neighbour to the prediction.
 
     ``forward(batch) -> {"traj": (B, M, 25, 5), "lat_prob": (B, 3), "lon_prob": (B, n_lon)}``
-    reads only the history keys of the batch (never fut, fut_mask or the labels). Every module
+    reads only the history keys of the batch (never fut, fut_mask or the labels). Out of training,
+    a batch larger than ``eval_group_size`` runs as groups of scenes of similar size (the same
+    outputs, less padding). Every module
     runs on the present vehicles only, packed (N = 1 + the most neighbours in the batch; node 0
     the target), each node carrying its grid slot (:class:`~gava_lab.modules.nodes.SceneNodes`).
     """
@@ -74,8 +76,12 @@ class GAVA(nn.Module):
         n_heads: int = 4,
         dropout: float = 0.1,
         n_lon: int = 2,
+        eval_group_size: int = 128,
     ) -> None:
         super().__init__()
+        if eval_group_size < 1:
+            raise ValueError(f"eval_group_size must be >= 1, got {eval_group_size}")
+        self.eval_group_size = int(eval_group_size)
         feature_names = tuple(str(f) for f in feature_names)
         if len(feature_names) != in_features or feature_names[:2] != ("x", "y"):
             raise ValueError(
@@ -109,6 +115,24 @@ class GAVA(nn.Module):
                 f"batch['hist'] has {batch['hist'].shape[-1]} features, the model expects "
                 f"{len(self.feature_names)} ({', '.join(self.feature_names)})"
             )
+        b = batch["hist"].shape[0]
+        if self.training or not self.use_neighbours or b <= self.eval_group_size:
+            return self._forward_scenes(batch)
+        # Out of training each sample's output depends on that sample alone (batch norm uses its
+        # running statistics, no dropout): scenes of similar size are run together, so that a
+        # batch is not padded to its largest scene, and the outputs are put back in batch order.
+        sizes = (batch["nbrs_cell_mask"] & batch["nbrs_mask"][:, :, -1]).sum(1)
+        order = torch.argsort(sizes, stable=True)
+        parts = []
+        for rows in torch.split(order, self.eval_group_size):
+            sub = {k: v.index_select(0, rows) if torch.is_tensor(v) and v.dim() and v.shape[0] == b else v
+                   for k, v in batch.items()}
+            parts.append(self._forward_scenes(sub))
+        inverse = torch.empty_like(order)
+        inverse[order] = torch.arange(b, device=order.device)
+        return {k: torch.cat([part[k] for part in parts]).index_select(0, inverse) for k in parts[0]}
+
+    def _forward_scenes(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         nodes = SceneNodes.from_batch(batch, self.area, neighbours=self.use_neighbours)
         context = self.context(nodes.states, nodes.step_mask, nodes.node_mask, nodes.automation)
         h_conv = self.interaction(nodes.states, nodes.step_mask, nodes.node_mask, nodes.slots)

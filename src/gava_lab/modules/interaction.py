@@ -116,6 +116,8 @@ class InteractionAwareModule(nn.Module):
         lateral_speed_scale: float = 0.5,
         maneuver_window: int = 5,
         hidden_size: int | None = None,
+        row_groups: int = 8,
+        min_group_rows: int = 256,
     ) -> None:
         super().__init__()
         names = tuple(feature_names)
@@ -133,6 +135,7 @@ class InteractionAwareModule(nn.Module):
         self.accel_scale = accel_scale
         self.lateral_speed_scale = lateral_speed_scale
         self.maneuver_window = maneuver_window
+        self.row_groups, self.min_group_rows = max(int(row_groups), 1), max(int(min_group_rows), 1)
         self.expand = nn.Conv2d(3, conv_channels, kernel_size=1)
         self.conv = nn.Conv2d(conv_channels, conv_channels, kernel_size=3, padding=1)
         self.norm = nn.BatchNorm1d(2 * conv_channels)
@@ -185,39 +188,66 @@ class InteractionAwareModule(nn.Module):
 
         Node states (M, P, 4) of :meth:`node_states`, validity (M, P), slot neighbours (M, P, 3)
         from :func:`slot_neighbours` -> (M, 2C, P): for each row i, the mean of Y[:, i, j] over
-        the valid j and Y[:, i, 0], the pair with the target. D and the 1x1 output are computed
-        at the valid pairs only (a list, not an (M, C, P, P) tensor); the 3 x 3 kernel is linear,
-        so the mean over j is taken on the 1x1 output first, and the kernel's weights are applied
-        to every (padded) row once before the rows a, b read are gathered.
+        the valid j and Y[:, i, 0], the pair with the target.
+
+        Scenes differ a lot in size (1 to ~35 vehicles on the wide area), so the M rows are
+        sorted by how many nodes they use and cut into up to ``row_groups`` groups, each
+        computed densely at its own width (:meth:`_dense_rows`): the pairs formed stay close to
+        the valid ones without padding every scene to the largest. Every row's result is the
+        same whatever group it falls in (nothing is shared between rows).
+        """
+        m, p, _ = node.shape
+        width = (valid * torch.arange(1, p + 1, device=node.device)).amax(1) if m else valid.new_zeros(0)
+        groups = max(1, min(self.row_groups, m // self.min_group_rows))
+        out = node.new_zeros(m, 2 * self.conv.out_channels, p)
+        if groups == 1:
+            w = max(int(width.max()) if m else 0, 1)
+            out[:, :, :w] = self._dense_rows(node[:, :w], valid[:, :w], torch.where(neighbours[:, :w] >= w, w, neighbours[:, :w]))
+            return out
+        order = torch.argsort(width, stable=True)
+        for rows in torch.tensor_split(order, groups):
+            w = max(int(width[rows[-1]]), 1)
+            nb = neighbours.index_select(0, rows)[:, :w]
+            part = self._dense_rows(node.index_select(0, rows)[:, :w], valid.index_select(0, rows)[:, :w],
+                                    torch.where(nb >= w, w, nb))
+            out = out.index_copy(0, rows, F.pad(part, (0, p - w)))
+        return out
+
+    def _dense_rows(self, node: torch.Tensor, valid: torch.Tensor, neighbours: torch.Tensor) -> torch.Tensor:
+        """:meth:`row_features` on rows whose nodes all lie within the first P: (M, P, 4),
+        (M, P), (M, P, 3) with P = no node -> (M, 2C, P).
+
+        The 1x1 convolution is linear in D, whose first two channels are differences of node
+        quantities, so its pre-activation at (i, j) is ``u_j - u_i + w_agree * agree_ij + b``
+        with ``u`` one projection per node: the (M, P, C, P) pre-activations are formed by
+        broadcasting, without gathering pairs. The 3 x 3 kernel is linear, so the sums over j
+        it needs (every valid j, and the j whose slot behind / ahead holds a node) are one
+        batched matrix product of the ELU output with the column masks; the kernel's weights
+        are then applied to every (padded) row once before the rows a, b read are gathered.
         """
         m, p, _ = node.shape
         w = valid.to(node.dtype)
-        pm, pi, pj = torch.nonzero(valid[:, :, None] & valid[:, None, :], as_tuple=True)
-        flat = node.reshape(m * p, -1)
-        # index_select, not [] indexing: its backward is an index_add, not an accumulating index_put
-        pair = self.pair_features(flat.index_select(0, pm * p + pi), flat.index_select(0, pm * p + pj))  # (pairs, 3)
-        hidden = self.expand_pairs(pair)  # (pairs, C)
-        c = hidden.shape[1]
-        row = pm * (p + 1) + pi  # row i' of the padded (M, P + 1) layout; row P stays the empty slot
-        # Kernel column b reads column k = nb(j, b) for the valid j: column sums over j per b.
+        weight1 = self.expand.weight[:, :, 0, 0]  # (C, 3): speed, acceleration, agreement channels
+        c = weight1.shape[0]
+        u = torch.stack([node[..., 0] / self.speed_scale, node[..., 1] / self.accel_scale], -1) @ weight1[:, :2].T
+        behaviour = node[..., 2:]  # (M, P, 2) lateral-motion and acceleration states
+        agree = 1 - (behaviour[:, :, None] - behaviour[:, None]).abs().sum(-1) / 4  # (M, P i, P j)
+        pre = torch.addcmul(u.transpose(1, 2)[:, None] - (u - self.expand.bias)[..., None],
+                            weight1[:, 2, None], agree[:, :, None])  # (M, P i, C, P j)
+        hidden = F.elu(pre, inplace=True)  # in place: its backward reads the output, no second exp
+        # Kernel column b reads column k = nb(j, b) for the valid j: the column sums over j per b.
         # b = 1 (j itself) reads every valid column once; b = 0 / 2 read k where the slot ahead /
-        # behind k holds a valid node. Each is an index_add over the pairs that count.
+        # behind k holds a valid node.
         count = w.new_zeros(m, p + 1, 3).scatter_add_(1, neighbours, w[..., None].expand(m, p, 3))[:, :p]
-        pair_count = count.reshape(m * p, 3)[pm * p + pj]  # (pairs, 3), 0 or 1
-        col_sums = []
-        for k in range(3):
-            sel = None if k == 1 else torch.nonzero(pair_count[:, k] > 0).flatten()
-            col_sums.append(hidden.new_zeros(m * (p + 1), c).index_add_(
-                0, row if sel is None else row[sel], hidden if sel is None else hidden.index_select(0, sel)))
-        # The entry with the target reads, for each b, the one pair (i, nb(0, b)): computed directly.
+        columns = (count > 0) & valid[..., None]  # (M, P j, 3 b)
+        col_sums = torch.bmm(hidden.reshape(m, p * c, p), columns.to(node.dtype)).reshape(m, p, c, 3)
+        # The entry with the target reads, for each b, the one pair (i, nb(0, b)).
         target_cols = neighbours[:, 0]  # (M, 3), P where that slot is empty
         padded_valid = torch.cat([valid, valid.new_zeros(m, 1)], 1)
-        padded_node = torch.cat([node, node.new_zeros(m, 1, node.shape[-1])], 1)
-        target_node = padded_node.gather(1, target_cols[..., None].expand(m, 3, node.shape[-1]))  # (M, 3 b, 4)
-        both = valid[:, :, None] & padded_valid.gather(1, target_cols)[:, None, :]  # (M, P, 3 b)
-        near_target = self.expand_pairs(self.pair_features(node[:, :, None], target_node[:, None])) * both[..., None]
-        near_target = torch.cat([near_target, near_target.new_zeros(m, 1, 3, c)], 1).reshape(m * (p + 1), 3, c)
-        sums = torch.stack([torch.stack(col_sums, 1), near_target], 1)  # (M (P + 1), 2, 3 b, C)
+        near_target = hidden.gather(3, target_cols.clamp(max=p - 1)[:, None, None].expand(m, p, c, 3))
+        near_target = near_target * padded_valid.gather(1, target_cols)[:, None, None]
+        sums = torch.stack([col_sums, near_target], 1) * w[:, None, :, None, None]  # (M, 2, P, C, 3 b)
+        sums = F.pad(sums.permute(0, 2, 1, 4, 3), (0, 0, 0, 0, 0, 0, 0, 1))  # (M, P + 1, 2, 3 b, C)
         # Apply the kernel at every padded row for each of its rows a: (M (P + 1), 3 a, 2, C_out).
         weight, bias = self.conv.weight, self.conv.bias  # (C_out, C, 3 a, 3 b)
         kernel = weight.permute(2, 3, 1, 0).reshape(3, 3 * c, -1)  # (a, b C, C_out)
