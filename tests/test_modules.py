@@ -14,7 +14,7 @@ from helpers import synthetic_batch
 from gava_lab.layers import GLU, DenseGATLayer, MaskedMultiHeadAttention
 from gava_lab.modules.context import ContextAwareModule
 from gava_lab.modules.interaction import InteractionAwareModule, OwnHistoryNodeEncoder, backward_difference
-from gava_lab.modules.nodes import SceneNodes, compact_index, gather_nodes, scatter_nodes
+from gava_lab.modules.nodes import SceneNodes
 from gava_lab.modules.priority import ManeuverGenerator, PriorityAwareModule
 from gava_lab.modules.vision import (
     AdaptiveVisualMatrix,
@@ -125,16 +125,6 @@ def test_dense_gat_matches_reference_and_respects_adjacency() -> None:
 
 
 # --- node helpers ---------------------------------------------------------------------------
-
-
-def test_compact_gather_scatter_roundtrip() -> None:
-    mask = torch.tensor([[True, False, True, False], [True, True, True, True], [True, False, False, False]])
-    index, valid = compact_index(mask)
-    assert index.shape == (3, 4) and valid.sum(1).tolist() == [2, 4, 1]
-    assert index[0, :2].tolist() == [0, 2]
-    x = torch.randn(3, 4, 5)
-    back = scatter_nodes(gather_nodes(x, index), index, valid, 4)
-    assert torch.equal(back, x * mask[..., None])
 
 
 def test_scene_nodes_pack_the_present_vehicles_with_their_slots() -> None:

@@ -70,3 +70,29 @@ class MaskedMultiHeadAttention(nn.Module):
         if has_key is not None:
             out = out * has_key[:, None, None]
         return out.reshape(*lead, lq, d)
+
+    def forward_segments(
+        self, query: torch.Tensor, key: torch.Tensor, owner: torch.Tensor, key_mask: torch.Tensor
+    ) -> torch.Tensor:
+        """One query per row and step over an unpadded set of keys: ``query`` (B, T, d); ``key``
+        (n, T, d), also the values, key ``k`` belonging to row ``owner[k]`` (n,) long;
+        ``key_mask`` (n, T) bool -> (B, T, d). The same as :meth:`forward` with each row's keys
+        padded to the most of any row, without forming the padded (B, T, L_k, d) tensors."""
+        b, t, d = query.shape
+        heads, dh = self.n_heads, d // self.n_heads
+        q = self.q_proj(query).view(b, t, heads, dh)
+        k = self.k_proj(key).view(-1, t, heads, dh)
+        v = self.v_proj(key).view(-1, t, heads, dh)
+        scores = (k * q.index_select(0, owner)).sum(-1) / math.sqrt(dh)  # (n, T, heads)
+        valid = key_mask[..., None].expand_as(scores)
+        scores = scores.masked_fill(~valid, float("-inf"))
+        with torch.no_grad():  # the softmax is unchanged by the shift; no gradient through it
+            top = scores.new_full((b, t, heads), float("-inf")).scatter_reduce_(
+                0, owner[:, None, None].expand_as(scores), scores, "amax")
+            top = torch.where(torch.isfinite(top), top, torch.zeros_like(top))
+        weights = torch.exp(scores - top.index_select(0, owner))  # 0 at masked keys
+        total = weights.new_zeros(b, t, heads).index_add_(0, owner, weights)
+        alpha = weights / total.clamp(min=torch.finfo(weights.dtype).tiny).index_select(0, owner)
+        alpha = F.dropout(alpha, self.dropout if self.training else 0.0, self.training)
+        out = v.new_zeros(b, t, heads, dh).index_add_(0, owner, alpha[..., None] * v)
+        return self.out_proj(out.reshape(b, t, d)) * (total > 0).any(-1, keepdim=True)

@@ -7,7 +7,6 @@ import torch.nn.functional as F
 from torch import nn
 
 from gava_lab.layers import GLU, MaskedMultiHeadAttention
-from gava_lab.modules.nodes import compact_index
 
 
 class ContextAwareModule(nn.Module):
@@ -51,21 +50,22 @@ class ContextAwareModule(nn.Module):
         node_mask: torch.Tensor,
         automation: torch.Tensor | None = None,
     ) -> torch.Tensor:
-        b, _, t, _ = states.shape
-        # Only present vehicles are encoded, packed in the order of compact_index (target first).
-        index, valid = compact_index(node_mask)
+        # Only present vehicles are encoded, in (sample, node) order: node 0 of each sample is its
+        # target, the others its present neighbours.
+        sample, node = torch.nonzero(node_mask, as_tuple=True)
         present_steps = step_mask[node_mask]  # (n_present, T)
         emb = F.elu(self.embed(states[node_mask]))
         if self.automation_embed is not None and automation is not None:
             emb = emb + self.automation_embed(automation[node_mask].clamp(min=0))[:, None]
         encoded, _ = self.gru(emb * present_steps[..., None])  # (n_present, T, d)
-        enc = encoded.new_zeros(b, index.shape[1], t, self.d_model).index_put((valid,), encoded)
 
-        target = enc[:, 0]  # (B, T, d)
-        nbrs = enc[:, 1:].transpose(1, 2)  # (B, T, P - 1, d): present neighbours, padded
-        nbr_valid = step_mask.new_zeros(b, index.shape[1], t).index_put((valid,), present_steps)
-        nbr_valid = nbr_valid[:, 1:].transpose(1, 2)  # (B, T, P - 1)
-        social = self.social_attention(target[:, :, None], nbrs, nbrs, nbr_valid)[:, :, 0]
+        is_target = node == 0
+        target = encoded[is_target]  # (B, T, d): every sample has its target
+        neighbour = torch.nonzero(~is_target).flatten()
+        social = self.social_attention.forward_segments(
+            target, encoded.index_select(0, neighbour), sample.index_select(0, neighbour),
+            present_steps.index_select(0, neighbour),
+        )
         fused = self.social_norm(target + self.social_glu(social))
 
         steps = step_mask[:, 0]

@@ -199,19 +199,21 @@ class InteractionAwareModule(nn.Module):
         m, p, _ = node.shape
         width = (valid * torch.arange(1, p + 1, device=node.device)).amax(1) if m else valid.new_zeros(0)
         groups = max(1, min(self.row_groups, m // self.min_group_rows))
-        out = node.new_zeros(m, 2 * self.conv.out_channels, p)
         if groups == 1:
             w = max(int(width.max()) if m else 0, 1)
-            out[:, :, :w] = self._dense_rows(node[:, :w], valid[:, :w], torch.where(neighbours[:, :w] >= w, w, neighbours[:, :w]))
-            return out
+            rows = self._dense_rows(node[:, :w], valid[:, :w], torch.where(neighbours[:, :w] >= w, w, neighbours[:, :w]))
+            return F.pad(rows, (0, p - w))
         order = torch.argsort(width, stable=True)
+        parts = []
         for rows in torch.tensor_split(order, groups):
             w = max(int(width[rows[-1]]), 1)
             nb = neighbours.index_select(0, rows)[:, :w]
             part = self._dense_rows(node.index_select(0, rows)[:, :w], valid.index_select(0, rows)[:, :w],
                                     torch.where(nb >= w, w, nb))
-            out = out.index_copy(0, rows, F.pad(part, (0, p - w)))
-        return out
+            parts.append(F.pad(part, (0, p - w)))
+        inverse = torch.empty_like(order)
+        inverse[order] = torch.arange(m, device=order.device)
+        return torch.cat(parts).index_select(0, inverse)
 
     def _dense_rows(self, node: torch.Tensor, valid: torch.Tensor, neighbours: torch.Tensor) -> torch.Tensor:
         """:meth:`row_features` on rows whose nodes all lie within the first P: (M, P, 4),

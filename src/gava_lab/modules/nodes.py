@@ -77,23 +77,7 @@ class SceneNodes:
         return cls(states, step_mask, node_mask, states[:, :, -1, :2], automation, slots)
 
 
-def compact_index(node_mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Index (B, P) of the present nodes first (original order kept), P = most present in a
-    row, and its validity (B, P) bool; pads rows with absent nodes marked invalid."""
-    order = torch.sort((~node_mask).to(torch.int8), dim=1, stable=True).indices
-    width = max(int(node_mask.sum(1).max()), 1)
-    index = order[:, :width]
-    return index, torch.gather(node_mask, 1, index)
-
-
 def gather_nodes(x: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
     """``x`` (B, N, *rest), ``index`` (B, P) -> (B, P, *rest)."""
     shape = index.shape + (1,) * (x.dim() - 2)
     return torch.gather(x, 1, index.view(shape).expand(*index.shape, *x.shape[2:]))
-
-
-def scatter_nodes(values: torch.Tensor, index: torch.Tensor, valid: torch.Tensor, n_nodes: int) -> torch.Tensor:
-    """Inverse of :func:`gather_nodes`: (B, P, d) -> (B, n_nodes, d), zeros where not valid."""
-    b, _, d = values.shape
-    out = values.new_zeros(b, n_nodes, d)
-    return out.scatter(1, index[..., None].expand(-1, -1, d), values * valid[..., None])
