@@ -273,8 +273,9 @@ class InteractionAwareModule(nn.Module):
         rows = self.row_features(node.reshape(b * t, p, -1), step_valid.reshape(b * t, p), neighbours)
         rows = rows.reshape(b, t, -1, p).permute(0, 3, 1, 2)  # (B, P, T', 2C)
         row_valid = step_valid.transpose(1, 2)  # (B, P, T')
-        rows = rows.index_put((row_valid,), self.norm(rows[row_valid]))  # statistics of valid rows only
-        rows = self.dropout(F.elu(rows)) * row_valid[..., None]
+        # batch norm over the observed rows only (its statistics), then ELU and dropout on those
+        observed = self.dropout(F.elu(self.norm(rows[row_valid])))
+        rows = rows.new_zeros(rows.shape).index_put((row_valid,), observed)
         _, hidden = self.gru(rows[node_mask])  # present nodes only
         return rows.new_zeros(b, p, self.out_features).index_put((node_mask,), hidden[0])
 
