@@ -1,7 +1,7 @@
 # The GAVA network (gava_lab.models.gava.GAVA). GAVA builds each part from its sub-config and
 # adds the shared sizes (in_features/feature_names, d_model, n_heads, dropout, n_lon) itself,
 # hence _recursive_: false. Swap parts with group overrides, e.g. (from the app root)
-#   model/net/interaction=own_history           (-IaM)
+#   model/net/interaction=own_history use_neighbours=false   (-IaM; without use_neighbours: -pairwise)
 #   model/net/visual_matrix=uniform             (-VM)
 #   model/net/node_features=filtered_plus_raw   (+NVM)
 # See docs/model.md.

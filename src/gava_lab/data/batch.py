@@ -2,9 +2,10 @@
 
 A batch is a ``dict[str, torch.Tensor]``; with B samples, ``T_h = 16`` history steps (3 s at
 5 Hz, the present included, oldest first), ``T_f = 25`` future steps (5 s at 5 Hz),
-``G = 39`` grid cells (13 longitudinal x 3 lanes, CS-LSTM order: left lane cells 0-12,
-own lane 13-25, right lane 26-38, each lane from behind to ahead; cell 19 is the target's own)
-and ``F`` state features (``feature_names``; ``x`` and ``y`` always first):
+``G`` grid cells of the store's detection area (:mod:`gava_lab.data.grid`: lane-major from
+the leftmost lane, each lane from behind to ahead; ``cslstm``, CS-LSTM's 13 x 3 grid, has
+G = 39 with the target's own cell 19, ``wide`` has 38 x 5, G = 190, ego cell 83) and ``F``
+state features (``feature_names``; ``x`` and ``y`` always first):
 
 ==================  ================  =====================================================
 key                 shape / dtype     meaning
@@ -38,10 +39,7 @@ from __future__ import annotations
 
 HIST_STEPS = 16
 FUT_STEPS = 25
-GRID_CELLS = 39
-GRID_LANES = 3
-GRID_ROWS = 13
-EGO_CELL = 19
+GRID_CELLS = 39  # CS-LSTM's 13 x 3 grid, the layout of the peers' .mat files
 STATE_FEATURES = ("x", "y", "speed", "accel", "lane", "vehicle_class", "automation")
 DEFAULT_FEATURES = ("x", "y", "speed", "accel")
 LAT_CLASSES = 3

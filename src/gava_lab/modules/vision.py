@@ -135,9 +135,10 @@ class LearnedVisualMatrix(nn.Module):
     """A visual sector whose radius and half-angle are learned, smooth functions of speed.
 
     r(s) and theta(s) interpolate linearly between values at ``knot_speeds_kmh`` (constant
-    beyond the ends), initialised at the hand-set sectors (``central_radii_m``,
+    beyond the ends), initialised to the hand-set sectors (``central_radii_m``,
     ``central_half_angles_deg``: the paper's 30 m / 90 deg at low and 90 m / 45 deg at high
-    speed). Knot values are free (r = softplus, theta = 180 sigmoid of a parameter), so any
+    speed) at the knot speeds; between knots the initial sector is their linear interpolation,
+    not the hand-set step function. Knot values are free (r = softplus, theta = 180 sigmoid of a parameter), so any
     shape can be learned; ``monotone: true`` constrains r to grow and theta to shrink with speed
     (cumulative positive increments). Radii are parametrised in units of ``radius_unit_m``, so
     that an optimiser step moves them by metres, not millimetres. Fields have soft edges, logistic in distance
