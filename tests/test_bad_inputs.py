@@ -67,6 +67,8 @@ def check_case(case, data_dir):
     if case["field"] is not None:
         assert f", field {case['field']}" in message, message
     assert err.value.path in message
+    if case.get("path") is not None:
+        assert err.value.path == str(BAD / case["path"]), f"names {err.value.path}, not {case['path']}"
     import re
 
     assert re.search(case["message"], message), f"{case['message']!r} not in {message!r}"
@@ -74,7 +76,7 @@ def check_case(case, data_dir):
 
 
 def test_corpus_is_large_enough():
-    assert len(CASES) >= 30
+    assert len(CASES) >= 56
     assert {c["source"] for c in CASES} == set(TARGETS)
 
 

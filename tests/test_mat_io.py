@@ -539,8 +539,12 @@ def test_requested_layout_disagrees(good):
 def test_split_files_mix_layouts(tmp_path):
     a = export_mat(hand_store(), tmp_path / "a", "cslstm")
     b = export_mat(hand_store(), tmp_path / "b", "stdan")
-    with pytest.raises(DataFormatError, match="mix layouts"):
+    with pytest.raises(DataFormatError, match="is in the stdan layout, unlike the other split files") as err:
         import_mat({"train": a["train"], "test": b["test"]})
+    assert err.value.path == str(b["test"])
+    with pytest.raises(DataFormatError, match="is in the stdan layout, unlike") as err:  # the odd one, not the last
+        import_mat({"train": a["train"], "val": b["val"], "test": a["test"]})
+    assert err.value.path == str(b["val"])
 
 
 def test_v73_tracks_not_a_cell(tmp_path, good):

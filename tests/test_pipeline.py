@@ -166,12 +166,12 @@ def test_kill_during_write_leaves_no_trusted_store(tmp_path, ngsim_txt):
     assert cache_entries(tmp_path) == sorted([first.name, f".{first.name}.lock"])
 
 
-def test_store_without_train_or_val_samples_is_refused(tmp_path, ngsim_frame):
+def test_store_without_train_val_or_test_samples_is_refused(tmp_path, ngsim_frame):
     from gava_lab.data.synthetic import write_ngsim_txt
 
     short = ngsim_frame[ngsim_frame.groupby("Vehicle_ID").cumcount() < 25]  # 2.5 s tracks: no sample
     path = tmp_path / "short.txt"
     write_ngsim_txt(short, path)
-    with pytest.raises(DataFormatError, match=r"short.txt: no train and no val samples \(0 train, 0 val, 0 test"):
+    with pytest.raises(DataFormatError, match=r"short.txt: no train / val / test samples \(0 train, 0 val, 0 test"):
         prepare_store(config(tmp_path, [path]), progress=False)
     assert cache_entries(tmp_path) == []

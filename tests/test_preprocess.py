@@ -119,6 +119,35 @@ def test_settings_validation():
         PreprocessSettings(split="random")
     with pytest.raises(ValueError, match="sum"):
         PreprocessSettings(split_fractions=(0.5, 0.1, 0.1))
+    with pytest.raises(ValueError, match=r"split_fractions: every split \(train, val, test\) needs a share > 0"):
+        PreprocessSettings(split_fractions=(0.7, 0.3, 0.0))
+    with pytest.raises(ValueError, match=r"preprocessing.t_h: expected a number of frames >= 1, got -6"):
+        PreprocessSettings(t_h=-6)
+    with pytest.raises(ValueError, match=r"preprocessing.d_s: expected a number of frames >= 1, got 0"):
+        PreprocessSettings(d_s=0)
+
+
+def test_track_with_a_gap_is_split_there():
+    """A 1 s gap (frames 91-100 missing) at constant speed: the pieces either side are tracks of
+    their own, so no label compares speeds across the gap (row offsets would see braking and
+    accelerating there) and no history or future spans it."""
+    frames = np.setdiff1d(np.arange(1, 241), np.arange(91, 101))
+    speed = np.full(frames.size, 20.0)
+    ego = dict(recording=1, vehicle_id=1, frame=frames, x=1.85, y=frames * 2.0, speed=speed, accel=0.0, lane=1,
+               vehicle_class=2, automation=0, length=4.5, width=1.8)
+    other = dict(ego, vehicle_id=2, y=frames * 2.0 + 20.0)
+    tracks = as_track_table(pd.concat([pd.DataFrame(d) for d in (ego, other)], ignore_index=True))
+    store = build_store(tracks, PreprocessSettings(split_fractions=(0.5, 0.25, 0.25)), progress=False)
+    assert np.asarray(store.veh_id).tolist() == [1, 1, 2, 2]
+    assert np.asarray(store.veh_first_frame).tolist() == [1, 101, 1, 101]
+    assert np.asarray(store.veh_num_frames).tolist() == [90, 140, 90, 140]
+    assert store.meta["track_gaps_split"] == 2
+    first = np.asarray(store.veh_first_frame)[np.asarray(store.sample_vehicle)]
+    last = first + np.asarray(store.veh_num_frames)[np.asarray(store.sample_vehicle)] - 1
+    frame = np.asarray(store.sample_frame)
+    assert (frame - 30 >= first).all() and (frame < last).all()
+    assert not ((frame > 90) & (frame < 131)).any()  # 3 s of history after the gap first
+    assert (np.asarray(store.sample_lon) == 0).all() and (np.asarray(store.sample_lon3) == 0).all()
 
 
 def test_rows_split_convention_of_stdan(tracks):

@@ -116,9 +116,7 @@ def prepare_store(cfg: DictConfig, force: bool = False, progress: bool = True) -
                 store = source.read_store()
             else:
                 store = build_store(source.read(), settings, progress=progress)
-            # sources that name a file per split (dataset=mat) need samples in the splits they name
-            given = set(source.split_files()) if hasattr(source, "split_files") else set(SPLITS)
-            check_usable(store, files, [s for s in ("train", "val") if s in given])
+            check_usable(store, files, missing_files(source))
             store.meta.update(
                 {
                     "dataset": name,
@@ -135,18 +133,33 @@ def prepare_store(cfg: DictConfig, force: bool = False, progress: bool = True) -
     return store_dir
 
 
-def check_usable(store: SampleStore, files: list[Path], required=("train", "val")) -> None:
-    """Refuse a store without samples in the ``required`` splits, saying why, before it is cached."""
+def missing_files(source) -> list[str]:
+    """The splits a source that names one file per split (``dataset=mat``) has no file for."""
+    if not hasattr(source, "split_files"):
+        return []
+    return [s for s in SPLITS if s not in source.split_files()]
+
+
+def check_usable(store: SampleStore, files: list[Path], missing: list[str] = ()) -> None:
+    """Refuse a store without train, validation or test samples, saying why, before it is cached
+    (a run on it would train and then fail at its test; ``missing``: splits without a file)."""
     counts = np.bincount(np.asarray(store.sample_split()), minlength=len(SPLITS))
-    empty = [split for split, n in zip(SPLITS, counts) if split in required and n == 0]
+    empty = [split for split, n in zip(SPLITS, counts) if n == 0]
     if not empty:
         return
+    if missing:
+        names = {"train": "TrainSet.mat", "val": "ValSet.mat", "test": "TestSet.mat"}
+        raise DataFormatError(
+            ", ".join(str(f) for f in files),
+            f"no {' / '.join(empty)} samples ({counts[0]} train, {counts[1]} val, {counts[2]} test): no "
+            f"{' or '.join(names[s] for s in missing)} given; expected a file for each of train, val and test",
+        )
     s = store.meta.get("settings", {})
     need = s.get("t_h", 30) + s.get("d_s", 2)
     longest = int(np.max(store.veh_num_frames, initial=0))
     raise DataFormatError(
         ", ".join(str(f) for f in files),
-        f"no {' and no '.join(empty)} samples ({counts[0]} train, {counts[1]} val, {counts[2]} test from "
+        f"no {' / '.join(empty)} samples ({counts[0]} train, {counts[1]} val, {counts[2]} test from "
         f"{store.num_vehicles} vehicles; a sample needs a track of at least {need} frames at 10 Hz and the "
         f"longest has {longest}); expected enough vehicles and frames for every split",
     )

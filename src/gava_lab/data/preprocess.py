@@ -26,9 +26,12 @@ and GAVA inherit, so that results can sit beside the published ones:
   each recording in (vehicle id, frame) order, tracks shared by all splits (neighbours of any
   split stay visible); a vehicle whose rows straddle a boundary appears once per split.
 
-Labels use row offsets within a vehicle's track, as the MATLAB code does; histories and futures
-use frame offsets. For tracks without gaps (every SUMO track, almost every NGSIM one) the two
-agree. Labels are training targets only: nothing here feeds them to a model as input.
+A track with missing frames is split at each gap into pieces that are preprocessed as tracks
+of their own (same vehicle id, so the same split): a sample's history, future and labels never
+reach across a gap, where the MATLAB code's row offsets would compare the lane or speed of
+moments further apart than the windows say. Within a piece, row and frame offsets agree, as
+they do on every SUMO track and almost every NGSIM one. Labels are training targets only:
+nothing here feeds them to a model as input.
 """
 
 from __future__ import annotations
@@ -43,7 +46,7 @@ from gava_lab.data.grid import DetectionArea
 from gava_lab.data.store import FEAT_COLUMNS, SPLITS, SampleStore
 from gava_lab.data.tracks import TRACK_COLUMNS
 
-PREPROCESS_VERSION = 2
+PREPROCESS_VERSION = 3  # 3: tracks split at missing frames
 SPLIT_CONVENTIONS = {
     "vehicle_id": "by vehicle id within each recording (CS-LSTM): id <= round(0.7 max) train, "
     "<= round(0.8 max) val, else test; neighbours restricted to the sample's own split",
@@ -76,6 +79,16 @@ class PreprocessSettings:
             )
         if len(self.split_fractions) != 3 or abs(sum(self.split_fractions) - 1) > 1e-9:
             raise ValueError(f"preprocessing.split_fractions must be 3 numbers summing to 1, got {self.split_fractions}")
+        if min(self.split_fractions) <= 0:
+            raise ValueError(f"preprocessing.split_fractions: every split (train, val, test) needs a share > 0, got "
+                             f"{list(self.split_fractions)}")
+        for name in ("t_h", "t_f", "d_s", "lat_window", "lon_future", "lon_past"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+                raise ValueError(f"preprocessing.{name}: expected a number of frames >= 1, got {value!r}")
+        for name in ("braking_ratio", "accelerating_ratio"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"preprocessing.{name}: expected a ratio > 0, got {getattr(self, name)!r}")
         if not isinstance(self.detection_area, DetectionArea):
             object.__setattr__(self, "detection_area", DetectionArea.from_config(self.detection_area))
         if self.t_h % self.d_s or self.t_f % self.d_s:
@@ -99,11 +112,13 @@ def matlab_round(x: np.ndarray) -> np.ndarray:
 
 
 def _vehicle_table(tracks: pd.DataFrame) -> dict[str, np.ndarray]:
+    """One entry per track piece: a vehicle's rows up to a missing frame, where a new piece
+    starts (histories, futures and labels never span a gap)."""
     rec = tracks["recording"].to_numpy()
     vid = tracks["vehicle_id"].to_numpy()
     frame = tracks["frame"].to_numpy()
     new = np.ones(len(tracks), dtype=bool)
-    new[1:] = (rec[1:] != rec[:-1]) | (vid[1:] != vid[:-1])
+    new[1:] = (rec[1:] != rec[:-1]) | (vid[1:] != vid[:-1]) | (frame[1:] != frame[:-1] + 1)
     start = np.flatnonzero(new)
     count = np.diff(np.append(start, len(tracks)))
     vehicle_of_row = np.repeat(np.arange(start.size), count)
@@ -338,6 +353,7 @@ def build_store(tracks: pd.DataFrame, settings: PreprocessSettings | None = None
             "restrict_neighbours_to_split": s.split == "vehicle_id",
         },
         "raw_rows": int(len(tracks)),
+        "track_gaps_split": int(start.size - np.unique(np.stack([v["rec"][start], v["vid"][start]]), axis=1).shape[1]),
         "summary": summarize(store),
     }
     return store

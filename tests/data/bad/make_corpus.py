@@ -5,8 +5,8 @@
 Each case is a small valid file of one source (NGSIM text, NGSIM CSV export, highD, peer
 ``.mat``), made from generated traffic, with one defect of the kind a hostile tester tried
 (issue 14). ``cases.json`` holds, per case: the source, the dataset config to read it with
-(paths relative to this folder), and what the error must say (a regex, and the line and field
-it must name where the defect has them). ``tests/test_bad_inputs.py`` runs every case. The
+(paths relative to this folder), and what the error must say (a regex, the line and field it
+must name where the defect has them, and ``path``, the file it must name, where several are read). ``tests/test_bad_inputs.py`` runs every case. The
 output is deterministic; rerun this script after changing it and commit what it writes.
 """
 
@@ -29,6 +29,7 @@ from gava_lab.data.mat_export import export_mat  # noqa: E402
 from gava_lab.data.ngsim_format import NGSIM_COLUMNS, NGSIM_CSV_EXTRA_COLUMNS  # noqa: E402
 from gava_lab.data.preprocess import build_store  # noqa: E402
 from gava_lab.data.readers.highd import write_highd_recording  # noqa: E402
+from gava_lab.data.readers.mat import SPLIT_FILE_NAMES  # noqa: E402
 from gava_lab.data.readers.ngsim import ngsim_to_tracks  # noqa: E402
 from gava_lab.data.synthetic import synthetic_ngsim, write_ngsim_txt  # noqa: E402
 
@@ -101,6 +102,10 @@ def ngsim_text_cases(out: Path) -> None:
     ragged = [" ".join(l.split()[:18]) + "\n" for l in lines]  # the 18-column public layout
     ragged[5] = lines[5]  # ...with 19 columns on one later line
     write("19_columns_on_line_6", ragged, r"expected 18 columns, found 19", 6)
+    first_wide = list(ragged)
+    first_wide[0] = lines[0]  # 19 columns on the first line of an 18-column file: line 1 is the odd one
+    first_wide[5] = " ".join(lines[5].split()[:18]) + "\n"
+    write("19_columns_on_line_1", first_wide, r"expected 18 columns, found 19", 1)
     short = list(lines)
     short[7] = " ".join(short[7].split()[:10]) + "\n"
     write("short_line", short, r"expected 19 columns, found 10", 8)
@@ -118,7 +123,7 @@ def ngsim_text_cases(out: Path) -> None:
     CASES[-1]["line"] = 10
     short_tracks = ngsim_base().groupby("Vehicle_ID").head(25)
     write("tracks_too_short_for_samples", text_lines(short_tracks),
-          r"no train and no val samples \(0 train, 0 val, 0 test from 4 vehicles; a sample needs a track of at "
+          r"no train / val / test samples \(0 train, 0 val, 0 test from 4 vehicles; a sample needs a track of at "
           r"least 32 frames")
 
 
@@ -166,6 +171,8 @@ def ngsim_csv_cases(out: Path) -> None:
     missing = table.drop(columns=["v_Vel"])
     write("missing_column", missing, r"missing columns \['v_Vel'\] in the header", 1)
     write("utf16", table.to_csv(index=False).encode("utf-16"), r"the file is UTF-16 text", binary=True)
+    write("comment_line_first", "# NGSIM US-101 export, 2005-06-15\n" + table.to_csv(index=False),
+          r"line 1 is not a header: it names none of the NGSIM columns \(found '# NGSIM US-101 export", 1)
 
 
 def highd_tracks(n: int = 3, frames: int = 100) -> pd.DataFrame:
@@ -284,7 +291,36 @@ def mat_cases(out: Path) -> None:
     data = v73.read_bytes()
     v73.unlink()
     write("truncated_v73", None, None, r"truncated or corrupt MATLAB v7.3 \(HDF5\) file", raw_bytes=data[: len(data) // 3])
+    # a set with samples in every split (the store above has no val samples), and its STDAN twin
     shutil.rmtree(clean)
+    store = build_store(ngsim_to_tracks(synthetic_ngsim(n_vehicles=20, track_frames=45, seed=4), recording=1),
+                        progress=False)
+    assert all(n > 0 for n in store.meta["summary"]["samples"].values())
+    export_mat(store, clean, "cslstm")
+    odd = out / ".stdan"
+    export_mat(store, odd, "stdan")
+
+    def split_set(name, files, message, path_of=None):
+        folder = out / name
+        folder.mkdir()
+        for split, source in files.items():
+            shutil.copy(source, folder / f"{SPLIT_FILE_NAMES[split]}.mat")
+        paths = {split: f"mat/{name}/{SPLIT_FILE_NAMES[split]}.mat" for split in files}
+        case(name, "mat", {"name": "mat", "paths": paths}, message)
+        if path_of is not None:
+            CASES[-1]["path"] = paths[path_of]
+
+    set_of = {split: clean / f"{SPLIT_FILE_NAMES[split]}.mat" for split in SPLIT_FILE_NAMES}
+    split_set("missing_valset", {"train": set_of["train"], "test": set_of["test"]},
+              r"no val samples \(\d+ train, 0 val, \d+ test\): no ValSet\.mat given; expected a file for each")
+    split_set("missing_testset", {"train": set_of["train"], "val": set_of["val"]},
+              r"no test samples \(\d+ train, \d+ val, 0 test\): no TestSet\.mat given")
+    split_set("only_trainset", {"train": set_of["train"]},
+              r"no val / test samples \(\d+ train, 0 val, 0 test\): no ValSet\.mat or TestSet\.mat given")
+    split_set("valset_odd_layout", {"train": set_of["train"], "val": odd / "ValSet.mat", "test": set_of["test"]},
+              r"is in the stdan layout, unlike the other split files", path_of="val")
+    shutil.rmtree(clean)
+    shutil.rmtree(odd)
 
 
 def main() -> None:

@@ -409,8 +409,13 @@ def import_mat(
     contents = {s: read_mat_file(files[s]) for s in splits}
     layouts = {s: detect_layout(c, layout) for s, c in contents.items()}
     if len({l.name for l in layouts.values()}) > 1:
-        raise DataFormatError(files[splits[-1]], "the split files mix layouts: "
-                              + ", ".join(f"{Path(files[s]).name} {l.name}" for s, l in layouts.items()))
+        # the odd one out: unlike the layout most files share (train's when none is shared)
+        names = [layouts[sp].name for sp in splits]
+        reference = max(names, key=names.count) if len(set(names)) < len(names) else names[0]
+        odd = next(sp for sp in splits if layouts[sp].name != reference)
+        raise DataFormatError(files[odd], f"is in the {layouts[odd].name} layout, unlike the other split files ("
+                              + ", ".join(f"{Path(files[sp]).name} {l.name}" for sp, l in layouts.items())
+                              + "); expected one layout for every split")
     lay = layouts[splits[0]]
     for c in contents.values():
         _check_traj(c, lay)

@@ -60,27 +60,29 @@ def _is_csv(path: Path) -> bool:
 
 
 def _diagnose_fields(path: Path, expected: Sequence[int], sep: str | None, skip_header: bool) -> None:
-    """Find the first line whose field count is wrong (or differs from the first line's) or
-    whose field is not a number."""
+    """Find the first line whose field count is wrong, or differs from the count most lines have
+    (so a wrong first line is the one named), or whose field is not a number."""
     names = list(NGSIM_COLUMNS) + [AUTOMATION_COLUMN]
     with open(path, "r", encoding="latin-1") as fh:
         lines = fh.readlines()
     start = 1 if skip_header else 0
-    for lineno, line in enumerate(lines[start:], start=start + 1):
+    counts = [len(line.split(sep) if sep else line.split()) if line.strip() else 0 for line in lines[start:]]
+    usual = [n for n in counts if n in expected]
+    if len(expected) > 1 and usual:
+        expected = (max(set(usual), key=usual.count),)  # every line as most lines
+    for lineno, (line, n_fields) in enumerate(zip(lines[start:], counts), start=start + 1):
         if not line.strip():
             continue
-        fields = line.split(sep) if sep else line.split()
-        if len(fields) in expected and len(expected) > 1:
-            expected = (len(fields),)  # every line as the first one
-        if len(fields) not in expected:
+        if n_fields not in expected:
             truncated = lineno == len(lines) and not line.endswith("\n")
             hint = " (the file looks truncated)" if truncated else ""
             raise DataFormatError(
                 path,
-                f"expected {' or '.join(map(str, expected))} columns, found {len(fields)}{hint}",
+                f"expected {' or '.join(map(str, expected))} columns, found {n_fields}{hint}",
                 row=lineno,
             )
         if sep is None:
+            fields = line.split()
             for name, value in zip(names, fields):
                 try:
                     float(value)
@@ -115,7 +117,7 @@ def _read_whitespace(path: Path) -> tuple[pd.DataFrame, int]:
             path, f"expected {len(NGSIM_COLUMNS)} columns (or 19 with {AUTOMATION_COLUMN}), found {n_cols}", row=1
         )
     if raw.isna().to_numpy().any():
-        _diagnose_fields(path, (n_cols,), None, False)  # a short line parsed with NaN padding
+        _diagnose_fields(path, (len(NGSIM_COLUMNS), len(NGSIM_COLUMNS) + 1), None, False)  # NaN padding
     names = list(NGSIM_COLUMNS) + ([AUTOMATION_COLUMN] if n_cols > len(NGSIM_COLUMNS) else [])
     raw.columns = names
     return raw, 0
@@ -142,6 +144,11 @@ def _read_csv(path: Path) -> tuple[pd.DataFrame, int]:
         if name.lower() in by_lower:
             rename[by_lower[name.lower()]] = name
     missing = [c for c in NGSIM_COLUMNS if c not in rename.values()]
+    if len(missing) == len(NGSIM_COLUMNS):
+        first = path.read_text(encoding="latin-1").splitlines()[0].strip()
+        raise DataFormatError(path, f"line 1 is not a header: it names none of the NGSIM columns (found "
+                              f"{first[:60]!r}); expected the header naming Vehicle_ID, Frame_ID, ... first (no "
+                              f"comment lines)", row=1)
     if missing:
         raise DataFormatError(path, f"missing columns {missing} in the header", row=1)
     known = {c.lower() for c in list(NGSIM_COLUMNS) + [AUTOMATION_COLUMN] + list(NGSIM_CSV_EXTRA_COLUMNS)}
