@@ -11,7 +11,8 @@ import pytest
 from scipy import stats
 
 from gava_lab.config import compose
-from gava_lab.results import budget_note, collect, dedupe_baselines, format_table1, format_table2, mean_ci, summarize
+from gava_lab.results import (budget_note, collect, dedupe_baselines, format_table1, format_table2, mean_ci, summarize,
+                              thread_warning, untrained_note)
 from gava_lab.runs import RunDir, below_campaign_budget, trainer_budget
 
 TINY = [
@@ -68,7 +69,7 @@ def test_collect_over_a_multirun(tmp_path):
 # --- run directories written by hand: the registry's rules, fast ------------------------------
 
 def _write_run(directory, *, model="GAVA", seed=1, task="table1_gava", store="/nonexistent/store", kind="train",
-               rmse=1.0, cv=2.0, test_samples=100, evaluated=None, budget=None, config_seed=None):
+               rmse=1.0, cv=2.0, test_samples=100, evaluated=None, budget=None, config_seed=None, extra=None):
     import json
 
     import yaml
@@ -90,6 +91,7 @@ def _write_run(directory, *, model="GAVA", seed=1, task="table1_gava", store="/n
     else:
         metrics.update({"kind": "eval", "evaluated_run": str(evaluated), "experiment": task, "seed": seed,
                         "dataset": "sumo"})
+    metrics.update(extra or {})
     (directory / "metrics.json").write_text(json.dumps(metrics))
     return directory
 
@@ -214,3 +216,34 @@ def test_an_old_main_job_run_is_table1_gava(tmp_path):
     assert RunDir(run).experiment == "table1_gava"
     (run / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(["model/net/visual_matrix=uniform"]))
     assert RunDir(run).experiment is None
+
+
+def test_runs_that_trained_no_step_stay_out_of_the_tables(tmp_path):
+    _write_run(tmp_path / "logs" / "a", seed=1, rmse=3.0, extra={"global_step": 40})
+    zero = {"max_epochs": 0, "limit_train_batches": 20, "limit_test_batches": 5, "epochs": 0, "train_batches": None,
+            "test_samples": 100}
+    _write_run(tmp_path / "logs" / "b", seed=2, rmse=9.0, budget=zero, extra={"global_step": 0})
+    no_batches = {**zero, "max_epochs": 4, "limit_train_batches": 0, "train_batches": 0}
+    _write_run(tmp_path / "logs" / "c", seed=3, rmse=9.0, budget=no_batches, extra={"global_step": 0})
+    cv_only = {**zero, "max_epochs": 4, "train_batches": None}  # model=constant_velocity: nothing to train
+    _write_run(tmp_path / "logs" / "d", model="Constant velocity", seed=4, budget=cv_only, extra={"global_step": 0})
+    frame = collect(tmp_path / "logs")
+    assert sorted(frame["run_dir"].map(lambda p: Path(p).name)) == ["a", "d"]
+    assert summarize(frame).set_index("model").loc["GAVA", "rmse_1s"] == 3.0
+    note = untrained_note(tmp_path / "logs")
+    assert note.startswith("Note: 2 run(s) that trained no step left out") and "logs/b" in note and "logs/c" in note
+
+
+def test_a_table_of_mixed_thread_counts_warns(tmp_path):
+    _write_run(tmp_path / "logs" / "a", seed=1, extra={"compute": {"threads": 1}})
+    _write_run(tmp_path / "logs" / "b", seed=2, extra={"compute": {"threads": 1}})
+    assert collect(tmp_path / "logs")["threads"].tolist() == [1, 1]
+    assert thread_warning(collect(tmp_path / "logs", include_baselines=True)) is None
+    _write_run(tmp_path / "logs" / "c", seed=3, extra={"compute": {"threads": 2}})
+    _write_run(tmp_path / "logs" / "d", seed=4)  # written before runs recorded it
+    warning = thread_warning(collect(tmp_path / "logs"))
+    assert warning.startswith("Warning: the runs of this table mix thread counts (2 run(s) at 1 thread(s), "
+                              "1 run(s) at 2 thread(s), 1 run(s) unrecorded)")
+    printed = subprocess.run([sys.executable, "-m", "gava_lab.cli", "results", str(tmp_path / "logs")],
+                             capture_output=True, text=True, timeout=120)
+    assert printed.returncode == 0 and warning in printed.stdout

@@ -1,11 +1,14 @@
 """Exact resume and determinism through the real command line, on a small synthetic NGSIM file.
 
-A training process is SIGKILLed mid-epoch and resumed with ``ckpt_path=last``: its final metrics
-equal those of an uninterrupted run, as do a second uninterrupted run's (same seed, one thread).
+A training process is SIGKILLed between two step checkpoints (and at a random step) and resumed
+with ``ckpt_path=last``: it re-trains at most the steps since the last checkpoint and its final
+metrics, validation block included, equal those of an uninterrupted run, as do a second
+uninterrupted run's (same seed, one thread). best.ckpt always holds the weights its score belongs to.
 """
 
 import json
 import os
+import random
 import signal
 import subprocess
 import sys
@@ -18,8 +21,9 @@ from gava_lab.data.synthetic import synthetic_ngsim, write_ngsim_txt
 pytestmark = pytest.mark.slow
 
 HELPERS = Path(__file__).parent / "helpers"
-BATCHES = 8  # per epoch; 3 epochs; a checkpoint every 4 steps
-KILL_BEFORE_STEP = 12  # epoch 1, after its 4th batch: mid-epoch, just after a checkpoint
+BATCHES = 8  # per epoch; 3 epochs; last.ckpt every 4 steps and at each epoch's end
+EVERY = 4
+KILL_BEFORE_STEP = 14  # epoch 1, after its 6th batch: two steps after the checkpoint of step 12
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +38,7 @@ def command(home: Path, run_dir: Path, *extra: str) -> list[str]:
         sys.executable, "-m", "gava_lab.cli", "train", "dataset=ngsim", f"dataset.paths=[{home / 'synthetic.txt'}]",
         "seed=5", "trainer.max_epochs=3", f"trainer.limit_train_batches={BATCHES}", "trainer.limit_test_batches=2",
         "data.batch_size=16", "data.eval_batch_size=64", "data.val_subset=128", "model.net.d_model=16",
-        "+callbacks.model_checkpoint.every_n_train_steps=4", "callbacks.progress_bar.refresh_rate=0",
+        f"callbacks.last_checkpoint.every_n_train_steps={EVERY}", "callbacks.progress_bar.refresh_rate=0",
         f"paths.root_dir={home}", f"hydra.run.dir={run_dir}", *extra,
     ]
 
@@ -65,11 +69,10 @@ def test_same_seed_gives_identical_metrics(home, uninterrupted):
     assert other_seed["models"]["GAVA"] != uninterrupted["models"]["GAVA"], "the seed must matter"
 
 
-def test_kill_mid_epoch_and_resume_equals_uninterrupted(home, uninterrupted):
-    run_dir = home / "killed"
+def kill_before(home: Path, run_dir: Path, step: int) -> dict:
+    """Train until just before ``step``, SIGKILL the process, return its last.ckpt."""
     proc = subprocess.Popen(
-        command(home, run_dir, f"+callbacks.pause._target_=pause.PauseBeforeStep",
-                f"+callbacks.pause.step={KILL_BEFORE_STEP}"),
+        command(home, run_dir, "+callbacks.pause._target_=pause.PauseBeforeStep", f"+callbacks.pause.step={step}"),
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=environment(),
     )
     try:
@@ -78,8 +81,8 @@ def test_kill_mid_epoch_and_resume_equals_uninterrupted(home, uninterrupted):
             lines.append(line)
             if line.startswith("PAUSED"):
                 break
-        assert lines and lines[-1].startswith(f"PAUSED at step {KILL_BEFORE_STEP}, batch 4 of epoch 1"), \
-            "".join(lines[-40:])
+        assert lines and lines[-1].startswith(f"PAUSED at step {step}, batch {step % BATCHES} of epoch "
+                                              f"{step // BATCHES}"), "".join(lines[-40:])
         proc.send_signal(signal.SIGKILL)
     finally:
         proc.kill()
@@ -88,14 +91,45 @@ def test_kill_mid_epoch_and_resume_equals_uninterrupted(home, uninterrupted):
     assert not (run_dir / "metrics.json").exists()
     import torch
 
-    last = torch.load(run_dir / "checkpoints" / "last.ckpt", map_location="cpu", weights_only=True)
-    assert last["global_step"] == KILL_BEFORE_STEP and last["epoch"] == 1
-    assert last["TrajectoryDataModule"]["train_sampler"]["batches_done"] == 4
+    return torch.load(run_dir / "checkpoints" / "last.ckpt", map_location="cpu", weights_only=True)
 
-    resumed = train(home, run_dir, "ckpt_path=last")
+
+def assert_same_run(resumed: dict, uninterrupted: dict) -> None:
     assert resumed["global_step"] == uninterrupted["global_step"]
     assert resumed["epochs"] == uninterrupted["epochs"]
     assert resumed["models"] == uninterrupted["models"]
+    assert resumed["tested"] == uninterrupted["tested"]
+    assert resumed["validation"] == uninterrupted["validation"], "the validation block is not the tested weights'"
+
+
+def test_kill_between_step_checkpoints_and_resume_equals_uninterrupted(home, uninterrupted):
+    run_dir = home / "killed"
+    last = kill_before(home, run_dir, KILL_BEFORE_STEP)
+    assert last["global_step"] == 12 and last["epoch"] == 1  # 2 steps lost, fewer than EVERY
+    assert last["TrajectoryDataModule"]["train_sampler"]["batches_done"] == 4
+    assert_same_run(train(home, run_dir, "ckpt_path=last"), uninterrupted)
+
+
+def test_kill_at_a_random_step_loses_at_most_one_interval(home, uninterrupted):
+    step = random.Random().randrange(EVERY, 3 * BATCHES)  # any step after the first checkpoint
+    run_dir = home / f"killed_at_{step}"
+    last = kill_before(home, run_dir, step)
+    expected = max(s for s in range(1, step + 1) if s % EVERY == 0 or s % BATCHES == 0)
+    assert last["global_step"] == expected and step - last["global_step"] < EVERY, f"killed before step {step}"
+    assert_same_run(train(home, run_dir, "ckpt_path=last"), uninterrupted)
+
+
+def test_best_checkpoint_holds_the_weights_of_its_score(home, uninterrupted):
+    import torch
+
+    best = torch.load(home / "uninterrupted" / "checkpoints" / "best.ckpt", map_location="cpu", weights_only=True)
+    assert best["global_step"] % BATCHES == 0, "best.ckpt saved between validations"
+    assert uninterrupted["tested"] == {"checkpoint": "checkpoints/best.ckpt", "global_step": best["global_step"]}
+    assert uninterrupted["validation"]["step"] == best["global_step"]
+    state = next(v for k, v in best["callbacks"].items() if k.startswith("ModelCheckpoint"))
+    assert float(state["best_model_score"]) == pytest.approx(uninterrupted["validation"]["val/rmse_5s"], rel=1e-6)
+    assert uninterrupted["compute"] == {"threads": 1, "interop_threads": uninterrupted["compute"]["interop_threads"],
+                                        "OMP_NUM_THREADS": "1", "deterministic": True}
 
 
 def test_eval_of_a_run_trained_on_ngsim(home, uninterrupted):

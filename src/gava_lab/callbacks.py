@@ -1,11 +1,15 @@
 """Callbacks that carry what a run records out of the LightningModule: the run's resolved
-config into every checkpoint, and the validation metrics of every epoch."""
+config into every checkpoint, the validation metrics of every epoch, and the resume point."""
 
 from __future__ import annotations
 
+import os
+import uuid
+from pathlib import Path
 from typing import Any
 
 import lightning as L
+from lightning.pytorch.callbacks import Checkpoint
 
 
 class RunConfigInCheckpoint(L.Callback):
@@ -20,8 +24,9 @@ class RunConfigInCheckpoint(L.Callback):
 
 
 class ValidationHistory(L.Callback):
-    """``history``: one entry per validation epoch (the sanity check excluded), the epoch and
-    every logged ``val/*`` scalar."""
+    """``history``: one entry per validation epoch (the sanity check excluded), its epoch, the
+    global step of the weights it scored and every logged ``val/*`` scalar. The history is part
+    of every checkpoint, so a resumed run still knows the scores of the epochs before the kill."""
 
     def __init__(self) -> None:
         self.history: list[dict[str, float]] = []
@@ -30,13 +35,53 @@ class ValidationHistory(L.Callback):
         if trainer.sanity_checking:
             return
         values = {k: float(v) for k, v in trainer.callback_metrics.items() if k.startswith("val/")}
-        self.history.append({"epoch": trainer.current_epoch, **values})
+        self.history.append({"epoch": trainer.current_epoch, "step": trainer.global_step, **values})
 
-    def best(self, monitor: str | None, mode: str = "min") -> dict[str, float]:
-        """The entry with the best ``monitor`` value (the last entry without a monitor)."""
-        history = [h for h in self.history if monitor is None or monitor in h]
-        if not history:
-            return {}
-        if monitor is None:
-            return history[-1]
-        return (min if mode == "min" else max)(history, key=lambda h: h[monitor])
+    def at_step(self, step: int) -> dict[str, float]:
+        """The validation of the weights of global step ``step`` ({} when none scored them)."""
+        return next((h for h in reversed(self.history) if h.get("step") == step), {})
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"history": list(self.history)}
+
+    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        self.history = list(state_dict.get("history", []))
+
+
+class LastCheckpoint(Checkpoint):
+    """``<dirpath>/last.ckpt``, the resume point: rewritten after every ``every_n_train_steps``
+    training steps and at the end of every epoch, whatever validation says. Written to a
+    temporary file and renamed, so a kill during the write leaves the previous one intact.
+
+    A step checkpoint on an epoch's last batch is left to the end-of-epoch one, which follows
+    validation and so holds its scores and the best checkpoint's state."""
+
+    def __init__(self, dirpath: str, every_n_train_steps: int | None = None, filename: str = "last.ckpt"):
+        if every_n_train_steps is not None and (not isinstance(every_n_train_steps, int) or every_n_train_steps < 1):
+            raise ValueError(f"callbacks.last_checkpoint.every_n_train_steps: expected an integer >= 1 or null, "
+                             f"got {every_n_train_steps!r}")
+        self.path = Path(dirpath) / filename
+        self.every_n_train_steps = every_n_train_steps
+        self._saved_at: int | None = None
+
+    def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx: int) -> None:
+        step = trainer.global_step
+        if not self.every_n_train_steps or step == 0 or step % self.every_n_train_steps:
+            return
+        if batch_idx + 1 >= trainer.num_training_batches:
+            return
+        self.save(trainer)
+
+    def on_train_epoch_end(self, trainer, pl_module) -> None:
+        self.save(trainer)
+
+    def save(self, trainer: L.Trainer) -> None:
+        if self._saved_at == trainer.global_step and self.path.is_file():
+            return
+        tmp = self.path.with_name(f".{self.path.name}.tmp-{uuid.uuid4().hex[:8]}")
+        if trainer.is_global_zero:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        trainer.save_checkpoint(str(tmp))
+        if trainer.is_global_zero:
+            os.replace(tmp, self.path)
+        self._saved_at = trainer.global_step

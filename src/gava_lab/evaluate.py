@@ -17,7 +17,8 @@ from typing import Any
 
 from omegaconf import DictConfig, open_dict
 
-from gava_lab.runs import EVAL, RunDir, git_state, load_run, save_config, save_metrics, store_record, trainer_budget
+from gava_lab.runs import (EVAL, RunDir, compute_record, find_checkpoint, git_state, load_run, save_config,
+                           save_metrics, store_record, trainer_budget)
 from gava_lab.tasks import build_datamodule, eval_trainer, report, route_lightning_logs_to_root, test_baselines
 
 DATA_KEYS = ("dataset", "preprocessing", "data")
@@ -30,7 +31,9 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     run_dir, ckpt_path = cfg.get("run_dir"), cfg.get("ckpt_path")
     if run_dir is None and ckpt_path is None:
         raise ValueError("evaluate: set run_dir=<run directory> or ckpt_path=<checkpoint file>")
-    model, run_cfg = load_run(run_dir, checkpoint=ckpt_path or "best")
+    which = str(ckpt_path or "best")
+    used = find_checkpoint(Path(run_dir), which) if run_dir is not None else Path(which)
+    model, run_cfg = load_run(run_dir, checkpoint=which)
     # replace, not merge: the run's dataset may have keys this invocation's default lacks
     keys = [*RUN_KEYS, *(DATA_KEYS if cfg.get("use_run_data", True) else ())]
     data_cfg = cfg.copy()
@@ -54,8 +57,10 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
         "experiment": evaluated.experiment if evaluated is not None else run_cfg.get("task_name"),
         "seed": evaluated.seed if evaluated is not None else run_cfg.get("seed"),
         "dataset": data_cfg.dataset.get("name"),
-        "checkpoint": str(ckpt_path or "best"),
+        "checkpoint": which,
+        "checkpoint_file": str(used.resolve()) if used is not None else None,
         "git": git_state(),
+        "compute": compute_record(),
         "budget": {**(evaluated.budget if evaluated is not None else trainer_budget(run_cfg.get("trainer"))),
                    "limit_test_batches": data_cfg.trainer.get("limit_test_batches"),
                    "test_samples": (model.test_results or {}).get("num_samples")},

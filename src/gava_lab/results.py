@@ -13,7 +13,11 @@ A run directory is any directory holding ``metrics.json`` and ``config.yaml``, r
 - ``n`` counts distinct training seeds (runs repeated with one seed are averaged first); with
   n = 1 there is no confidence interval and tables say so;
 - runs below the campaign budget (:data:`gava_lab.runs.CAMPAIGN_BUDGET`) are flagged and tables
-  carry a note with their budget.
+  carry a note with their budget;
+- runs that trained no step (:attr:`gava_lab.runs.RunDir.trained_no_step`) are left out, and
+  ``gava-lab results`` says so;
+- the thread count of each run is a column (``threads``): the same seed at another thread count
+  gives other last digits, up to about 1%, and tables mixing thread counts carry a warning.
 
 ``gava-lab results <root>`` prints the summaries.
 """
@@ -21,6 +25,7 @@ A run directory is any directory holding ``metrics.json`` and ``config.yaml``, r
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 from pathlib import Path
 from typing import Iterable, Sequence
@@ -35,7 +40,8 @@ from gava_lab.runs import EVAL, TRIAL, RunDir, below_campaign_budget, describe_b
 
 ID_COLUMNS = ("run_dir", "kind", "run_kind", "model", "variant", "experiment", "dataset", "seed", "av_penetration")
 RECORD_COLUMNS = ("store_dir", "evaluated_run", "commit", "dirty", "epochs", "train_batches", "test_samples",
-                  "below_budget")
+                  "below_budget", "threads")
+log = logging.getLogger(__name__)
 BASELINE_KEY = ("model", "dataset", "store_dir", "test_samples", "av_penetration")
 
 
@@ -70,6 +76,7 @@ def read_run(run: RunDir | Path | str, include_baselines: bool = False) -> list[
         "epochs": budget.get("epochs"),
         "train_batches": budget.get("train_batches"),
         "below_budget": below_campaign_budget(budget),
+        "threads": run.threads,
     }
     rows = []
     trained = summary.get("model")
@@ -112,6 +119,9 @@ def collect(root: str | Path, include_baselines: bool = False, include_evals: bo
     rows = []
     for run in RunDir.find(root):
         if (run.kind == EVAL and not include_evals) or (run.kind == TRIAL and not include_trials):
+            continue
+        if run.trained_no_step:
+            log.warning("%s trained no step: left out of the results", run.path)
             continue
         rows.extend(read_run(run, include_baselines))
     frame = pd.DataFrame(rows)
@@ -193,6 +203,31 @@ def budget_note(frame: pd.DataFrame) -> str | None:
             + "; ".join(budgets) + ".")
 
 
+def untrained_note(root: str | Path) -> str | None:
+    """A note naming the runs under ``root`` left out because they trained no step."""
+    left_out = [run for run in RunDir.find(root) if run.trained_no_step]
+    if not left_out:
+        return None
+    return (f"Note: {len(left_out)} run(s) that trained no step left out: "
+            + ", ".join(str(run.path) for run in left_out) + ".")
+
+
+def thread_warning(frame: pd.DataFrame) -> str | None:
+    """A warning when the trained runs of ``frame`` computed at different thread counts (or some
+    did not record theirs): their last digits differ, by up to about 1% (docs/training.md)."""
+    if frame.empty or "threads" not in frame:
+        return None
+    trained = frame[frame.get("kind", "trained") == "trained"].drop_duplicates("run_dir")
+    counts = trained["threads"].map(lambda t: "unrecorded" if t is None or (isinstance(t, float) and math.isnan(t))
+                                    else str(int(t))).value_counts(sort=False)
+    if len(counts) <= 1:
+        return None
+    listed = ", ".join(f"{n} run(s) at {t} thread(s)" if t != "unrecorded" else f"{n} run(s) unrecorded"
+                       for t, n in sorted(counts.items()))
+    return (f"Warning: the runs of this table mix thread counts ({listed}); the same seed at another thread "
+            f"count differs by up to about 1% (docs/training.md), so compare runs at one OMP_NUM_THREADS.")
+
+
 def _int(value):
     return None if value is None or (isinstance(value, float) and math.isnan(value)) else int(value)
 
@@ -244,7 +279,9 @@ def main(argv: list[str] | None = None) -> None:
         raise SystemExit(f"gava-lab results: {args.root}: no such directory")
     frame = collect(args.root, include_baselines=args.baselines, include_evals=args.evals)
     if frame.empty:
-        raise SystemExit(f"gava-lab results: no run directories (metrics.json + config.yaml) under {args.root}")
+        untrained = untrained_note(args.root)
+        raise SystemExit(f"gava-lab results: no run directories (metrics.json + config.yaml) under {args.root}"
+                         + (f"\n{untrained}" if untrained else ""))
     frame = dedupe_baselines(frame)
     if args.csv:
         frame.to_csv(args.csv, index=False)
@@ -253,6 +290,6 @@ def main(argv: list[str] | None = None) -> None:
     if args.evals:
         summary["model"] = [m if k != EVAL else f"{m} (eval)" for m, k in zip(summary["model"], summary["run_kind"])]
     print(format_table1(summary) if args.table == "1" else format_table2(summary))
-    note = budget_note(frame)
-    if note:
-        print(note)
+    for note in (budget_note(frame), thread_warning(frame), untrained_note(args.root)):
+        if note:
+            print(note)

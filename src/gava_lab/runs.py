@@ -5,8 +5,9 @@ A run directory (``cfg.paths.output_dir``, one per Hydra run) holds::
     config.yaml          resolved config of the run (the model is rebuilt from ``model``)
     metrics.json         test metrics of the model and the baselines (written atomically) and
                          the run's record: kind (train/eval), experiment, seed, git commit,
-                         trainer budget, the absolute sample store path
-    checkpoints/         best.ckpt (lowest val/rmse_5s) and last.ckpt (resume point)
+                         trainer budget, thread counts, the absolute sample store path
+    checkpoints/         best.ckpt (lowest val/rmse_5s, saved when validation scored it) and
+                         last.ckpt (resume point: every epoch and every N training steps)
     csv/version_<n>/metrics.csv  per-epoch/step logs, one version per invocation (resumes add one)
     tensorboard/         the same for TensorBoard
     .hydra/              Hydra's own record of the composed config and overrides
@@ -72,23 +73,47 @@ def last_checkpoint(run_dir: str | os.PathLike) -> Path:
 
 
 def find_checkpoint(run_dir: Path, which: str = "best") -> Path | None:
-    """``which``: ``best`` (metrics.json's record, else best.ckpt, else last.ckpt), ``last``, or a path."""
+    """``which``: ``best`` (metrics.json's record, else ``best.ckpt``; None when the run has
+    neither), ``last``, or a path. ``best`` never falls back to ``last.ckpt``: those are other
+    weights than the run's validation chose. A recorded best checkpoint that is gone is an error."""
     if which not in ("best", "last"):
         path = Path(which)
         if not path.is_file():
             raise FileNotFoundError(f"checkpoint {path} does not exist")
         return path
-    candidates = [last_checkpoint(run_dir)]
-    if which == "best":
-        recorded = None
-        if (run_dir / METRICS_FILE).is_file():
-            recorded = json.loads((run_dir / METRICS_FILE).read_text()).get("best_checkpoint")
-        candidates = [*([run_dir / recorded] if recorded else []), run_dir / CHECKPOINT_DIR / BEST_CHECKPOINT, *candidates]
-    return next((c for c in candidates if c.is_file()), None)
+    if which == "last":
+        path = last_checkpoint(run_dir)
+        return path if path.is_file() else None
+    recorded = None
+    if (run_dir / METRICS_FILE).is_file():
+        recorded = json.loads((run_dir / METRICS_FILE).read_text()).get("best_checkpoint")
+    if recorded:
+        path = run_dir / recorded
+        if not path.is_file():
+            raise FileNotFoundError(f"{path}: the best checkpoint that {run_dir / METRICS_FILE} records is missing; "
+                                    f"expected it there (ckpt_path=last tests the last weights instead)")
+        return path
+    path = run_dir / CHECKPOINT_DIR / BEST_CHECKPOINT
+    return path if path.is_file() else None
 
 
-def _load_checkpoint(path: Path) -> dict[str, Any]:
-    return torch.load(path, map_location="cpu", weights_only=True)
+def read_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
+    """A checkpoint's contents (``torch.load`` with ``weights_only``); a file that is no
+    readable checkpoint (text, truncated, another pickle) is a ``ValueError`` naming it."""
+    path = Path(path)
+    try:
+        checkpoint = torch.load(path, map_location="cpu", weights_only=True)
+    except FileNotFoundError:
+        raise
+    except Exception as err:  # torch raises UnpicklingError, RuntimeError, EOFError, ... by cause
+        reason = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        if "weights_only" in reason or "Unpickl" in type(err).__name__:
+            reason = "not a checkpoint file"
+        raise ValueError(f"{path}: not a readable checkpoint ({reason[:120]}); expected a .ckpt written by "
+                         f"gava-lab train (truncated or other files are refused)") from None
+    if not isinstance(checkpoint, dict) or "state_dict" not in checkpoint:
+        raise ValueError(f"{path}: not a Lightning checkpoint (no state_dict); expected a .ckpt written by gava-lab train")
+    return checkpoint
 
 
 def load_run(run_dir: str | os.PathLike | None = None, checkpoint: str | os.PathLike = "best"):
@@ -108,7 +133,7 @@ def load_run(run_dir: str | os.PathLike | None = None, checkpoint: str | os.Path
         raise FileNotFoundError(f"run directory {run_dir} does not exist")
     else:
         ckpt_path = find_checkpoint(run_dir, str(checkpoint))
-    ckpt = _load_checkpoint(ckpt_path) if ckpt_path is not None else None
+    ckpt = read_checkpoint(ckpt_path) if ckpt_path is not None else None
 
     if run_dir is not None and (run_dir / CONFIG_FILE).is_file():
         cfg = OmegaConf.load(run_dir / CONFIG_FILE)
@@ -121,9 +146,21 @@ def load_run(run_dir: str | os.PathLike | None = None, checkpoint: str | os.Path
     if ckpt is not None:
         model.load_state_dict(ckpt["state_dict"])
     elif any(p.requires_grad for p in model.parameters()):
-        raise FileNotFoundError(f"{run_dir}: no checkpoint ({checkpoint}) for a model with trainable parameters")
+        raise FileNotFoundError(f"{run_dir}: no {checkpoint} checkpoint for a model with trainable parameters "
+                                f"(expected checkpoints/{checkpoint}.ckpt; ckpt_path=last tests the last weights)")
     model.eval()
     return model, cfg
+
+
+def compute_record() -> dict[str, Any]:
+    """The thread counts and torch's deterministic setting a run computed with: results at other
+    thread counts differ (float sums in another order), so runs record them."""
+    return {
+        "threads": torch.get_num_threads(),
+        "interop_threads": torch.get_num_interop_threads(),
+        "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS"),
+        "deterministic": torch.are_deterministic_algorithms_enabled(),
+    }
 
 
 def git_state(directory: str | os.PathLike | None = None) -> dict[str, Any]:
@@ -381,4 +418,23 @@ class RunDir:
 
     @property
     def has_checkpoint(self) -> bool:
-        return self.checkpoint("best") is not None
+        """Whether the run's best checkpoint exists (a recorded one that is gone: False)."""
+        try:
+            return self.checkpoint("best") is not None
+        except FileNotFoundError:
+            return False
+
+    @property
+    def trained_no_step(self) -> bool:
+        """A training run (or trial) of a trainable model that trained no step (``max_epochs=0``,
+        ``limit_train_batches=0``, written before such runs were refused): not a result."""
+        if self.kind == EVAL or self.metrics.get("global_step", 1) != 0:
+            return False
+        budget = self.budget
+        return (budget.get("max_epochs") == 0 or budget.get("limit_train_batches") == 0
+                or budget.get("train_batches") is not None)
+
+    @property
+    def threads(self) -> int | None:
+        """The torch thread count the run computed with (None where it did not record it)."""
+        return (self.metrics.get("compute") or {}).get("threads")

@@ -19,7 +19,9 @@ from omegaconf import DictConfig, OmegaConf
 
 from gava_lab.callbacks import RunConfigInCheckpoint, ValidationHistory
 from gava_lab.models.lit import TrajectoryPredictor
-from gava_lab.runs import TRAIN, git_state, last_checkpoint, save_config, save_metrics, store_record, trainer_budget
+from gava_lab.runs import (TRAIN, compute_record, git_state, last_checkpoint, read_checkpoint, save_config,
+                           save_metrics, store_record, trainer_budget)
+from gava_lab.settings import check_train_settings, check_training_budget
 from gava_lab.tasks import build_datamodule, instantiate_group, report, route_lightning_logs_to_root, test_baselines
 
 log = logging.getLogger(__name__)
@@ -32,6 +34,7 @@ def resolve_ckpt_path(ckpt_path: str | None, run_dir: Path) -> str | None:
     if not path.is_file():
         hint = " (set hydra.run.dir to the run to resume)" if ckpt_path == "last" else ""
         raise FileNotFoundError(f"ckpt_path={ckpt_path}: checkpoint {path} does not exist{hint}")
+    read_checkpoint(path)  # a truncated or foreign file: one line now, not a traceback from fit
     return str(path)
 
 
@@ -45,11 +48,15 @@ def run_relative(path: str, run_dir: Path) -> str:
     return str(resolved.relative_to(run_dir.resolve())) if resolved.is_relative_to(run_dir.resolve()) else str(resolved)
 
 
-def best_validation(history: ValidationHistory, checkpoint: ModelCheckpoint | None) -> dict[str, float]:
-    """The validation metrics of the epoch the checkpoint callback ranks best (else the last)."""
-    if checkpoint is None:
-        return history.best(None)
-    return history.best(checkpoint.monitor, checkpoint.mode)
+def tested_checkpoint(checkpoint: ModelCheckpoint | None) -> str | None:
+    """The best checkpoint to test: None when there is none to test (no checkpoint callback, or
+    validation never ran: the final weights are tested); a recorded one that is gone is an error."""
+    if checkpoint is None or not checkpoint.best_model_path:
+        return None
+    if not Path(checkpoint.best_model_path).is_file():
+        raise FileNotFoundError(f"{checkpoint.best_model_path}: the best checkpoint of this run is missing; expected "
+                                f"it in the run's checkpoints/ (it is tested, never silently replaced)")
+    return checkpoint.best_model_path
 
 
 def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None, kind: str = TRAIN) -> dict[str, Any]:
@@ -57,35 +64,47 @@ def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None, kind: str =
     ``config.yaml`` and ``metrics.json`` into the run directory. Returns the metrics summary.
 
     ``extra_callbacks`` (e.g. an Optuna pruning callback) join the configured callbacks. The
-    summary's ``validation`` holds the val metrics of the best epoch of this invocation.
+    summary's ``validation`` holds the val metrics of the tested weights (the best checkpoint,
+    whichever invocation saved it; {} for final weights that validation never scored).
     ``kind`` is recorded (``trial`` for sweep trials, which the results registry leaves out).
     """
     route_lightning_logs_to_root()
+    check_train_settings(cfg)
     L.seed_everything(cfg.seed, workers=True)
     run_dir = Path(cfg.paths.output_dir)
     ckpt_path = resolve_ckpt_path(cfg.get("ckpt_path"), run_dir)
+    model: TrajectoryPredictor = instantiate(cfg.model)
+    trainable = has_trainable_parameters(model)
+    if trainable:
+        check_training_budget(cfg)
+    callbacks = instantiate_group(cfg.get("callbacks"))  # their settings checked before the run directory
+    datamodule = build_datamodule(cfg)
     run_dir.mkdir(parents=True, exist_ok=True)
     save_config(cfg, run_dir)
 
-    datamodule = build_datamodule(cfg)
-    model: TrajectoryPredictor = instantiate(cfg.model)
     history = ValidationHistory()
     recorders = [RunConfigInCheckpoint(OmegaConf.to_container(cfg, resolve=True)), history]
     trainer: L.Trainer = instantiate(
         cfg.trainer,
-        callbacks=[*instantiate_group(cfg.get("callbacks")), *recorders, *(extra_callbacks or [])],
+        callbacks=[*callbacks, *recorders, *(extra_callbacks or [])],
         logger=instantiate_group(cfg.get("logger")),
     )
 
     start = time.perf_counter()
-    if has_trainable_parameters(model):
+    if trainable:
         trainer.fit(model, datamodule=datamodule, ckpt_path=ckpt_path)
     else:
         log.info("model %s has no trainable parameters: testing only", model.name)
     train_time = time.perf_counter() - start
+    if trainable and trainer.global_step == 0:
+        raise ValueError(f"the run trained no step (trainer.max_epochs={cfg.trainer.get('max_epochs')}, "
+                         f"limit_train_batches={cfg.trainer.get('limit_train_batches')}); nothing is recorded")
 
-    checkpoint = trainer.checkpoint_callback if isinstance(trainer.checkpoint_callback, ModelCheckpoint) else None
-    best = checkpoint.best_model_path if checkpoint is not None and checkpoint.best_model_path else None
+    checkpoint = next((c for c in trainer.checkpoint_callbacks if isinstance(c, ModelCheckpoint)), None)
+    best = tested_checkpoint(checkpoint) if trainable else None
+    tested_step = read_checkpoint(best)["global_step"] if best else trainer.global_step
+    if trainable and best is None:
+        log.warning("no best checkpoint (no validation or no checkpoint callback): testing the final weights")
     trainer.test(model, datamodule=datamodule, ckpt_path=best, verbose=False)
     results = {model.name: model.test_results}
     test_baselines(cfg, datamodule, results)
@@ -97,14 +116,16 @@ def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None, kind: str =
         "seed": cfg.seed,
         "git": git_state(),
         "budget": trainer_budget(cfg.trainer, epochs=trainer.current_epoch,
-                                 train_batches=trainer.num_training_batches if has_trainable_parameters(model) else None,
+                                 train_batches=trainer.num_training_batches if trainable else None,
                                  test_samples=(model.test_results or {}).get("num_samples")),
         "model": model.name,
         "best_checkpoint": run_relative(best, run_dir) if best else None,
+        "tested": {"checkpoint": run_relative(best, run_dir) if best else "final weights", "global_step": tested_step},
         "epochs": trainer.current_epoch,
         "global_step": trainer.global_step,
         "train_time_s": round(train_time, 2),
-        "validation": best_validation(history, checkpoint),
+        "compute": compute_record(),
+        "validation": history.at_step(tested_step) if trainable else {},
         **store_record(getattr(datamodule, "store_dir", None), cfg.paths.get("root_dir")),
         "detection_area": datamodule.dataset("test").detection_area.to_dict() if hasattr(datamodule, "dataset") else None,
         "models": results,

@@ -46,3 +46,15 @@ STATE_FEATURES = ("x", "y", "speed", "accel", "lane", "vehicle_class", "automati
 DEFAULT_FEATURES = ("x", "y", "speed", "accel")
 LAT_CLASSES = 3
 LON_CLASSES = 2
+
+
+def check_features(features) -> tuple[str, ...]:
+    """``features`` as a tuple: x, y first, then each other state feature at most once."""
+    features = tuple(features)
+    unknown = [f for f in features if f not in STATE_FEATURES]
+    repeated = sorted({f for f in features if features.count(f) > 1})
+    if unknown or features[:2] != ("x", "y") or repeated:
+        problem = f"{repeated} repeated" if repeated and not unknown else f"got {list(features)}"
+        raise ValueError(f"data.features must start with x, y and name each of {STATE_FEATURES} at most once; "
+                         f"{problem}")
+    return features

@@ -23,7 +23,7 @@ import numpy as np
 import torch
 from torch.utils.data import BatchSampler, DataLoader, Dataset, Sampler, SequentialSampler
 
-from gava_lab.data.batch import DEFAULT_FEATURES, STATE_FEATURES
+from gava_lab.data.batch import DEFAULT_FEATURES, check_features
 from gava_lab.data.grid import DetectionArea
 from gava_lab.data.store import FEAT_COLUMNS, SPLITS, SampleStore
 
@@ -88,10 +88,7 @@ class StoreBatches(Dataset):
     ) -> None:
         if split not in SPLITS:
             raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
-        features = tuple(features)
-        unknown = [f for f in features if f not in STATE_FEATURES]
-        if unknown or features[:2] != ("x", "y"):
-            raise ValueError(f"data.features must start with x, y and use {STATE_FEATURES}; got {list(features)}")
+        features = check_features(features)
         if lon_classes not in (2, 3):
             raise ValueError(f"data.lon_classes must be 2 or 3, got {lon_classes}")
         if lon_classes == 3 and (np.asarray(store.sample_lon3) < 0).any():
