@@ -1,4 +1,5 @@
-"""Optuna studies: spec checks, conditional spaces, kill-and-resume, two workers, best export."""
+"""Optuna studies: spec checks, conditional spaces, kill-and-resume (finished trials recorded,
+interrupted ones retried once), a sweep without a completed trial, two workers, best export."""
 
 import os
 import signal
@@ -12,6 +13,7 @@ import pytest
 from optuna.trial import TrialState
 
 from gava_lab.config import CONF_DIR, compose
+from gava_lab.results import collect
 from gava_lab.sweep import SweepSpec, suggest_overrides
 
 SPEC = Path(__file__).parent / "data" / "tiny_sweep.yaml"
@@ -94,6 +96,12 @@ def test_killed_study_resumes_with_completed_trials_kept(tmp_path, cleanup_best)
             assert not run_dir.exists()
             marked = run_dir.with_name(run_dir.name + ".interrupted")
             assert not marked.exists() or (marked / "INTERRUPTED.json").is_file()
+    for trial in trials:  # an interrupted trial's parameters are tried once more
+        if trial.state == TrialState.FAIL and trial.params:
+            (retry,) = [t for t in trials if t.user_attrs.get("retry_of") == trial.number]
+            assert retry.params == trial.params and retry.state == TrialState.COMPLETE
+    runs = collect(sweep_dir, include_trials=True)  # as many trial runs as completed trials
+    assert len(runs) == len(complete)
     assert (sweep_dir / "conf" / "experiment" / "best" / "tiny_sweep_test.yaml").is_file()
     assert "hydra.searchpath" in result.stdout  # the printed command finds it
     best = compose("train", ["experiment=best/tiny_sweep_test", "paths.output_dir=.",
@@ -116,24 +124,50 @@ def test_two_workers_share_one_storage(tmp_path, cleanup_best):
     assert len(run_dirs) == 4 and all((Path(d) / "metrics.json").is_file() for d in run_dirs)
 
 
-def test_interrupted_trial_folder_is_marked_not_left_as_a_run(tmp_path):
+def test_interrupted_trials_are_recorded_or_retried_once(tmp_path):
+    import json
+
+    from optuna.distributions import FloatDistribution
     from optuna.storages.journal import JournalFileBackend
 
-    from gava_lab.sweep import fail_interrupted_trials
+    from gava_lab.sweep import recover_interrupted_trials
 
     storage = optuna.storages.JournalStorage(JournalFileBackend(str(tmp_path / "study.journal")))
     study = optuna.create_study(study_name="s", storage=storage)
-    finished, killed = study.ask(), study.ask()
-    for trial in (finished, killed):
+    space = {"lr": FloatDistribution(1e-4, 1e-2, log=True)}
+    finished, killed, unrecorded = study.ask(space), study.ask(space), study.ask(space)
+    for trial in (finished, killed, unrecorded):
         run_dir = tmp_path / "trials" / f"{trial.number:04d}"
         (run_dir / "checkpoints").mkdir(parents=True)
         (run_dir / "config.yaml").write_text("seed: 1\n")
         (run_dir / "checkpoints" / "last.ckpt").write_bytes(b"weights")
         trial.set_user_attr("run_dir", str(run_dir))
     (tmp_path / "trials" / "0000" / "metrics.json").write_text("{}")
+    # killed between writing metrics.json and Optuna recording the trial
+    (tmp_path / "trials" / "0002" / "metrics.json").write_text(json.dumps({"validation": {"val/rmse_5s": 2.5}}))
     study.tell(finished, 1.0)
-    assert fail_interrupted_trials(study) == 1
-    assert study.trials[killed.number].state == TrialState.FAIL
-    assert sorted(p.name for p in (tmp_path / "trials").iterdir()) == ["0000", "0001.interrupted"]
+    assert recover_interrupted_trials(study, "val/rmse_5s") == (1, 1)
+    trials = study.get_trials()
+    assert trials[killed.number].state == TrialState.FAIL
+    assert trials[unrecorded.number].state == TrialState.COMPLETE and trials[unrecorded.number].value == 2.5
+    assert sorted(p.name for p in (tmp_path / "trials").iterdir()) == ["0000", "0001.interrupted", "0002"]
     assert (tmp_path / "trials" / "0001.interrupted" / "INTERRUPTED.json").is_file()
-    assert fail_interrupted_trials(study) == 0
+    (retry,) = study.get_trials(states=(TrialState.WAITING,))  # the killed trial's parameters, once more
+    assert retry.system_attrs["fixed_params"] == trials[killed.number].params
+    assert retry.user_attrs["retry_of"] == killed.number
+    assert recover_interrupted_trials(study, "val/rmse_5s") == (0, 0)
+    again = study.ask(space)  # the retry runs (Optuna hands out the waiting trial) and is killed too
+    assert again.number == retry.number and again.params == trials[killed.number].params
+    assert recover_interrupted_trials(study, "val/rmse_5s") == (0, 1)
+    assert not study.get_trials(states=(TrialState.WAITING,)), "a retry is retried only once"
+
+
+def test_a_sweep_without_a_completed_trial_exits_1(tmp_path, cleanup_best):
+    command = [sys.executable, "-m", "gava_lab.cli", "sweep", str(SPEC), "data.batch_size=-1", "--sweep-dir",
+               str(tmp_path / "sweep"), "--n-trials", "2"]
+    result = subprocess.run(command,
+                            capture_output=True, text=True, timeout=300, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert result.returncode == 1
+    last = result.stderr.strip().splitlines()[-1]
+    assert last.startswith("gava-lab sweep: error: no trial of study tiny_sweep_test completed (2 failed)"), last
+    assert "data.batch_size" in last

@@ -8,7 +8,9 @@ objective after every validation epoch, and records its run directory under the 
 directory. Storage is an Optuna journal file in the sweep directory by default (safe for many
 local processes) or any RDB URL (``sqlite:///...``, ``postgresql://...``) shared by machines,
 with heartbeats so that trials of a killed worker are failed and redone. Rerunning the same
-command resumes the study until ``n_trials`` trials are complete or pruned. The best trial is
+command resumes the study until ``n_trials`` trials are complete or pruned: a trial killed after
+its run wrote ``metrics.json`` is recorded from it, one killed earlier is marked FAIL and its
+parameters are tried once more. A sweep in which no trial completed exits with status 1. The best trial is
 exported as an experiment config under the study's own directory,
 ``<sweep_dir>/conf/experiment/best/<study>.yaml`` (never into the source tree), that Hydra finds
 through its search path: ``gava-lab train 'hydra.searchpath=[file://<sweep_dir>/conf]'
@@ -130,6 +132,7 @@ def suggest_overrides(trial: optuna.Trial, space: dict[str, dict[str, Any]]) -> 
 def _objective(spec: SweepSpec, directory: Path):
     from optuna_integration import PyTorchLightningPruningCallback
 
+    from gava_lab.cli import user_error_message
     from gava_lab.train import train
 
     def objective(trial: optuna.Trial) -> float:
@@ -139,7 +142,12 @@ def _objective(spec: SweepSpec, directory: Path):
         trial.set_user_attr("overrides", overrides)
         trial.set_user_attr("run_dir", str(run_dir))
         pruning = PyTorchLightningPruningCallback(trial, monitor=spec.objective)
-        summary = train(cfg, extra_callbacks=[pruning], kind="trial")
+        try:
+            summary = train(cfg, extra_callbacks=[pruning], kind="trial")
+        except Exception as err:
+            if not isinstance(err, optuna.TrialPruned):
+                trial.set_user_attr("error", user_error_message(err) or f"{type(err).__name__}: {err}")
+            raise
         value = summary.get("validation", {}).get(spec.objective)
         if value is None:
             raise RuntimeError(f"trial {trial.number}: the run logged no {spec.objective!r}")
@@ -183,20 +191,42 @@ def mark_interrupted_run(run_dir: Path, trial_number: int) -> Path | None:
         shutil.rmtree(target)
     os.replace(run_dir, target)
     note = {"trial": trial_number, "state": "FAIL",
-            "reason": "the process running this trial was killed; the study redoes it as a new trial"}
+            "reason": "the process running this trial was killed; its parameters are retried once as a new trial"}
     write_atomic(target / INTERRUPTED_FILE, json.dumps(note, indent=2) + "\n")
     return target
 
 
-def fail_interrupted_trials(study: optuna.Study) -> int:
-    """Mark trials left RUNNING by a killed process as FAIL (local journal storage only: no other
-    process may be running them) and their run directories as interrupted."""
-    stale = study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))
-    for trial in stale:
+def finished_value(run_dir: Path, objective: str) -> float | None:
+    """The objective a trial's run recorded in its ``metrics.json`` (None without one)."""
+    path = run_dir / METRICS_FILE
+    if not path.is_file():
+        return None
+    value = (json.loads(path.read_text()).get("validation") or {}).get(objective)
+    return None if value is None else float(value)
+
+
+def recover_interrupted_trials(study: optuna.Study, objective: str) -> tuple[int, int]:
+    """Settle the trials left RUNNING by a killed process (local journal storage only: no other
+    process may be running them). A trial whose run finished (``metrics.json`` holds the
+    objective) is recorded COMPLETE with that value, not redone; any other is marked FAIL, its
+    run directory marked interrupted, and its parameters enqueued once more (a retry that is
+    interrupted too is not retried again). Returns (recorded, failed)."""
+    recorded = failed = 0
+    for trial in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+        run_dir = Path(trial.user_attrs["run_dir"]) if trial.user_attrs.get("run_dir") else None
+        value = finished_value(run_dir, objective) if run_dir is not None else None
+        if value is not None:
+            study._storage.set_trial_user_attr(trial._trial_id, "recovered", True)
+            study._storage.set_trial_state_values(trial._trial_id, TrialState.COMPLETE, values=[value])
+            recorded += 1
+            continue
         study._storage.set_trial_state_values(trial._trial_id, TrialState.FAIL)
-        if trial.user_attrs.get("run_dir"):
-            mark_interrupted_run(Path(trial.user_attrs["run_dir"]), trial.number)
-    return len(stale)
+        if run_dir is not None:
+            mark_interrupted_run(run_dir, trial.number)
+        if trial.params and "retry_of" not in trial.user_attrs:
+            study.enqueue_trial(trial.params, user_attrs={"retry_of": trial.number})
+        failed += 1
+    return recorded, failed
 
 
 def run_sweep(spec: SweepSpec, workers: int = 1) -> optuna.Study:
@@ -208,9 +238,11 @@ def run_sweep(spec: SweepSpec, workers: int = 1) -> optuna.Study:
     )
     study.set_user_attr("sweep_file", spec.source)
     if not spec.storage:
-        stale = fail_interrupted_trials(study)
-        if stale:
-            log.warning("%d trial(s) interrupted earlier were marked FAIL and will be redone", stale)
+        recorded, failed = recover_interrupted_trials(study, spec.objective)
+        if recorded:
+            log.warning("%d trial(s) killed after their run finished were recorded from metrics.json", recorded)
+        if failed:
+            log.warning("%d trial(s) interrupted earlier were marked FAIL; their parameters are retried once", failed)
     done = len(study.get_trials(deepcopy=False, states=FINISHED))
     remaining = max(0, spec.n_trials - done)
     print(f"study {spec.study_name}: {done} of {spec.n_trials} trials finished; running {remaining} "
@@ -230,6 +262,12 @@ def run_sweep(spec: SweepSpec, workers: int = 1) -> optuna.Study:
             raise RuntimeError(f"{len(failed)} sweep worker(s) exited with codes {failed}; rerun to resume")
     study = optuna.load_study(study_name=spec.study_name, storage=spec.storage_object(directory))
     complete = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
+    if not complete and spec.n_trials > 0:
+        failed = study.get_trials(deepcopy=False, states=(TrialState.FAIL,))
+        reason = next((t.user_attrs["error"] for t in failed if t.user_attrs.get("error")), None)
+        first = f"; the first failure: {reason.strip().splitlines()[0]}" if reason else ""
+        raise SystemExit(f"gava-lab sweep: error: no trial of study {spec.study_name} completed ({len(failed)} "
+                         f"failed){first}")
     if complete:
         path = export_best(study, spec, directory)
         print(f"best trial {study.best_trial.number}: {spec.objective} = {study.best_value:.4f}; "
