@@ -143,3 +143,6 @@ def test_eval_of_a_run_trained_on_ngsim(home, uninterrupted):
     assert result.returncode == 0, result.stderr[-3000:]
     evaluated = json.loads((out / "metrics.json").read_text())
     assert evaluated["models"] == uninterrupted["models"]
+    assert evaluated["checkpoint"] == "best"
+    assert evaluated["checkpoint_file"] == str((home / "uninterrupted" / "checkpoints" / "best.ckpt").resolve())
+    assert evaluated["compute"]["threads"] == 1

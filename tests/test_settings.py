@@ -92,3 +92,31 @@ def test_command_line_one_line_errors(tmp_path, not_checkpoints):
         assert "Traceback" not in result.stderr + result.stdout
         lines = result.stderr.strip().splitlines()
         assert lines[-1].startswith(f"gava-lab {command}: error: {message}"), result.stderr[-2000:]
+
+
+def test_best_is_never_replaced_by_last(tmp_path):
+    """A run without best.ckpt is not tested from last.ckpt under the name best; a recorded
+    best checkpoint that is gone is an error naming it."""
+    import json
+
+    from gava_lab.runs import RunDir, find_checkpoint, load_run
+
+    from hydra.utils import instantiate
+    from omegaconf import OmegaConf
+
+    run_dir = tmp_path / "run"
+    (run_dir / "checkpoints").mkdir(parents=True)
+    cfg = compose("train", ["model.net.d_model=16", f"paths.output_dir={run_dir}"])
+    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    model = instantiate(cfg.model)
+    torch.save({"state_dict": model.state_dict(), "global_step": 3}, run_dir / "checkpoints" / "last.ckpt")
+    assert find_checkpoint(run_dir, "best") is None
+    with pytest.raises(FileNotFoundError, match=r"no best checkpoint .*ckpt_path=last tests the last weights"):
+        load_run(run_dir)
+    assert load_run(run_dir, checkpoint="last")[0] is not None
+    assert not RunDir(run_dir).has_checkpoint
+    (run_dir / "metrics.json").write_text(json.dumps({"best_checkpoint": "checkpoints/best.ckpt"}))
+    with pytest.raises(FileNotFoundError, match=r"checkpoints/best.ckpt: the best checkpoint that .*metrics.json "
+                                                r"records is missing"):
+        load_run(run_dir)
+

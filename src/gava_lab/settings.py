@@ -12,7 +12,7 @@ from omegaconf import DictConfig
 from gava_lab.data.batch import check_features
 from gava_lab.data.pipeline import settings_from_config
 
-STEP_KEYS = ("every_n_train_steps", "every_n_epochs", "train_time_interval")
+STEP_KEYS = ("every_n_train_steps", "train_time_interval")  # saves between validations
 
 
 def _number(value: Any) -> bool:
