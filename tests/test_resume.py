@@ -128,6 +128,11 @@ def test_best_checkpoint_holds_the_weights_of_its_score(home, uninterrupted):
     assert uninterrupted["validation"]["step"] == best["global_step"]
     state = next(v for k, v in best["callbacks"].items() if k.startswith("ModelCheckpoint"))
     assert float(state["best_model_score"]) == pytest.approx(uninterrupted["validation"]["val/rmse_5s"], rel=1e-6)
+    last = torch.load(home / "uninterrupted" / "checkpoints" / "last.ckpt", map_location="cpu", weights_only=True)
+    history = last["callbacks"]["ValidationHistory"]["history"]
+    assert [h["step"] for h in history] == [BATCHES, 2 * BATCHES, 3 * BATCHES]
+    # the pre-training epoch's val/mse is not carried into the NLL epochs as if they had logged it
+    assert "val/mse" in history[0] and not any("val/mse" in h for h in history[1:])
     assert uninterrupted["compute"] == {"threads": 1, "interop_threads": uninterrupted["compute"]["interop_threads"],
                                         "OMP_NUM_THREADS": "1", "deterministic": True}
 

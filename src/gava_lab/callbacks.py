@@ -25,16 +25,23 @@ class RunConfigInCheckpoint(L.Callback):
 
 class ValidationHistory(L.Callback):
     """``history``: one entry per validation epoch (the sanity check excluded), its epoch, the
-    global step of the weights it scored and every logged ``val/*`` scalar. The history is part
+    global step of the weights it scored and every ``val/*`` scalar that validation logged. The history is part
     of every checkpoint, so a resumed run still knows the scores of the epochs before the kill."""
 
     def __init__(self) -> None:
         self.history: list[dict[str, float]] = []
+        self._before: dict[str, Any] = {}
+
+    def on_validation_epoch_start(self, trainer, pl_module) -> None:
+        self._before = dict(trainer.callback_metrics)
 
     def on_validation_end(self, trainer, pl_module) -> None:
         if trainer.sanity_checking:
             return
-        values = {k: float(v) for k, v in trainer.callback_metrics.items() if k.startswith("val/")}
+        # only what this validation logged: callback_metrics keeps keys of earlier epochs (e.g.
+        # the pre-training phase's val/mse), whose values belong to other weights
+        values = {k: float(v) for k, v in trainer.callback_metrics.items()
+                  if k.startswith("val/") and self._before.get(k) is not v}
         self.history.append({"epoch": trainer.current_epoch, "step": trainer.global_step, **values})
 
     def at_step(self, step: int) -> dict[str, float]:
