@@ -120,3 +120,26 @@ def test_best_is_never_replaced_by_last(tmp_path):
                                                 r"records is missing"):
         load_run(run_dir)
 
+
+
+def test_a_run_without_validation_records_the_final_weights_as_tested(tmp_path):
+    from gava_lab.data.synthetic import synthetic_ngsim, write_ngsim_txt
+    from gava_lab.evaluate import evaluate
+
+    write_ngsim_txt(synthetic_ngsim(n_vehicles=60, track_frames=200, seed=3), tmp_path / "synthetic.txt")
+    tiny = ["dataset=ngsim", f"dataset.paths=[{tmp_path / 'synthetic.txt'}]", "trainer.max_epochs=1",
+            "trainer.limit_train_batches=3", "trainer.limit_test_batches=2", "data.batch_size=16",
+            "data.eval_batch_size=64", "model.net.d_model=16", "callbacks.progress_bar.refresh_rate=0",
+            "trainer.limit_val_batches=0", f"paths.root_dir={tmp_path}"]
+    with pytest.raises(ValueError, match=r"trainer.limit_val_batches=0 runs no validation, but "
+                                         r"callbacks.model_checkpoint, callbacks.early_stopping monitor val/\*"):
+        train(compose("train", tiny + [f"paths.output_dir={tmp_path / 'refused'}"]))
+    run_dir = tmp_path / "run"
+    summary = train(compose("train", tiny + ["~callbacks.model_checkpoint", "~callbacks.early_stopping",
+                                             f"paths.output_dir={run_dir}"]))
+    assert summary["tested"] == {"checkpoint": "final weights", "global_step": 3}
+    assert summary["best_checkpoint"] is None and summary["validation"] == {}
+    assert (run_dir / "checkpoints" / "last.ckpt").is_file() and not (run_dir / "checkpoints" / "best.ckpt").exists()
+    with pytest.raises(FileNotFoundError, match="no best checkpoint"):  # eval says so, never tests last.ckpt as best
+        evaluate(compose("eval", [f"run_dir={run_dir}", f"paths.root_dir={tmp_path}",
+                                  f"paths.output_dir={tmp_path / 'eval'}"]))

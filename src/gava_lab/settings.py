@@ -46,6 +46,13 @@ def check_train_settings(cfg: DictConfig) -> None:
     features = (cfg.get("data") or {}).get("features")
     if features is not None:
         check_features(features)
+    limit_val = trainer.get("limit_val_batches")
+    if limit_val is not None and limit_val == 0:
+        watching = [f"callbacks.{name}" for name, node in (cfg.get("callbacks") or {}).items()
+                    if hasattr(node, "get") and str(node.get("monitor") or "").startswith("val/")]
+        if watching:
+            raise ValueError(f"trainer.limit_val_batches=0 runs no validation, but {', '.join(watching)} monitor "
+                             f"val/*; drop them (~{' ~'.join(watching)}) to train without validation")
     best = (cfg.get("callbacks") or {}).get("model_checkpoint") or {}
     for key in STEP_KEYS:
         if best.get(key) is not None:
