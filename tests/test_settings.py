@@ -81,7 +81,8 @@ def test_command_line_one_line_errors(tmp_path, not_checkpoints):
     (run_dir / "checkpoints").mkdir(parents=True)
     (run_dir / "checkpoints" / "last.ckpt").write_bytes(not_checkpoints["truncated"].read_bytes())
     cases = [
-        (["eval", f"ckpt_path={not_checkpoints['text']}"], "eval", f"{not_checkpoints['text']}: not a readable checkpoint"),
+        (["eval", f"ckpt_path={not_checkpoints['text']}"], "eval",
+         f"{not_checkpoints['text']}: not a readable checkpoint"),
         (["train", f"hydra.run.dir={run_dir}", "ckpt_path=last"], "train",
          f"{run_dir / 'checkpoints' / 'last.ckpt'}: not a readable checkpoint"),
         (["train", "seed=abc"], "train", "seed: expected an integer, got 'abc'"),
@@ -111,7 +112,7 @@ def test_best_is_never_replaced_by_last(tmp_path):
     model = instantiate(cfg.model)
     torch.save({"state_dict": model.state_dict(), "global_step": 3}, run_dir / "checkpoints" / "last.ckpt")
     assert find_checkpoint(run_dir, "best") is None
-    with pytest.raises(FileNotFoundError, match=r"no best checkpoint .*ckpt_path=last tests the last weights"):
+    with pytest.raises(FileNotFoundError, match=r"no best checkpoint .*ckpt_path=last\) tests the last weights"):
         load_run(run_dir)
     assert load_run(run_dir, checkpoint="last")[0] is not None
     assert not RunDir(run_dir).has_checkpoint

@@ -112,7 +112,8 @@ def read_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
         raise ValueError(f"{path}: not a readable checkpoint ({reason[:120]}); expected a .ckpt written by "
                          f"gava-lab train (truncated or other files are refused)") from None
     if not isinstance(checkpoint, dict) or "state_dict" not in checkpoint:
-        raise ValueError(f"{path}: not a Lightning checkpoint (no state_dict); expected a .ckpt written by gava-lab train")
+        raise ValueError(f"{path}: not a Lightning checkpoint (no state_dict); expected a .ckpt written by "
+                         f"gava-lab train")
     return checkpoint
 
 
@@ -146,8 +147,9 @@ def load_run(run_dir: str | os.PathLike | None = None, checkpoint: str | os.Path
     if ckpt is not None:
         model.load_state_dict(ckpt["state_dict"])
     elif any(p.requires_grad for p in model.parameters()):
+        hint = "; checkpoint='last' (eval: ckpt_path=last) tests the last weights" if checkpoint == "best" else ""
         raise FileNotFoundError(f"{run_dir}: no {checkpoint} checkpoint for a model with trainable parameters "
-                                f"(expected checkpoints/{checkpoint}.ckpt; ckpt_path=last tests the last weights)")
+                                f"(expected checkpoints/{checkpoint}.ckpt{hint})")
     model.eval()
     return model, cfg
 

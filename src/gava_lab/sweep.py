@@ -10,8 +10,8 @@ local processes) or any RDB URL (``sqlite:///...``, ``postgresql://...``) shared
 with heartbeats so that trials of a killed worker are failed and redone. Rerunning the same
 command resumes the study until ``n_trials`` trials are complete or pruned: a trial killed after
 its run wrote ``metrics.json`` is recorded from it, one killed earlier is marked FAIL and its
-parameters are tried once more. A sweep in which no trial completed exits with status 1. The best trial is
-exported as an experiment config under the study's own directory,
+parameters are tried once more (journal storage). A sweep in which no trial completed exits
+with status 1. The best trial is exported as an experiment config under the study's own directory,
 ``<sweep_dir>/conf/experiment/best/<study>.yaml`` (never into the source tree), that Hydra finds
 through its search path: ``gava-lab train 'hydra.searchpath=[file://<sweep_dir>/conf]'
 experiment=best/<study>`` (the command is printed at the end of the sweep).

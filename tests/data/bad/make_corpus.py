@@ -6,8 +6,9 @@ Each case is a small valid file of one source (NGSIM text, NGSIM CSV export, hig
 ``.mat``), made from generated traffic, with one defect of the kind a hostile tester tried
 (issue 14). ``cases.json`` holds, per case: the source, the dataset config to read it with
 (paths relative to this folder), and what the error must say (a regex, the line and field it
-must name where the defect has them, and ``path``, the file it must name, where several are read). ``tests/test_bad_inputs.py`` runs every case. The
-output is deterministic; rerun this script after changing it and commit what it writes.
+must name where the defect has them, and ``path``, the file it must name where several are
+read). ``tests/test_bad_inputs.py`` runs every case. The output is deterministic but for the
+``.mat`` headers' timestamps; rerun this script after changing it and commit what it writes.
 """
 
 from __future__ import annotations
