@@ -100,7 +100,7 @@ def test_mat(case, data_dir):
     check_case(case, data_dir)
 
 
-@pytest.mark.parametrize("name", ["lane_99999", "two_locations", "x_1e6", "truncated_v73"])
+@pytest.mark.parametrize("name", ["lane_99999", "two_locations", "x_1e6", "truncated_v73", "missing_valset"])
 def test_command_line_exits_with_one_message(name, tmp_path):
     case = next(c for c in CASES if c["name"] == name)
     paths = resolved(case["dataset"]["paths"])
