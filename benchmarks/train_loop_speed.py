@@ -2,8 +2,8 @@
 
 ``gava-lab train`` wraps the network in Lightning: the loader, the loss, logging, gradient
 clipping, callbacks, checkpoints and validation. This script runs that loop exactly as
-``gava-lab train`` builds it (``gava_lab.train.build_run``: same config, callbacks, loggers and
-trainer) for ``--train-batches`` batches of one NLL epoch (``loss.pretrain_epochs=0``, the phase
+``gava-lab train`` builds it (``gava_lab.train.build_trainer``: same config, callbacks, loggers
+and trainer) for ``--train-batches`` batches of one NLL epoch (``loss.pretrain_epochs=0``, the phase
 that dominates a run) and validates on ``--val-batches`` batches of the fixed validation subset,
 timing each part with a callback. Then, on the same model and the same batches, it times the
 bare step (forward + a stand-in loss + backward + Adam, what ``benchmarks/model_speed.py``
@@ -75,8 +75,11 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
 
+    from hydra.utils import instantiate
+
     from gava_lab.config import compose
-    from gava_lab.train import build_run
+    from gava_lab.tasks import build_datamodule, instantiate_group
+    from gava_lab.train import build_trainer
 
     out_dir = tempfile.mkdtemp(prefix="train-loop-speed-")
     cfg = compose("train", overrides=[
@@ -90,7 +93,8 @@ def main() -> None:
     print(f"load average before (1/5/15 min): {load_before[0]:.2f} {load_before[1]:.2f} {load_before[2]:.2f}")
 
     timer = LoopTimer(args.warmup)
-    datamodule, model, trainer = build_run(cfg, extra_callbacks=[timer])
+    datamodule, model = build_datamodule(cfg), instantiate(cfg.model)
+    trainer = build_trainer(cfg, [*instantiate_group(cfg.get("callbacks")), timer])
     trainer.fit(model, datamodule=datamodule)
     loop_train = timer.train_samples / (timer.train_end - timer.train_start)
     loop_val = timer.val_samples / timer.val_times[-1]
