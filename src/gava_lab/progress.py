@@ -28,6 +28,7 @@ class LineProgress(ProgressBar):
         super().__init__()
         self.every_n_batches = max(int(every_n_batches), 0)
         self._enabled = self.every_n_batches > 0
+        self._before: dict[str, dict[str, Any]] = {"val/": {}, "train/": {}}
 
     def disable(self) -> None:
         self._enabled = False
@@ -35,18 +36,26 @@ class LineProgress(ProgressBar):
     def enable(self) -> None:
         self._enabled = self.every_n_batches > 0
 
-    @staticmethod
-    def _scalars(metrics: dict[str, Any], prefix: str) -> str:
-        """``'val/loss 0.43, val/rmse_5s 1.56'``: epoch values of the logged scalars."""
+    def _scalars(self, metrics: dict[str, Any], prefix: str) -> str:
+        """``'val/loss 0.43, val/rmse_5s 1.56'``: epoch values of the scalars logged since the
+        stage started (``callback_metrics`` keeps earlier epochs' keys, e.g. the pre-training
+        phase's ``val/mse``, whose values are stale)."""
         values: dict[str, float] = {}
+        before = self._before[prefix]
         for key, value in sorted(metrics.items()):
-            if not key.startswith(prefix) or key.endswith("_step"):
+            if not key.startswith(prefix) or key.endswith("_step") or before.get(key) is value:
                 continue
             try:
                 values.setdefault(key.removesuffix("_epoch"), float(value))
             except (TypeError, ValueError):
                 continue
         return ", ".join(f"{k} {v:.4g}" for k, v in values.items())
+
+    def on_validation_epoch_start(self, trainer, pl_module) -> None:
+        self._before["val/"] = dict(trainer.callback_metrics)
+
+    def on_train_epoch_start(self, trainer, pl_module) -> None:
+        self._before["train/"] = dict(trainer.callback_metrics)
 
     def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx: int) -> None:
         if not self._enabled or (batch_idx + 1) % self.every_n_batches:
