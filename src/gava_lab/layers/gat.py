@@ -50,6 +50,23 @@ class DenseGATLayer(nn.Module):
     ) -> torch.Tensor:
         b, n, _ = x.shape
         h = self.linear(x).view(b, n, self.n_heads, self.head_features)
+        alpha = self.attn_dropout(self._attention(h, adjacency, edge_bias))
+        out = alpha @ h.transpose(1, 2)  # (B, H, N, C)
+        out = out.transpose(1, 2).reshape(b, n, -1) + self.bias
+        return out * adjacency.any(-1)[..., None]
+
+    def attention(
+        self,
+        x: torch.Tensor,
+        adjacency: torch.Tensor,
+        edge_bias: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """The attention weights ``forward`` uses (before attention dropout) for the same
+        inputs: (B, H, N, N), ``[b, h, i, j]`` node i's weight on node j (rows sum to 1)."""
+        b, n, _ = x.shape
+        return self._attention(self.linear(x).view(b, n, self.n_heads, self.head_features), adjacency, edge_bias)
+
+    def _attention(self, h: torch.Tensor, adjacency: torch.Tensor, edge_bias: torch.Tensor | None) -> torch.Tensor:
         score_i = (h * self.att_src).sum(-1).transpose(1, 2)  # (B, H, N): the attending node i
         score_j = (h * self.att_dst).sum(-1).transpose(1, 2)  # (B, H, N): the attended node j
         logits = F.leaky_relu(score_i[..., :, None] + score_j[..., None, :], self.negative_slope)
@@ -58,7 +75,4 @@ class DenseGATLayer(nn.Module):
         has_edge = adjacency.any(-1)  # (B, N)
         safe = adjacency | ~has_edge[..., None]
         logits = logits.masked_fill(~safe[:, None], float("-inf"))
-        alpha = self.attn_dropout(torch.softmax(logits, dim=-1))
-        out = alpha @ h.transpose(1, 2)  # (B, H, N, C)
-        out = out.transpose(1, 2).reshape(b, n, -1) + self.bias
-        return out * has_edge[..., None]
+        return torch.softmax(logits, dim=-1)

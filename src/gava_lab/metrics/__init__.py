@@ -1,5 +1,6 @@
 """Evaluation metrics (torchmetrics ``Metric`` subclasses) on the model output contract."""
 
+from gava_lab.metrics.calibration import EllipseCoverage, ManeuverCalibration, expected_coverage
 from gava_lab.metrics.trajectory import (
     AUTOMATION_NAMES,
     DEFAULT_SPEED_THRESHOLDS_KMH,
@@ -17,10 +18,13 @@ __all__ = [
     "AUTOMATION_NAMES",
     "DEFAULT_SPEED_THRESHOLDS_KMH",
     "DisplacementErrors",
+    "EllipseCoverage",
     "GaussianNLL",
     "HorizonRMSE",
     "ManeuverAccuracy",
+    "ManeuverCalibration",
     "TrajectoryMetrics",
+    "expected_coverage",
     "horizon_values",
     "speed_bin",
     "speed_bin_labels",

@@ -16,9 +16,10 @@ from torch import nn
 from torchmetrics import Metric
 
 from gava_lab.data.batch import FUT_STEPS
+from gava_lab.data.batch import LAT_CLASSES
 from gava_lab.data.prediction import (
     HORIZONS_S,
-    best_mode_xy,
+    LON_NAMES,
     horizon_index,
     mode_probabilities,
     most_probable_mode,
@@ -26,6 +27,7 @@ from gava_lab.data.prediction import (
 )
 from gava_lab.losses.gaussian import mixture_step_nll, mixture_trajectory_nll, per_mode_step_nll
 from gava_lab.losses.trajectory import squared_error
+from gava_lab.metrics.calibration import EllipseCoverage, ManeuverCalibration
 
 AUTOMATION_NAMES = ("human", "ACC", "CACC")
 DEFAULT_SPEED_THRESHOLDS_KMH = (30.0, 60.0, 90.0)
@@ -202,7 +204,12 @@ class TrajectoryMetrics(nn.Module):
     Keys: ``rmse_1s``..``rmse_5s``, ``rmse_steps`` (25), ``ade``, ``fde``, ``min_ade_<k>``,
     ``min_fde_<k>``, ``nll_best[_<h>s]``, ``nll_mixture[_<h>s]``, ``nll_mixture_trajectory``,
     ``lat_acc``, ``lon_acc``, ``num_samples``, ``num_steps_5s``, ``rmse_by_speed`` and
-    ``rmse_by_automation`` (``{bin: {rmse_1s.., num_samples}}``). Speed bins are cut at
+    ``rmse_by_automation`` (``{bin: {rmse_1s.., num_samples}}``), and ``calibration``:
+    ``coverage_<k>sigma_<h>s`` (k = 1, 2; the evaluated mode's ellipses, see
+    :mod:`gava_lab.metrics.calibration`) and, for the ``lat`` and ``lon`` heads, ``accuracy``,
+    ``base_rate``, ``ece`` and ``reliability`` (per confidence bin: ``confidence``,
+    ``accuracy``, ``count``); the NLL by horizon is ``nll_best_<h>s`` (evaluated mode) and
+    ``nll_mixture_<h>s``. Speed bins are cut at
     ``speed_thresholds_kmh`` (None: 30/60/90 km/h, the GAVA visual-sector thresholds).
     """
 
@@ -224,10 +231,14 @@ class TrajectoryMetrics(nn.Module):
         self.displacement = DisplacementErrors(k=min_k)
         self.nll = GaussianNLL()
         self.maneuver = ManeuverAccuracy()
+        self.coverage = EllipseCoverage()
+        self.lat_calibration = ManeuverCalibration(LAT_CLASSES)
+        self.lon_calibration = ManeuverCalibration(len(LON_NAMES))
         self.num_modes = 0
 
     def update(self, output: dict[str, torch.Tensor], batch: dict[str, torch.Tensor]) -> None:
-        xy = best_mode_xy(output)
+        evaluated = select_mode(output["traj"], most_probable_mode(output["lat_prob"], output["lon_prob"]))
+        xy = evaluated[..., :2]
         fut, fut_mask = batch["fut"], batch["fut_mask"]
         self.num_modes = output["traj"].shape[1]
         self.rmse.update(xy, fut, fut_mask)
@@ -236,6 +247,9 @@ class TrajectoryMetrics(nn.Module):
         self.displacement.update(output, batch)
         self.nll.update(output, batch)
         self.maneuver.update(output, batch)
+        self.coverage.update(evaluated, fut, fut_mask)
+        self.lat_calibration.update(output["lat_prob"], batch["lat_label"])
+        self.lon_calibration.update(output["lon_prob"], batch["lon_label"])
 
     def reset(self) -> None:
         for metric in self.children():
@@ -248,6 +262,23 @@ class TrajectoryMetrics(nn.Module):
             label: {**horizon_values(result["rmse"][g]), "num_samples": int(result["samples"][g].item())}
             for g, label in enumerate(labels)
         }
+
+    def _calibration(self) -> dict:
+        coverage = self.coverage.compute()["coverage"]
+        out = {}
+        for level, row in zip(self.coverage.levels, coverage):
+            out.update(horizon_values(row, f"coverage_{level:g}sigma"))
+        for head, metric in (("lat", self.lat_calibration), ("lon", self.lon_calibration)):
+            result = metric.compute()
+            out[head] = {
+                "accuracy": _float(result["accuracy"]),
+                "base_rate": _float(result["base_rate"]),
+                "ece": _float(result["ece"]),
+                "reliability": {"confidence": [_float(v) for v in result["bin_confidence"]],
+                                "accuracy": [_float(v) for v in result["bin_accuracy"]],
+                                "count": [int(v) for v in result["bin_count"]]},
+            }
+        return out
 
     def compute(self) -> dict:
         overall = self.rmse.compute()
@@ -274,4 +305,5 @@ class TrajectoryMetrics(nn.Module):
             "num_steps_5s": int(overall["count"][0, horizon_index(5)].item()),
             "rmse_by_speed": self._groups(self.rmse_by_speed, self.speed_labels),
             "rmse_by_automation": self._groups(self.rmse_by_automation, AUTOMATION_NAMES),
+            "calibration": self._calibration(),
         }
