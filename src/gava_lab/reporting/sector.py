@@ -114,7 +114,7 @@ def _vehicle(ax, x: float, y: float, colour, edge="black", zorder=3) -> None:
                            facecolor=colour, edgecolor=edge, linewidth=0.6, zorder=zorder))
 
 
-def _road(ax, area: DetectionArea, lane_width_m: float, y_range: tuple[float, float]) -> None:
+def draw_road(ax, area: DetectionArea, lane_width_m: float, y_range: tuple[float, float]) -> None:
     """Lane boundaries of the detection area's lanes (grey dashed) and its extent (yellow)."""
     half = area.n_lanes * lane_width_m / 2
     for k in range(area.n_lanes + 1):
@@ -150,7 +150,7 @@ def draw_sectors(ax, vm, scene: Scene, speed_kmh: float, extent_m: float, resolu
                        label=f"fringe: r={fr:.0f} m, ±{fa:.0f}°"))
     ax.add_patch(Wedge((0, 0), r, 90 - a, 90 + a, fill=False, edgecolor="red", linewidth=1.5,
                        label=f"central: r={r:.0f} m, ±{a:.0f}°"))
-    _road(ax, area, lane_width_m, (y_lo, y_hi))
+    draw_road(ax, area, lane_width_m, (y_lo, y_hi))
     weights = visual_weights(vm, scene.positions, speed_kmh / KMH_PER_MS) if len(scene.positions) else []
     cmap = plt.get_cmap("viridis")
     for (x, y), w in zip(scene.positions, weights):

@@ -1,0 +1,98 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.7
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Scene explorer: one scene at a time, two runs side by side
+#
+# Why does GAVA beat or lose to GAVA (-VM) on a scene? Step through the scenes of a split with
+# the slider or the previous/next buttons; filter by the target's speed bin (the visual-sector
+# thresholds), its maneuver labels, its automation type and its number of neighbours; order the
+# scenes by run A's error ("5% worst of A") or by the gap between the runs ("5% largest A-B
+# gap"). Each run is drawn at road scale: lanes, the detection area, the target (yellow) and its
+# neighbours coloured by automation type, the 3 s histories, the ground truth (red), the visual
+# sector at the target's speed with each neighbour's V (hand-set or learned, from the run), the
+# target's attention in the vision-aware module's last GAT layer (orange line widths and the
+# bars below), and every predicted mode with its probability and 1-sigma ellipses at 1-5 s; at
+# the bottom, each run's error at 1-5 s on this scene. Every change of scene runs the models on
+# that one scene (`gava_lab.predict.Predictor`), nothing retrains. The scenes are a fixed,
+# evenly spread subset of the split (`MAX_SCENES`); the errors used for ranking are the
+# evaluated (most probable) mode's ADE over the scene's future. By default run A is the best
+# GAVA run and run B the best GAVA (-VM) run under `RESULTS_ROOT` (and `EXTRA_ROOTS`), by 5 s
+# RMSE. The logic is `gava_lab.reporting.explorer`, usable from scripts too.
+
+# %% tags=["parameters"]
+RESULTS_ROOT = "../logs"  # a directory holding run directories
+QUICK = False  # fewer scenes in the pool, fewer PNGs
+OUT_DIR = "../outputs/notebooks"  # PNGs of the worst scenes and their table go here
+EXTRA_ROOTS = ["../results"]  # also searched for runs where they exist
+MODELS = ["GAVA", "GAVA (-VM)"]  # the defaults of run A and run B: the best run of each
+RUN_A = None  # a run directory instead of the default
+RUN_B = None
+SPLIT = "test"
+MAX_SCENES = 2048  # scenes in the pool (spread evenly over the split)
+CHECKPOINT = "best"
+WORST_PERCENT = 5.0  # the scenes written as PNGs: this share of run A's worst
+SAVE_SCENES = 6
+
+# %%
+from pathlib import Path
+
+from IPython.display import display
+
+from gava_lab.reporting import experiments
+from gava_lab.reporting import explorer as ex
+from gava_lab.reporting.outputs import NotebookOutputs
+
+out = NotebookOutputs("07_scene_explorer", Path(OUT_DIR), dpi=80 if QUICK else 120)
+candidates = ex.find_runs([RESULTS_ROOT, *EXTRA_ROOTS])
+runs = dict(zip(candidates["label"], candidates["run_dir"]))
+for run_dir in (RUN_A, RUN_B):
+    if run_dir is not None:
+        runs.setdefault(ex.label_of(run_dir), str(run_dir))
+by_dir = {str(d): label for label, d in runs.items()}
+defaults = ex.best_runs(candidates, MODELS)
+chosen = [str(d) if d is not None else None for d in (RUN_A or defaults[0], RUN_B or defaults[1])]
+labels = [by_dir.get(d) for d in chosen]
+for model, label in zip(MODELS, labels):
+    if label is None:
+        name = experiments.table_experiments(2).get(model, "table1_gava")
+        out.missing(f"a {model} run with a checkpoint", f"{experiments.MAIN_JOB} experiment={name}",
+                    f"None under {RESULTS_ROOT} or {EXTRA_ROOTS}.")
+print(f"{len(runs)} runs with a checkpoint; run A: {labels[0]}; run B: {labels[1]}")
+
+# %%
+explorer = None
+if labels[0] is not None:
+    explorer = ex.SceneExplorer(runs, labels[0], labels[1], split=SPLIT,
+                                max_scenes=min(MAX_SCENES, 256) if QUICK else MAX_SCENES, checkpoint=CHECKPOINT)
+    explorer.filter(ex.SceneFilter(rank="worst first", top_percent=WORST_PERCENT))
+    out.table(explorer.selection_table(), "explorer_worst_scenes", floatfmt=".2f",
+              title=f"The {WORST_PERCENT:g}% worst {SPLIT} scenes of the pool for {labels[0]} (ADE, m)")
+    for path in explorer.save_scenes(out.out_dir, 2 if QUICK else SAVE_SCENES, stem="explorer_worst", dpi=out.dpi):
+        out.written.append(path.name)
+    explorer.filter(ex.SceneFilter())
+
+# %% [markdown]
+# ## The explorer
+#
+# Run A and run B (`(none)`: one run), the split, the filters, the order and the share kept,
+# then the scene. The status line gives the scene, each run's ADE on it with its percentile in
+# the pool, and how long the answer took.
+
+# %%
+if explorer is not None:
+    display(explorer.widget())
+
+# %%
+manifest = out.finish()

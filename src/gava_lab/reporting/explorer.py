@@ -1,0 +1,705 @@
+"""Scene explorer (notebook 07): step through the scenes of a split for one or two runs.
+
+A :class:`ScenePool` holds a fixed, evenly spread subset of a split's scenes with their facts
+(speed bin, maneuver labels, automation type, neighbours) and, per run, the error of the
+evaluated (most probable) mode at 1-5 s and its ADE, computed once in batches. A
+:class:`SceneFilter` selects and ranks scenes from the pool ("the 5% worst for run A", "the
+5% where A and B differ most"). :func:`view_scene` runs one run on one scene through
+:class:`gava_lab.predict.Predictor` and reads, for GAVA-like networks, each neighbour's visual
+weight V and the target's graph-attention weights (the vision-aware module's GAT layers,
+through forward hooks, so the outputs are the model's own). :func:`scene_figure` draws the
+scene at road scale, one column per run. :class:`SceneExplorer` ties them to ipywidgets; its
+methods work without widgets too (e.g. from a script: :meth:`SceneExplorer.save_scenes`).
+
+Frame: metres relative to the target at the present step, x lateral (right +), y ahead; ahead
+is up in the drawings, whose lateral axis is stretched (lanes drawn 3.7 m wide).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import torch
+from matplotlib.figure import Figure
+from matplotlib.patches import Ellipse, Rectangle, Wedge
+
+from gava_lab.data.grid import LANE_WIDTH_M, DetectionArea
+from gava_lab.data.prediction import HORIZONS_S, LAT_NAMES, LON_NAMES, STEPS_PER_SECOND, horizon_index, mode_name
+from gava_lab.data.prediction import most_probable_mode, select_mode
+from gava_lab.metrics.trajectory import AUTOMATION_NAMES, DEFAULT_SPEED_THRESHOLDS_KMH, speed_bin_labels
+from gava_lab.modules.nodes import SceneNodes
+from gava_lab.predict import Prediction, Predictor
+from gava_lab.reporting import palette
+from gava_lab.reporting.scenes import load_split, neighbour_counts
+from gava_lab.reporting.sector import VEHICLE_LENGTH_M, VEHICLE_WIDTH_M, draw_road
+
+ERROR_COLUMNS = tuple(f"error_{s}s" for s in HORIZONS_S)
+ANY = "any"
+RANKS = ("split order", "worst first", "largest difference")
+
+
+@dataclass
+class ExplorerRun:
+    """A run directory's model ready for one-scene answers."""
+
+    label: str
+    run_dir: Path
+    predictor: Predictor
+    model_name: str
+    features: tuple[str, ...]
+    lon_classes: int
+    store_dir: Path | None
+    thresholds_kmh: tuple[float, ...]
+
+    @classmethod
+    def load(cls, run_dir: str | Path, checkpoint: str = "best", label: str | None = None) -> "ExplorerRun":
+        from gava_lab.runs import RunDir, load_run
+
+        model, cfg = load_run(run_dir, checkpoint)
+        run = RunDir(run_dir)
+        name = str(cfg.model.get("name") or "model")
+        thresholds = (cfg.get("metrics") or {}).get("speed_thresholds_kmh") or DEFAULT_SPEED_THRESHOLDS_KMH
+        return cls(label or run_label(name, run.experiment, run.seed), Path(run_dir), Predictor(model), name,
+                   tuple(cfg.data.features), int(cfg.data.lon_classes), run.store_dir,
+                   tuple(float(t) for t in thresholds))
+
+    @property
+    def net(self) -> torch.nn.Module:
+        return getattr(self.predictor.model, "net", self.predictor.model)
+
+
+def run_label(model: str, experiment: str | None, seed) -> str:
+    """``'GAVA (table2_gava, seed 1)'``."""
+    return f"{model} ({experiment or 'no experiment'}, seed {seed})"
+
+
+def label_of(run_dir: str | Path) -> str:
+    """:func:`run_label` of a run directory, from its config (no model is built)."""
+    from gava_lab.runs import RunDir
+
+    run = RunDir(run_dir)
+    return run_label(str((run.config.get("model") or {}).get("name") or "model"), run.experiment, run.seed)
+
+
+def find_runs(roots: Sequence[str | Path], models: Sequence[str] | None = None,
+              experiments: Sequence[str] | None = None) -> pd.DataFrame:
+    """Training runs with a checkpoint under the existing ``roots``: columns model, experiment,
+    seed, run_dir, rmse_5s, ade, label; the best (lowest 5 s RMSE, then ADE) of each model first."""
+    from gava_lab import results
+    from gava_lab.reporting.compare import select_runs
+    from gava_lab.runs import RunDir
+
+    frames = [results.collect(r) for r in map(Path, roots) if r.is_dir()]
+    frames = [f for f in frames if len(f)]
+    columns = ["model", "experiment", "seed", "run_dir", "rmse_5s", "ade", "label"]
+    if not frames:
+        return pd.DataFrame(columns=columns)
+    frame = select_runs(pd.concat(frames, ignore_index=True), experiments, models)
+    frame = frame[[RunDir(d).has_checkpoint for d in frame["run_dir"]]] if len(frame) else frame
+    if frame.empty:
+        return pd.DataFrame(columns=columns)
+    frame = frame.assign(rmse_5s=frame.get("rmse_5s", np.nan), ade=frame.get("ade", np.nan))
+    frame = frame.drop_duplicates("run_dir").sort_values(["model", "rmse_5s", "ade"], na_position="last")
+    frame["label"] = [run_label(m, e, s if pd.isna(s) else int(s))
+                      for m, e, s in zip(frame["model"], frame["experiment"], frame["seed"])]
+    return frame[columns].reset_index(drop=True)
+
+
+def best_runs(candidates: pd.DataFrame, models: Sequence[str]) -> list[str | None]:
+    """The best run directory of each model of ``models`` (None where there is none)."""
+    first = candidates.groupby("model", sort=False).head(1).set_index("model")["run_dir"]
+    return [str(first[m]) if m in first.index else None for m in models]
+
+
+@torch.inference_mode()
+def scene_errors(model: torch.nn.Module, batch: dict[str, torch.Tensor]) -> np.ndarray:
+    """(B, 6): the evaluated mode's displacement error at 1..5 s (NaN where the future lacks
+    the step) and its ADE over the valid future steps, metres."""
+    output = model(batch)
+    xy = select_mode(output["traj"], most_probable_mode(output["lat_prob"], output["lon_prob"]))[..., :2]
+    dist = torch.linalg.norm(xy - torch.nan_to_num(batch["fut"]), dim=-1).double()
+    mask = batch["fut_mask"]
+    at = torch.stack([torch.where(mask[:, horizon_index(s)], dist[:, horizon_index(s)], torch.nan)
+                      for s in HORIZONS_S], 1)
+    n = mask.sum(1)
+    ade = torch.where(n > 0, (dist * mask).sum(1) / n.clamp_min(1), torch.nan)
+    return torch.cat([at, ade[:, None]], 1).numpy()
+
+
+class ScenePool:
+    """``max_scenes`` scenes of a split spread evenly over it (all when smaller): their facts
+    (:attr:`facts`) and, per run, errors (:meth:`errors`), computed once per run."""
+
+    def __init__(self, store_dir: str | Path, split: str = "test", max_scenes: int = 2048,
+                 thresholds_kmh: Sequence[float] = DEFAULT_SPEED_THRESHOLDS_KMH, batch_size: int = 256):
+        self.store_dir, self.split, self.batch_size = Path(store_dir), split, batch_size
+        self.thresholds_kmh = tuple(float(t) for t in thresholds_kmh)
+        self._datasets: dict = {}
+        self._errors: dict[str, pd.DataFrame] = {}
+        dataset = self.dataset()
+        if len(dataset) == 0:
+            raise ValueError(f"split {split} of {self.store_dir} has no samples")
+        self.positions = np.unique(np.linspace(0, len(dataset) - 1, min(max_scenes, len(dataset))).round().astype(int))
+        self.facts = self._facts(dataset)
+
+    def dataset(self, features: Sequence[str] | None = None, lon_classes: int = 2):
+        key = (tuple(features) if features else None, lon_classes)
+        if key not in self._datasets:
+            kwargs = {"features": list(features)} if features else {}
+            self._datasets[key] = load_split(self.store_dir, self.split, lon_classes=lon_classes, **kwargs)
+        return self._datasets[key]
+
+    def _chunks(self, dataset):
+        for start in range(0, len(self.positions), self.batch_size):
+            yield dataset[self.positions[start:start + self.batch_size].tolist()]
+
+    def _facts(self, dataset) -> pd.DataFrame:
+        labels = speed_bin_labels(self.thresholds_kmh)
+        rows = []
+        for batch in self._chunks(dataset):
+            kmh = batch["speed"].numpy().astype(float) * 3.6
+            bins = np.searchsorted(np.asarray(self.thresholds_kmh), kmh, side="right")
+            rows.append(pd.DataFrame({
+                "sample_index": batch["index"].numpy(), "speed_kmh": kmh, "speed_bin": [labels[b] for b in bins],
+                "lat": [LAT_NAMES[int(v)] for v in batch["lat_label"]],
+                "lon": [LON_NAMES[int(v)] for v in batch["lon_label"]],
+                "automation": [AUTOMATION_NAMES[int(v)] if 0 <= int(v) < 3 else "unknown" for v in batch["automation"]],
+                "neighbours": neighbour_counts(batch).numpy(),
+                "future_s": batch["fut_mask"].sum(1).numpy() / STEPS_PER_SECOND,
+            }))
+        return pd.concat(rows, ignore_index=True).assign(position=self.positions)
+
+    def scene(self, row: int, run: ExplorerRun | None = None) -> dict[str, torch.Tensor]:
+        """Row ``row`` of the pool as a batch of one, with ``run``'s features."""
+        dataset = self.dataset(run.features, run.lon_classes) if run else self.dataset()
+        return dataset[[int(self.positions[row])]]
+
+    def errors(self, run: ExplorerRun) -> pd.DataFrame:
+        """One row per pool scene: ``error_1s``..``error_5s`` and ``ade`` of ``run`` (metres)."""
+        if run.label not in self._errors:
+            dataset = self.dataset(run.features, run.lon_classes)
+            values = np.concatenate([scene_errors(run.predictor.model, b) for b in self._chunks(dataset)])
+            self._errors[run.label] = pd.DataFrame(values, columns=[*ERROR_COLUMNS, "ade"])
+        return self._errors[run.label]
+
+
+@dataclass(frozen=True)
+class SceneFilter:
+    """Which pool scenes to show and in which order. Category filters take a value or ``any``;
+    ``rank``: ``split order``, ``worst first`` (run A's ADE, descending) or ``largest
+    difference`` (``|ADE_A - ADE_B|``, descending); ``top_percent`` keeps that share of the
+    filtered scenes (rounded up, at least one) after ranking: ``worst first`` with 5 is the 5%
+    worst scenes for run A among those passing the filters."""
+
+    speed_bin: str = ANY
+    lat: str = ANY
+    lon: str = ANY
+    automation: str = ANY
+    min_neighbours: int = 0
+    max_neighbours: int | None = None
+    rank: str = "split order"
+    top_percent: float = 100.0
+
+
+def select_scenes(facts: pd.DataFrame, scene_filter: SceneFilter, errors_a: pd.DataFrame | None = None,
+                  errors_b: pd.DataFrame | None = None) -> np.ndarray:
+    """Pool rows passing ``scene_filter``, in its order."""
+    f = scene_filter
+    if f.rank not in RANKS:
+        raise ValueError(f"rank must be one of {RANKS}, got {f.rank!r}")
+    if not 0 < f.top_percent <= 100:
+        raise ValueError(f"top_percent must lie in (0, 100], got {f.top_percent}")
+    keep = facts["neighbours"] >= f.min_neighbours
+    if f.max_neighbours is not None:
+        keep &= facts["neighbours"] <= f.max_neighbours
+    for column in ("speed_bin", "lat", "lon", "automation"):
+        value = getattr(f, column)
+        if value != ANY:
+            keep &= facts[column] == value
+    rows = np.flatnonzero(keep.to_numpy())
+    if f.rank != "split order":
+        if errors_a is None or (f.rank == "largest difference" and errors_b is None):
+            raise ValueError(f"rank {f.rank!r} needs {'two runs' if f.rank == 'largest difference' else 'a run'}")
+        score = errors_a["ade"].to_numpy()
+        if f.rank == "largest difference":
+            score = np.abs(score - errors_b["ade"].to_numpy())
+        rows = rows[np.isfinite(score[rows])]
+        rows = rows[np.argsort(-score[rows], kind="stable")]
+    if f.top_percent < 100 and len(rows):
+        rows = rows[:max(1, math.ceil(len(rows) * f.top_percent / 100))]
+    return rows
+
+
+@dataclass
+class SceneView:
+    """One run on one scene. Neighbours are the model's nodes 1..K (present at the present
+    step): ``cells`` (K,) grid cells, ``positions`` (K, 2), ``automation`` (K,) (-1 unknown);
+    ``visual_weight`` (K,) V of each neighbour and ``attention`` (L, K + 1) the target's weight
+    on itself (column 0) and on each neighbour in each GAT layer (mean over heads), or None for
+    networks without them; ``sector``: central radius and half-angle, fringe radius and
+    half-angle at the target's speed, or None; ``errors`` (6,) as :func:`scene_errors`."""
+
+    label: str
+    model_name: str
+    prediction: Prediction
+    evaluated_mode: int
+    errors: np.ndarray
+    cells: np.ndarray
+    positions: np.ndarray
+    automation: np.ndarray
+    visual_weight: np.ndarray | None
+    attention: np.ndarray | None
+    sector: tuple[float, float, float, float] | None
+    seconds: float = 0.0
+
+
+def gat_layers(net: torch.nn.Module) -> list[torch.nn.Module]:
+    """The GAT layers of a network's vision-aware module (none for other networks)."""
+    layers = getattr(getattr(net, "vision", None), "layers", None)
+    return [layer for layer in layers if hasattr(layer, "attention")] if layers is not None else []
+
+
+def view_scene(run: ExplorerRun, scene: dict[str, torch.Tensor]) -> SceneView:
+    """``run`` on ``scene`` (a batch of one with its future): prediction, error at 1-5 s, V,
+    the target's attention and the sector."""
+    start = time.perf_counter()
+    captured: list[torch.Tensor] = []
+    hooks = [layer.register_forward_hook(lambda module, args, out: captured.append(module.attention(*args)))
+             for layer in gat_layers(run.net)]
+    try:
+        prediction = run.predictor.predict(scene)
+    finally:
+        for hook in hooks:
+            hook.remove()
+    batch = Predictor.as_batch(scene)
+    mode = int(most_probable_mode(prediction.lat_prob[None], prediction.lon_prob[None])[0])
+    xy = prediction.traj[mode, :, :2]
+    dist = torch.linalg.norm(xy - torch.nan_to_num(scene["fut"][0]), dim=-1).double()
+    mask = scene["fut_mask"][0]
+    errors = [float(dist[horizon_index(s)]) if mask[horizon_index(s)] else math.nan for s in HORIZONS_S]
+    errors.append(float(dist[mask].mean()) if mask.any() else math.nan)
+
+    area = getattr(run.net, "area", None)
+    vision = getattr(run.net, "vision", None)
+    present = (batch["nbrs_cell_mask"] & batch["nbrs_mask"][:, :, -1])[0]
+    cells = torch.nonzero(present).flatten()
+    positions = batch["nbrs"][0, cells, -1, :2]
+    automation = batch["nbrs_automation"][0, cells] if "nbrs_automation" in batch else torch.full_like(cells, -1)
+    visual = attention = sector = None
+    if area is not None and vision is not None and getattr(run.net, "use_neighbours", True):
+        with torch.inference_mode():
+            nodes = SceneNodes.from_batch(batch, area)
+            cells = nodes.slots[0, 1:][nodes.node_mask[0, 1:]]
+            positions = nodes.positions[0, 1:][nodes.node_mask[0, 1:]]
+            automation = nodes.automation[0, 1:][nodes.node_mask[0, 1:]]
+            visual = vision.visual_matrix(nodes.positions, batch["speed"])[0, 1:][nodes.node_mask[0, 1:]].numpy()
+        if captured:
+            attention = torch.stack([a[0].mean(0)[0, : len(cells) + 1] for a in captured]).numpy()
+        vm = vision.visual_matrix
+        if hasattr(vm, "sector"):
+            with torch.inference_mode():
+                r, a = (float(v[0]) for v in vm.sector(batch["speed"]))
+            sector = (r, a, r * vm.fringe_radius_factor, min(a + vm.fringe_extra_half_angle_deg, 180.0))
+    return SceneView(run.label, run.model_name, prediction, mode, np.asarray(errors), cells.numpy(),
+                     positions.numpy().astype(float), automation.numpy(), visual, attention, sector,
+                     time.perf_counter() - start)
+
+
+def ellipse(mu: Sequence[float], sigma_x: float, sigma_y: float, rho: float, k: float = 1.0, **style) -> Ellipse:
+    """The k-sigma ellipse of N(mu, [[sx^2, rho sx sy], [rho sx sy, sy^2]]) in (x, y) axes."""
+    cov = np.array([[sigma_x ** 2, rho * sigma_x * sigma_y], [rho * sigma_x * sigma_y, sigma_y ** 2]])
+    values, vectors = np.linalg.eigh(cov)
+    values = np.clip(values, 0.0, None)
+    angle = np.degrees(np.arctan2(vectors[1, 1], vectors[0, 1]))
+    return Ellipse(tuple(mu), 2 * k * np.sqrt(values[1]), 2 * k * np.sqrt(values[0]), angle=angle, **style)
+
+
+def automation_colour(code: int):
+    return palette.colour(AUTOMATION_NAMES[code]) if 0 <= code < len(AUTOMATION_NAMES) else "white"
+
+
+def _vehicle(ax, x: float, y: float, colour, zorder: int = 4, edge: str = "black") -> None:
+    ax.add_patch(Rectangle((x - VEHICLE_WIDTH_M / 2, y - VEHICLE_LENGTH_M / 2), VEHICLE_WIDTH_M, VEHICLE_LENGTH_M,
+                           facecolor=colour, edgecolor=edge, linewidth=0.7, zorder=zorder))
+
+
+def draw_road_scene(ax, scene: dict[str, torch.Tensor], view: SceneView, area: DetectionArea,
+                    lane_width_m: float = LANE_WIDTH_M) -> None:
+    """One run's panel: lanes and the detection area, the visual sector at the target's speed,
+    neighbours coloured by automation type with their V, the target's attention as line widths,
+    the 3 s histories, the ground truth and every mode with its probability and 1-sigma
+    ellipses at 1-5 s."""
+    y_lo = -area.reach_behind_m - area.cell_m
+    traj = view.prediction.traj.numpy()
+    fut = scene["fut"][0].numpy()[scene["fut_mask"][0].numpy()]
+    y_hi = max(area.reach_ahead_m + area.cell_m, float(np.nanmax(traj[:, :, 1])) + 5,
+               float(fut[:, 1].max()) + 5 if len(fut) else 0.0)
+    draw_road(ax, area, lane_width_m, (y_lo, y_hi))
+    if view.sector is not None:
+        r, a, fr, fa = view.sector
+        ax.add_patch(Wedge((0, 0), fr, 90 - fa, 90 + fa, fill=False, edgecolor="tab:purple", linestyle="--",
+                           linewidth=1.0, label=f"fringe: {fr:.0f} m, ±{fa:.0f}°"))
+        ax.add_patch(Wedge((0, 0), r, 90 - a, 90 + a, fill=False, edgecolor="tab:purple", linewidth=1.4,
+                           label=f"central: {r:.0f} m, ±{a:.0f}°"))
+    nbrs, nbrs_mask = scene["nbrs"][0, :, :, :2].numpy(), scene["nbrs_mask"][0].numpy()
+    neighbour_attention = view.attention[-1, 1:] if view.attention is not None else None
+    top = float(neighbour_attention.max()) if neighbour_attention is not None and len(neighbour_attention) else 1.0
+    for k, (cell, (x, y), code) in enumerate(zip(view.cells, view.positions, view.automation)):
+        track = nbrs[cell][nbrs_mask[cell]]
+        ax.plot(track[:, 0], track[:, 1], color="dimgrey", linewidth=0.7, alpha=0.8, zorder=3)
+        if neighbour_attention is not None:
+            ax.plot([0, x], [0, y], color="tab:orange", alpha=0.8, zorder=3,
+                    linewidth=0.3 + 4.0 * float(neighbour_attention[k]) / max(top, 1e-9))
+        _vehicle(ax, x, y, automation_colour(int(code)))
+        if view.visual_weight is not None:
+            ax.annotate(f"V {view.visual_weight[k]:.1f}", (x + VEHICLE_WIDTH_M / 2, y), fontsize=5,
+                        xytext=(1, 0), textcoords="offset points", va="center", zorder=6)
+    hist = scene["hist"][0, :, :2].numpy()[scene["hist_mask"][0].numpy()]
+    ax.plot(hist[:, 0], hist[:, 1], color="black", linewidth=1.5, label="history (3 s)", zorder=5)
+    if len(fut):
+        ax.plot(fut[:, 0], fut[:, 1], color="red", linestyle="--", linewidth=1.6, label="ground truth", zorder=7)
+    probs = view.prediction.mode_prob.numpy()
+    n_modes = traj.shape[0]
+    for m in np.argsort(-probs):
+        name = mode_name(int(m), n_modes)
+        colour = palette.colour(name)
+        strength = 0.3 + 0.7 * float(probs[m]) / max(float(probs.max()), 1e-9)
+        ax.plot(traj[m, :, 0], traj[m, :, 1], color=colour, alpha=strength, zorder=6,
+                linewidth=2.4 if m == view.evaluated_mode else 1.0,
+                label=f"{name}: p={probs[m]:.2f}" + (" (evaluated)" if m == view.evaluated_mode else ""))
+        for s in HORIZONS_S:
+            mx, my, sx, sy, rho = traj[m, horizon_index(s)]
+            ax.add_patch(ellipse((mx, my), sx, sy, rho, facecolor=colour, edgecolor=colour,
+                                 alpha=0.2 * strength, linewidth=0.6, zorder=5))
+    _vehicle(ax, 0.0, 0.0, "yellow", zorder=8)
+    for code in sorted({int(a) for a in view.automation}):
+        ax.add_patch(Rectangle((0, 0), 0, 0, facecolor=automation_colour(code), edgecolor="black",
+                               label=AUTOMATION_NAMES[code] if code >= 0 else "automation unknown"))
+    half = area.n_lanes * lane_width_m / 2 + 2.0
+    ax.set_xlim(-half, half)
+    ax.set_ylim(y_lo, y_hi)
+    ax.set_xlabel("lateral x (m, stretched)", fontsize=7)
+    ax.tick_params(labelsize=6)
+    ax.legend(fontsize=5, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+
+
+def draw_errors(ax, views: Sequence[SceneView]) -> None:
+    """The evaluated mode's error at 1-5 s of each run, grouped bars."""
+    width = 0.8 / max(len(views), 1)
+    for j, view in enumerate(views):
+        ax.bar(np.arange(len(HORIZONS_S)) + (j - (len(views) - 1) / 2) * width, view.errors[:5], width,
+               color=palette.colour(view.model_name), label=view.label)
+    ax.set_xticks(range(len(HORIZONS_S)), [f"{s} s" for s in HORIZONS_S], fontsize=7)
+    ax.set_ylabel("error (m)", fontsize=7)
+    ax.set_title("this scene: error of the evaluated mode", fontsize=8)
+    ax.tick_params(labelsize=6)
+    ax.legend(fontsize=6)
+
+
+def draw_attention(ax, view: SceneView, area: DetectionArea) -> None:
+    """The target's attention on itself and each neighbour in the last GAT layer, with V."""
+    if view.attention is None:
+        ax.text(0.5, 0.5, f"{view.model_name}: no graph attention", ha="center", va="center", fontsize=7,
+                transform=ax.transAxes)
+        ax.set_axis_off()
+        return
+    names = ["target"] + [f"lane {c // area.n_rows - area.lanes_each_side:+d}, {y:+.0f} m"
+                          for c, (_, y) in zip(view.cells, view.positions)]
+    weights = view.attention[-1]
+    colours = ["yellow"] + [automation_colour(int(a)) for a in view.automation]
+    ax.barh(range(len(weights)), weights, color=colours, edgecolor="black", linewidth=0.4)
+    if view.visual_weight is not None:
+        for k, v in enumerate(view.visual_weight, start=1):
+            ax.text(weights[k], k, f" V {v:.1f}", va="center", fontsize=5)
+    ax.set_yticks(range(len(weights)), names, fontsize=5)
+    ax.invert_yaxis()
+    ax.set_xlabel(f"target's attention (GAT layer {len(view.attention)}, mean of heads)", fontsize=6)
+    ax.tick_params(labelsize=6)
+
+
+def scene_figure(scene: dict[str, torch.Tensor], views: Sequence[SceneView], area: DetectionArea,
+                 title: str = "", lane_width_m: float = LANE_WIDTH_M):
+    """The runs side by side: per run its road panel above its attention bars; the per-scene
+    errors of all runs at the bottom. A plain ``Figure`` (outside pyplot)."""
+    n = len(views)
+    fig = Figure(figsize=(6.0 * n, 9.0))  # not pyplot's: no figure is left open or shown twice
+    grid = fig.add_gridspec(3, n, height_ratios=[4.2, 1.4, 1.0], hspace=0.45, wspace=0.75,
+                            left=0.08, right=0.85 if n == 1 else 0.88)
+    for j, view in enumerate(views):
+        ax = fig.add_subplot(grid[0, j])
+        draw_road_scene(ax, scene, view, area, lane_width_m)
+        ax.set_title(view.label, fontsize=8, color=palette.colour(view.model_name))
+        if j == 0:
+            ax.set_ylabel("longitudinal y (m, ahead +)", fontsize=7)
+        draw_attention(fig.add_subplot(grid[1, j]), view, area)
+    draw_errors(fig.add_subplot(grid[2, :]), views)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    return fig
+
+
+def scene_title(facts: pd.Series, split: str) -> str:
+    return (f"{split} sample {int(facts['sample_index'])}: {facts['speed_kmh']:.0f} km/h ({facts['speed_bin']}), "
+            f"{facts['automation']}, labels {facts['lat']}/{facts['lon']}, {int(facts['neighbours'])} neighbours")
+
+
+class SceneExplorer:
+    """One or two runs over a :class:`ScenePool`; ``filter`` and ``show`` change the state, and
+    :meth:`widget` binds them to ipywidgets (``controls`` holds the widgets by name).
+
+    ``candidates``: ``{label: run_dir}`` offered for run A and run B; ``run_a``/``run_b`` labels
+    of it (``run_b`` None: one run). The runs must share a sample store.
+    """
+
+    NONE = "(none)"
+
+    def __init__(self, candidates: dict[str, str | Path], run_a: str, run_b: str | None = None, split: str = "test",
+                 max_scenes: int = 2048, checkpoint: str = "best", lane_width_m: float = LANE_WIDTH_M):
+        if not candidates:
+            raise ValueError("SceneExplorer: no runs to explore")
+        self.candidates = {label: Path(d) for label, d in candidates.items()}
+        self.checkpoint, self.max_scenes, self.lane_width_m = checkpoint, max_scenes, lane_width_m
+        self._runs: dict[str, ExplorerRun] = {}
+        self._pools: dict[tuple, ScenePool] = {}
+        self.scene_filter = SceneFilter()
+        self.split = split
+        self.controls: dict = {}
+        self.last_figure = None
+        self.last_views: list[SceneView] = []
+        self.last_seconds = 0.0
+        self.set_runs(run_a, run_b)
+
+    # state ----------------------------------------------------------------------------------
+    def run(self, label: str) -> ExplorerRun:
+        if label not in self._runs:
+            if label not in self.candidates:
+                raise KeyError(f"unknown run {label!r}; candidates: {sorted(self.candidates)}")
+            self._runs[label] = ExplorerRun.load(self.candidates[label], self.checkpoint, label)
+        return self._runs[label]
+
+    @property
+    def runs(self) -> list[ExplorerRun]:
+        return [self.run(self.run_a)] + ([self.run(self.run_b)] if self.run_b else [])
+
+    @property
+    def pool(self) -> ScenePool:
+        first = self.run(self.run_a)
+        key = (first.store_dir, self.split, first.thresholds_kmh)
+        if key not in self._pools:
+            if first.store_dir is None:
+                raise FileNotFoundError(f"{first.run_dir}: its sample store no longer exists")
+            self._pools[key] = ScenePool(first.store_dir, self.split, self.max_scenes, first.thresholds_kmh)
+        return self._pools[key]
+
+    @property
+    def area(self) -> DetectionArea:
+        return self.pool.dataset().detection_area
+
+    def set_runs(self, run_a: str, run_b: str | None = None) -> None:
+        """Run A (and B, or None); B must share A's sample store."""
+        run_b = None if run_b in (None, self.NONE, run_a) else run_b
+        a = self.run(run_a)
+        if run_b is not None and self.run(run_b).store_dir != a.store_dir:
+            raise ValueError(f"{run_b} was tested on {self.run(run_b).store_dir}, {run_a} on {a.store_dir}: "
+                             "side by side needs one sample store")
+        self.run_a, self.run_b = run_a, run_b
+        if self.scene_filter.rank == "largest difference" and run_b is None:
+            self.scene_filter = replace(self.scene_filter, rank="split order")
+        self.refresh()
+
+    def set_split(self, split: str) -> None:
+        self.split = split
+        self.refresh()
+
+    def filter(self, scene_filter: SceneFilter) -> int:
+        """Apply a filter; returns the number of scenes selected (the view goes to the first)."""
+        self.scene_filter = scene_filter
+        self.refresh()
+        return len(self.selection)
+
+    def refresh(self) -> None:
+        errors = [self.pool.errors(r) for r in self.runs]
+        self.selection = select_scenes(self.pool.facts, self.scene_filter, errors[0],
+                                       errors[1] if len(errors) > 1 else None)
+        self.position = 0
+
+    def scene_facts(self, k: int | None = None) -> pd.Series:
+        """Facts and each run's errors of the k-th selected scene (default: the current)."""
+        row = int(self.selection[self.position if k is None else k])
+        facts = self.pool.facts.iloc[row].copy()
+        for run in self.runs:
+            errors = self.pool.errors(run).iloc[row]
+            share = (self.pool.errors(run)["ade"] <= errors["ade"]).mean()
+            facts[f"{run.label}: ade"] = errors["ade"]
+            facts[f"{run.label}: ade percentile"] = 100 * share
+        return facts
+
+    def show(self, k: int):
+        """Draw the k-th selected scene for every run; returns the figure."""
+        if not len(self.selection):
+            raise IndexError("no scene passes the filter")
+        if not 0 <= k < len(self.selection):
+            raise IndexError(f"scene {k} of {len(self.selection)} selected")
+        start = time.perf_counter()
+        self.position = k
+        row = int(self.selection[k])
+        self.last_views = [view_scene(run, self.pool.scene(row, run)) for run in self.runs]
+        self.last_figure = scene_figure(self.pool.scene(row), self.last_views, self.area,
+                                        scene_title(self.pool.facts.iloc[row], self.split), self.lane_width_m)
+        self.last_seconds = time.perf_counter() - start
+        return self.last_figure
+
+    def selection_table(self) -> pd.DataFrame:
+        """The selected scenes in order: their facts and every run's errors."""
+        rows = self.selection
+        parts = [self.pool.facts.iloc[rows].reset_index(drop=True)]
+        for run in self.runs:
+            parts.append(self.pool.errors(run).iloc[rows].reset_index(drop=True).add_prefix(f"{run.label}: "))
+        return pd.concat(parts, axis=1)
+
+    def save_scenes(self, out_dir: str | Path, count: int = 10, stem: str = "scene", dpi: int = 100) -> list[Path]:
+        """PNGs of the first ``count`` selected scenes (e.g. after ``rank='worst first'``)."""
+        from gava_lab.reporting.outputs import save_figure
+
+        paths = []
+        for k in range(min(count, len(self.selection))):
+            fig = self.show(k)
+            paths.append(save_figure(fig, Path(out_dir) / f"{stem}_{k + 1:02d}_sample{int(self.scene_facts(k)['sample_index'])}.png", dpi))
+        return paths
+
+    # widgets --------------------------------------------------------------------------------
+    def widget(self):
+        """The explorer as ipywidgets: runs, split, filters, ranking, a scene slider with
+        previous/next buttons, a status line and the figure (a plain Output widget)."""
+        import ipywidgets as w
+
+        facts = self.pool.facts
+        options = lambda column: [ANY, *sorted(facts[column].unique())]  # noqa: E731
+        c = self.controls
+        c["run_a"] = w.Dropdown(options=list(self.candidates), value=self.run_a, description="run A")
+        c["run_b"] = w.Dropdown(options=[self.NONE, *self.candidates], value=self.run_b or self.NONE,
+                                description="run B")
+        c["split"] = w.Dropdown(options=["train", "val", "test"], value=self.split, description="split")
+        c["speed_bin"] = w.Dropdown(options=[ANY, *speed_bin_labels(self.pool.thresholds_kmh)], description="speed")
+        c["lat"] = w.Dropdown(options=[ANY, *LAT_NAMES], description="lateral")
+        c["lon"] = w.Dropdown(options=options("lon"), description="longitudinal")
+        c["automation"] = w.Dropdown(options=[ANY, *AUTOMATION_NAMES], description="automation")
+        most = int(facts["neighbours"].max())
+        c["neighbours"] = w.IntRangeSlider(value=(0, most), min=0, max=max(most, 1), description="neighbours")
+        c["rank"] = w.Dropdown(options=list(RANKS), value=self.scene_filter.rank, description="order")
+        c["top_percent"] = w.BoundedFloatText(value=self.scene_filter.top_percent, min=0.1, max=100, step=1,
+                                              description="top %")
+        c["worst"] = w.Button(description="5% worst of A")
+        c["difference"] = w.Button(description="5% largest A-B gap")
+        c["all"] = w.Button(description="all scenes")
+        c["scene"] = w.IntSlider(value=0, min=0, max=max(len(self.selection) - 1, 0), description="scene")
+        c["previous"] = w.Button(description="◀ previous")
+        c["next"] = w.Button(description="next ▶")
+        c["status"] = w.HTML()
+        c["figure"] = w.Output()
+        self._busy = False
+
+        for name in ("speed_bin", "lat", "lon", "automation", "neighbours", "rank", "top_percent"):
+            c[name].observe(lambda _: self._on_filter(), names="value")
+        c["run_a"].observe(lambda _: self._on_runs(), names="value")
+        c["run_b"].observe(lambda _: self._on_runs(), names="value")
+        c["split"].observe(lambda change: self._on_split(change["new"]), names="value")
+        c["scene"].observe(lambda change: self._draw(change["new"]), names="value")
+        c["previous"].on_click(lambda _: self._step(-1))
+        c["next"].on_click(lambda _: self._step(+1))
+        c["worst"].on_click(lambda _: self._preset("worst first", 5.0))
+        c["difference"].on_click(lambda _: self._preset("largest difference", 5.0))
+        c["all"].on_click(lambda _: self._preset("split order", 100.0))
+        self._update_difference_button()
+        self._draw(0)
+        return w.VBox([
+            w.HBox([c["run_a"], c["run_b"], c["split"]]),
+            w.HBox([c["speed_bin"], c["lat"], c["lon"], c["automation"]]),
+            w.HBox([c["neighbours"], c["rank"], c["top_percent"]]),
+            w.HBox([c["worst"], c["difference"], c["all"]]),
+            w.HBox([c["previous"], c["scene"], c["next"]]),
+            c["status"], c["figure"],
+        ])
+
+    def _read_filter(self) -> SceneFilter:
+        c = self.controls
+        low, high = c["neighbours"].value
+        return SceneFilter(c["speed_bin"].value, c["lat"].value, c["lon"].value, c["automation"].value, low,
+                           high, c["rank"].value, float(c["top_percent"].value))
+
+    def _on_filter(self) -> None:
+        if self._busy:
+            return
+        try:
+            self.filter(self._read_filter())
+        except ValueError as err:
+            self.controls["status"].value = f"<b>{err}</b>"
+            return
+        self._reset_slider()
+
+    def _preset(self, rank: str, percent: float) -> None:
+        self._busy = True
+        self.controls["rank"].value, self.controls["top_percent"].value = rank, percent
+        self._busy = False
+        self._on_filter()
+
+    def _on_runs(self) -> None:
+        c = self.controls
+        try:
+            self.set_runs(c["run_a"].value, c["run_b"].value)
+        except (ValueError, FileNotFoundError) as err:
+            c["status"].value = f"<b>{err}</b>"
+            return
+        self._busy = True
+        c["rank"].value = self.scene_filter.rank
+        self._busy = False
+        self._update_difference_button()
+        self.filter(self._read_filter())
+        self._reset_slider()
+
+    def _on_split(self, split: str) -> None:
+        self.set_split(split)
+        self.filter(self._read_filter())
+        self._reset_slider()
+
+    def _update_difference_button(self) -> None:
+        self.controls["difference"].disabled = self.run_b is None
+
+    def _reset_slider(self) -> None:
+        slider = self.controls["scene"]
+        self._busy = True
+        slider.max = max(len(self.selection) - 1, 0)
+        slider.value = 0
+        self._busy = False
+        self._draw(0)
+
+    def _step(self, delta: int) -> None:
+        slider = self.controls["scene"]
+        slider.value = min(max(slider.value + delta, slider.min), slider.max)
+
+    def _draw(self, k: int) -> None:
+        from IPython.display import display
+
+        if self._busy:
+            return
+        c = self.controls
+        if not len(self.selection):
+            c["status"].value = "<b>no scene passes the filters</b>"
+            c["figure"].clear_output()
+            return
+        fig = self.show(k)
+        facts = self.scene_facts(k)
+        errors = "; ".join(f"{r.label}: ADE {facts[f'{r.label}: ade']:.2f} m "
+                           f"({facts[f'{r.label}: ade percentile']:.0f}th percentile)" for r in self.runs)
+        c["status"].value = (f"scene {k + 1} of {len(self.selection)} selected ({len(self.pool.facts)} in the pool, "
+                             f"{self.scene_filter.rank}, top {self.scene_filter.top_percent:g}%): "
+                             f"{scene_title(facts, self.split)}<br>{errors}; answered in {self.last_seconds:.2f} s")
+        with c["figure"]:
+            c["figure"].clear_output(wait=True)
+            display(fig)
