@@ -1,4 +1,6 @@
 import os
+import subprocess
+import sys
 
 import pytest
 
@@ -27,3 +29,22 @@ def _single_torch_thread():
     import torch
 
     torch.set_num_threads(1)
+
+
+TINY_TRAINING = [
+    "simulation=tiny", "trainer.max_epochs=1", "trainer.limit_train_batches=2", "trainer.limit_val_batches=2",
+    "trainer.limit_test_batches=2", "data.batch_size=16", "data.eval_batch_size=64",
+    "callbacks.progress_bar.refresh_rate=0", "model.net.d_model=16",
+]
+
+
+@pytest.fixture(scope="session")
+def tiny_gava_pair(tmp_path_factory):
+    """``logs/`` of a tiny multirun of GAVA (table2_gava) and GAVA (-VM) (table2_no_vm), seed 1,
+    on the tiny simulation (the scene explorer's tests)."""
+    home = tmp_path_factory.mktemp("gava_pair")
+    result = subprocess.run([sys.executable, "-m", "gava_lab.cli", "train", "-m", "experiment=table2_gava,table2_no_vm",
+                             "seed=1", f"paths.root_dir={home}", *TINY_TRAINING], capture_output=True, text=True,
+                            timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return home / "logs"

@@ -178,3 +178,30 @@ def test_06_mixed_autonomy(tiny_results):
     assert gain.loc[gain["by"] == "overall", "gain"].item() == pytest.approx(expected)
     # every run is at one penetration rate: the notebook names the command for the others
     assert experiments.preset_command("av_penetration") in [m["command"] for m in manifest["missing"]]
+
+
+def test_07_scene_explorer(tiny_results):
+    out, manifest = execute("07_scene_explorer", tiny_results)
+    expect(manifest, "explorer_worst_scenes.csv", "explorer_worst_scenes.md")
+    pngs = [f for f in manifest["written"] if f.startswith("explorer_worst_") and f.endswith(".png")]
+    worst = pd.read_csv(out / "explorer_worst_scenes.csv")
+    gava = [c for c in worst.columns if c.startswith("GAVA (") and c.endswith(": ade") and "(-VM)" not in c]
+    assert len(gava) == 1 and any("GAVA (-VM)" in c for c in worst.columns)  # run A and run B by default
+    assert worst[gava[0]].is_monotonic_decreasing and len(pngs) == min(2, len(worst))
+    assert [f"sample{s}" in p for s, p in zip(worst["sample_index"], sorted(pngs))] == [True] * len(pngs)
+
+
+def test_08_calibration_matches_the_registry(tiny_results):
+    out, manifest = execute("08_calibration", tiny_results)
+    expect(manifest, "calibration_summary.csv", "calibration_coverage.png", "calibration_reliability.png",
+           "calibration_reliability.csv")
+    table = pd.read_csv(out / "calibration_summary.csv")
+    trained = table[table["model"].isin(["GAVA", "CS-LSTM"])]
+    expected = _summary(tiny_results, ["table1_*"], metrics=results.CALIBRATION_COLUMNS)
+    _same(trained, expected, ["dataset", "model"], [*results.CALIBRATION_COLUMNS, "n"])
+    assert table["calibration/coverage_1sigma_1s"].between(0, 1).all()
+    pooled = pd.read_csv(out / "calibration_reliability.csv")
+    gava = pooled[(pooled["model"] == "GAVA") & (pooled["head"] == "lat")]
+    assert gava["count"].sum() == 2 * 128 and (gava["runs"] == 2).all()  # two seeds' tiny test splits pooled
+    printed = _cli("results", str(tiny_results / "logs"), "--calibration").stdout
+    assert "inside the 1-sigma ellipse" in printed and "lon ECE" in printed

@@ -155,7 +155,7 @@ COMMANDS: dict[str, tuple[str, Callable[[DictConfig], object], str]] = {
 # Commands with their own argument parsers (they compose Hydra configs themselves).
 PLAIN_COMMANDS: dict[str, tuple[str, str]] = {
     "sweep": ("gava_lab.sweep", "run or resume an Optuna study: gava-lab sweep sweeps/<name>.yaml [--workers N]"),
-    "results": ("gava_lab.results", "summarise run directories: gava-lab results <root> [--table 1|2]"),
+    "results": ("gava_lab.results", "summarise run directories: gava-lab results <root> [--table 1|2] [--calibration]"),
 }
 
 

@@ -29,7 +29,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from gava_lab.data.prediction import RMSE_COLUMNS
+from gava_lab.data.prediction import HORIZONS_S, RMSE_COLUMNS
 from gava_lab.reporting.compare import mean_ci_cell
 from gava_lab.runs import EVAL, TRIAL, RunDir, below_campaign_budget, describe_budget, describe_campaign
 
@@ -220,6 +220,33 @@ def format_table2(summary: pd.DataFrame, metrics: Sequence[str] = RMSE_COLUMNS) 
     return _render(lines, ci_title(summary))
 
 
+CALIBRATION_BLOCKS = {
+    "inside the 1-sigma ellipse of the evaluated mode (calibrated: 0.393)":
+        {f"{h} s": f"calibration/coverage_1sigma_{h}s" for h in HORIZONS_S},
+    "inside the 2-sigma ellipse (calibrated: 0.865)": {f"{h} s": f"calibration/coverage_2sigma_{h}s" for h in HORIZONS_S},
+    "NLL of the evaluated mode (nats)": {f"{h} s": f"nll_best_{h}s" for h in HORIZONS_S},
+    "NLL of the mixture (nats)": {f"{h} s": f"nll_mixture_{h}s" for h in HORIZONS_S},
+    "maneuver heads: accuracy, majority-class base rate, expected calibration error": {
+        f"{head} {name}": f"calibration/{head}/{key}" for head in ("lat", "lon")
+        for name, key in (("acc", "accuracy"), ("base", "base_rate"), ("ECE", "ece"))},
+}
+CALIBRATION_COLUMNS = tuple(c for block in CALIBRATION_BLOCKS.values() for c in block.values())
+
+
+def format_calibration(summary: pd.DataFrame) -> str:
+    """The calibration figures of a :func:`summarize` frame over :data:`CALIBRATION_COLUMNS`:
+    one block per quantity, rows dataset and model, mean ± 95% CI over seeds."""
+    blocks = []
+    for title, columns in CALIBRATION_BLOCKS.items():
+        lines = [["dataset", "model", *columns, "seeds"]]
+        for _, r in summary.iterrows():
+            lines.append([str(r.get("dataset")), str(r["model"]),
+                          *[mean_ci_cell(r.get(c), r.get(f"{c}_ci95"), decimals=3) for c in columns.values()],
+                          seeds_cell(r["n"])])
+        blocks.append(_render(lines, f"{title}; {ci_title(summary, 'calibration')}"))
+    return "\n\n".join(blocks)
+
+
 def _render(lines: list[list[str]], title: str) -> str:
     widths = [max(len(row[i]) for row in lines) for i in range(len(lines[0]))]
     out = [title]
@@ -238,6 +265,8 @@ def main(argv: list[str] | None = None) -> None:
                         "(one row per baseline and test split)")
     parser.add_argument("--evals", action="store_true", help="include gava-lab eval runs (with the seed of the "
                         "run they tested)")
+    parser.add_argument("--calibration", action="store_true", help="calibration instead of RMSE: ellipse coverage, "
+                        "NLL by horizon, maneuver accuracy beside the base rate, ECE")
     parser.add_argument("--csv", type=Path, default=None, help="write the tidy per-run table here")
     args = parser.parse_args(argv)
     if not Path(args.root).is_dir():
@@ -249,10 +278,13 @@ def main(argv: list[str] | None = None) -> None:
     if args.csv:
         frame.to_csv(args.csv, index=False)
     by = ("dataset", "model", "run_kind") if args.evals else ("dataset", "model")
-    summary = summarize(frame, by=by)
+    summary = summarize(frame, metrics=CALIBRATION_COLUMNS if args.calibration else RMSE_COLUMNS, by=by)
     if args.evals:
         summary["model"] = [m if k != EVAL else f"{m} (eval)" for m, k in zip(summary["model"], summary["run_kind"])]
-    print(format_table1(summary) if args.table == "1" else format_table2(summary))
+    if args.calibration:
+        print(format_calibration(summary))
+    else:
+        print(format_table1(summary) if args.table == "1" else format_table2(summary))
     note = budget_note(frame)
     if note:
         print(note)

@@ -17,6 +17,7 @@ is up in the drawings, whose lateral axis is stretched (lanes drawn 3.7 m wide).
 
 from __future__ import annotations
 
+import io
 import math
 import time
 from collections.abc import Sequence
@@ -444,6 +445,13 @@ def scene_figure(scene: dict[str, torch.Tensor], views: Sequence[SceneView], are
     return fig
 
 
+def figure_png(fig, dpi: int = 90) -> bytes:
+    """The figure as PNG bytes (shown in the Output widget whatever the kernel's backend)."""
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=dpi, bbox_inches="tight")
+    return buffer.getvalue()
+
+
 def scene_title(facts: pd.Series, split: str) -> str:
     return (f"{split} sample {int(facts['sample_index'])}: {facts['speed_kmh']:.0f} km/h ({facts['speed_bin']}), "
             f"{facts['automation']}, labels {facts['lat']}/{facts['lon']}, {int(facts['neighbours'])} neighbours")
@@ -460,11 +468,12 @@ class SceneExplorer:
     NONE = "(none)"
 
     def __init__(self, candidates: dict[str, str | Path], run_a: str, run_b: str | None = None, split: str = "test",
-                 max_scenes: int = 2048, checkpoint: str = "best", lane_width_m: float = LANE_WIDTH_M):
+                 max_scenes: int = 2048, checkpoint: str = "best", lane_width_m: float = LANE_WIDTH_M,
+                 dpi: int = 90):
         if not candidates:
             raise ValueError("SceneExplorer: no runs to explore")
         self.candidates = {label: Path(d) for label, d in candidates.items()}
-        self.checkpoint, self.max_scenes, self.lane_width_m = checkpoint, max_scenes, lane_width_m
+        self.checkpoint, self.max_scenes, self.lane_width_m, self.dpi = checkpoint, max_scenes, lane_width_m, dpi
         self._runs: dict[str, ExplorerRun] = {}
         self._pools: dict[tuple, ScenePool] = {}
         self.scene_filter = SceneFilter()
@@ -684,7 +693,7 @@ class SceneExplorer:
         slider.value = min(max(slider.value + delta, slider.min), slider.max)
 
     def _draw(self, k: int) -> None:
-        from IPython.display import display
+        from IPython.display import Image, display
 
         if self._busy:
             return
@@ -693,7 +702,9 @@ class SceneExplorer:
             c["status"].value = "<b>no scene passes the filters</b>"
             c["figure"].clear_output()
             return
-        fig = self.show(k)
+        start = time.perf_counter()
+        image = Image(data=figure_png(self.show(k), self.dpi), format="png")
+        self.last_seconds = time.perf_counter() - start  # the answer: models, drawing and PNG
         facts = self.scene_facts(k)
         errors = "; ".join(f"{r.label}: ADE {facts[f'{r.label}: ade']:.2f} m "
                            f"({facts[f'{r.label}: ade percentile']:.0f}th percentile)" for r in self.runs)
@@ -702,4 +713,4 @@ class SceneExplorer:
                              f"{scene_title(facts, self.split)}<br>{errors}; answered in {self.last_seconds:.2f} s")
         with c["figure"]:
             c["figure"].clear_output(wait=True)
-            display(fig)
+            display(image)

@@ -1,0 +1,91 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.7
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Calibration of the predicted modes (not in the paper)
+#
+# A multimodal Gaussian predictor is judged by its RMSE and also by whether its uncertainty
+# means what it says. From the test metrics every train and eval run writes
+# (`metrics.json`, the `calibration` block of `gava_lab.metrics.calibration`), for every
+# Table I model found (the constant-velocity baseline, fixed 1 m sigmas, included):
+#
+# - **ellipse coverage**: the share of ground-truth positions inside the 1-sigma and 2-sigma
+#   ellipses of the evaluated (most probable) mode at 1-5 s. A calibrated bivariate Gaussian
+#   puts 39.3% and 86.5% there; above: the sigmas are too wide, below: too narrow;
+# - **NLL by horizon** of the evaluated mode and of the maneuver mixture (nats);
+# - **maneuver heads**: accuracy beside the base rate of the most frequent true class (always
+#   guessing it scores that much), and the expected calibration error (ECE, 10 equal-width bins
+#   of the top-class probability) with the reliability diagram.
+#
+# Means and 95% CIs are over distinct training seeds; with one seed the tables and figures say
+# "n = 1". Reliability bins are pooled over the runs of a model. `gava-lab results <root>
+# --calibration` prints the same numbers.
+
+# %% tags=["parameters"]
+RESULTS_ROOT = "../logs"  # a directory holding run directories (metrics.json + config.yaml)
+QUICK = False  # smaller figures
+OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
+EXPERIMENTS = ["table1_*"]  # the runs of Table I (fnmatch patterns on the experiment)
+INCLUDE_CONSTANT_VELOCITY = True  # the constant-velocity baseline tested inside every run
+
+# %%
+from pathlib import Path
+
+import pandas as pd
+from IPython.display import Markdown, display
+
+from gava_lab import results
+from gava_lab.reporting import calibration, compare, experiments
+from gava_lab.reporting.outputs import NotebookOutputs
+
+out = NotebookOutputs("08_calibration", Path(OUT_DIR), dpi=80 if QUICK else 150)
+root = Path(RESULTS_ROOT)
+kinds = ("trained", "baseline") if INCLUDE_CONSTANT_VELOCITY else ("trained",)
+runs = (compare.select_runs(results.collect(root, include_baselines=INCLUDE_CONSTANT_VELOCITY), EXPERIMENTS, kinds=kinds)
+        if root.exists() else pd.DataFrame(columns=[*results.ID_COLUMNS]))
+runs = runs[runs.get("calibration/coverage_1sigma_1s", pd.Series(dtype=float)).notna()] if len(runs) else runs
+summary = results.summarize(runs, metrics=results.CALIBRATION_COLUMNS) if len(runs) else pd.DataFrame()
+if summary.empty:
+    out.missing("Table I runs with calibration metrics", experiments.table_command(1),
+                f"No run of {EXPERIMENTS} under {root} records the calibration block (runs older than it: "
+                "re-test them with gava-lab eval run_dir=<run>).")
+else:
+    title = "Calibration of the Table I models: " + results.ci_title(summary, "calibration")
+    note = results.budget_note(runs)
+    display(Markdown(f"**{title}**" + (f"\n\n{note}" if note else "")))
+    out.table(summary, "calibration_summary", title=title,
+              display=compare.format_summary(summary, ["dataset", "model"], results.CALIBRATION_COLUMNS))
+    for block, columns in results.CALIBRATION_BLOCKS.items():
+        shown = compare.format_summary(summary, ["dataset", "model"], list(columns.values()))
+        display(Markdown(f"*{block}*"))
+        display(shown.rename(columns={v: k for k, v in columns.items()}))
+
+# %% [markdown]
+# ## Coverage against horizon
+
+# %%
+if not summary.empty:
+    out.figure(calibration.coverage_figure(summary), "calibration_coverage")
+
+# %% [markdown]
+# ## Reliability of the maneuver probabilities
+
+# %%
+if not summary.empty:
+    pooled = calibration.reliability(runs)
+    out.table(pooled, "calibration_reliability", title="Reliability bins, pooled over the runs of each model")
+    out.figure(calibration.reliability_figure(pooled), "calibration_reliability")
+
+# %%
+manifest = out.finish()

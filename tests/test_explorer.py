@@ -1,0 +1,199 @@
+"""The scene explorer (gava_lab.reporting.explorer, notebook 07): scene selection and ranking,
+per-scene errors, one-scene views (V, the target's GAT attention), and the widget callbacks
+driven programmatically on tiny trained runs."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+from hydra.utils import instantiate
+
+from gava_lab.data.batch import FUT_STEPS
+from gava_lab.data.grid import DETECTION_AREAS
+from gava_lab.models.gava import compose_net_config
+from gava_lab.predict import Predictor
+from gava_lab.reporting import explorer as ex
+from gava_lab.reporting.sector import visual_weights
+from helpers import synthetic_batch
+
+
+def facts_frame():
+    return pd.DataFrame({
+        "sample_index": range(8), "speed_kmh": [20, 40, 70, 100, 20, 40, 70, 100],
+        "speed_bin": ["<30 km/h", "30-60 km/h", "60-90 km/h", ">=90 km/h"] * 2,
+        "lat": ["keep", "left", "keep", "right", "keep", "keep", "left", "keep"],
+        "lon": ["normal"] * 6 + ["braking"] * 2, "automation": ["human", "ACC", "CACC", "human"] * 2,
+        "neighbours": [0, 1, 2, 3, 4, 5, 6, 7], "future_s": [5.0] * 8, "position": range(8),
+    })
+
+
+def errors_frame(ade):
+    return pd.DataFrame({**{c: np.nan for c in ex.ERROR_COLUMNS}, "ade": ade})
+
+
+def test_select_scenes_filters_then_ranks_then_keeps_the_top_share():
+    facts = facts_frame()
+    a = errors_frame([0.5, 3.0, 1.0, np.nan, 2.0, 0.1, 4.0, 0.2])
+    b = errors_frame([0.5, 0.0, 1.0, 1.0, 2.5, 3.1, 4.0, 0.2])
+    assert ex.select_scenes(facts, ex.SceneFilter()).tolist() == list(range(8))
+    assert ex.select_scenes(facts, ex.SceneFilter(lat="keep", min_neighbours=2)).tolist() == [2, 4, 5, 7]
+    assert ex.select_scenes(facts, ex.SceneFilter(automation="human", lon="braking")).tolist() == [7]
+    worst = ex.select_scenes(facts, ex.SceneFilter(rank="worst first"), a)
+    assert worst.tolist() == [6, 1, 4, 2, 0, 7, 5]  # the scene without an error is left out
+    # 5% of 7 scenes, rounded up: the single worst
+    assert ex.select_scenes(facts, ex.SceneFilter(rank="worst first", top_percent=5), a).tolist() == [6]
+    assert ex.select_scenes(facts, ex.SceneFilter(rank="worst first", top_percent=30), a).tolist() == [6, 1, 4]
+    gap = ex.select_scenes(facts, ex.SceneFilter(rank="largest difference", top_percent=30), a, b)
+    assert gap.tolist() == [1, 5, 4]  # |3 - 0|, |0.1 - 3.1|, |2 - 2.5|
+    assert ex.select_scenes(facts, ex.SceneFilter(speed_bin=">=90 km/h", max_neighbours=3)).tolist() == [3]
+    with pytest.raises(ValueError, match="two runs"):
+        ex.select_scenes(facts, ex.SceneFilter(rank="largest difference"), a)
+    with pytest.raises(ValueError, match="top_percent"):
+        ex.select_scenes(facts, ex.SceneFilter(top_percent=0))
+
+
+class FixedOffset(torch.nn.Module):
+    """Every mode predicts the truth plus (1, 0) m per second ahead; mode 4 is the most probable."""
+
+    def forward(self, batch):
+        b = batch["hist"].shape[0]
+        traj = torch.zeros(b, 6, FUT_STEPS, 5)
+        traj[..., :2] = torch.nan_to_num(batch["fut"])[:, None]
+        traj[..., 0] += torch.arange(1, FUT_STEPS + 1) / 5.0
+        traj[..., 2:4] = 1.0
+        traj[:, :4, :, 0] += 100.0  # the other modes are far off: the evaluated one must be used
+        return {"traj": traj, "lat_prob": torch.tensor([[0.2, 0.7, 0.1]]).expand(b, 3),
+                "lon_prob": torch.tensor([[0.3, 0.7]]).expand(b, 2)}
+
+
+def test_scene_errors_are_the_evaluated_modes_at_1_to_5_s():
+    batch = synthetic_batch(4)
+    batch["fut_mask"][1, 12:] = False
+    batch["fut"][1, 12:] = float("nan")
+    errors = ex.scene_errors(FixedOffset(), batch)  # mode lon 1 x 3 + lat 1 = 4
+    np.testing.assert_allclose(errors[0, :5], [1, 2, 3, 4, 5], atol=1e-5)
+    np.testing.assert_allclose(errors[1, :2], [1, 2], atol=1e-5)
+    assert np.isnan(errors[1, 2:5]).all()
+    assert errors[0, 5] == pytest.approx(np.mean(np.arange(1, 26) / 5), abs=1e-5)
+    assert errors[1, 5] == pytest.approx(np.mean(np.arange(1, 13) / 5), abs=1e-5)
+
+
+def test_gat_attention_is_the_weights_forward_uses():
+    from gava_lab.layers import DenseGATLayer
+
+    torch.manual_seed(0)
+    layer = DenseGATLayer(8, 12, n_heads=3).eval()
+    x = torch.randn(2, 5, 8)
+    adjacency = torch.ones(2, 5, 5, dtype=torch.bool)
+    adjacency[1, :, 3:] = False
+    bias = torch.randn(2, 5, 5)
+    alpha = layer.attention(x, adjacency, bias)
+    assert torch.allclose(alpha.sum(-1), torch.ones(2, 3, 5)) and (alpha[1, :, :, 3:] == 0).all()
+    h = layer.linear(x).view(2, 5, 3, 4).transpose(1, 2)
+    rebuilt = (alpha @ h).transpose(1, 2).reshape(2, 5, 12) + layer.bias
+    assert torch.allclose(layer(x, adjacency, bias), rebuilt, atol=1e-6)
+
+
+@pytest.fixture(scope="module")
+def gava_run():
+    torch.manual_seed(0)
+    net = instantiate(compose_net_config(["d_model=16"], detection_area="wide")).eval()
+    return ex.ExplorerRun("GAVA (test)", Path("."), Predictor(net), "GAVA", ("x", "y", "speed", "accel"), 2, None,
+                          (30.0, 60.0, 90.0))
+
+
+def test_view_scene_reads_v_and_the_targets_attention_without_changing_the_prediction(gava_run):
+    batch = synthetic_batch(3, area=DETECTION_AREAS["wide"], seed=2)
+    scene = {k: v[1:2] for k, v in batch.items()}
+    view = ex.view_scene(gava_run, scene)
+    plain = gava_run.predictor.predict(scene)  # no hooks
+    assert torch.equal(view.prediction.traj, plain.traj)
+    present = torch.nonzero(scene["nbrs_cell_mask"][0]).flatten().numpy()
+    assert view.cells.tolist() == present.tolist() and len(present) > 3
+    np.testing.assert_allclose(view.positions, scene["nbrs"][0, present, -1, :2].numpy())
+    vm = gava_run.net.vision.visual_matrix
+    np.testing.assert_allclose(view.visual_weight, visual_weights(vm, view.positions, float(scene["speed"][0])))
+    assert view.attention.shape == (2, len(present) + 1)
+    np.testing.assert_allclose(view.attention.sum(1), 1.0, atol=1e-5)
+    radius, angle = (float(v[0]) for v in vm.sector(scene["speed"]))
+    assert view.sector == pytest.approx((radius, angle, 1.5 * radius, min(angle + 30, 180)))
+    fig = ex.scene_figure(scene, [view, view], DETECTION_AREAS["wide"], "two")
+    assert len(fig.axes) == 5  # two road panels, two attention panels, the errors
+
+
+@pytest.fixture()
+def explorer(tiny_gava_pair):
+    candidates = ex.find_runs([tiny_gava_pair])
+    a, b = ex.best_runs(candidates, ["GAVA", "GAVA (-VM)"])
+    label = dict(zip(candidates["run_dir"], candidates["label"]))
+    runs = dict(zip(candidates["label"], candidates["run_dir"]))
+    explorer = ex.SceneExplorer(runs, label[a], label[b], split="train", max_scenes=200)
+    explorer.widget()
+    return explorer
+
+
+def drawn_sample(explorer):
+    """The sample of the drawn scene, after checking that the one-scene answer of run A is the
+    pool's batched error of the selected row."""
+    row = explorer.selection[explorer.position]
+    drawn, pooled = explorer.last_views[0].errors[5], explorer.pool.errors(explorer.runs[0])["ade"].iloc[row]
+    assert drawn == pytest.approx(pooled, abs=1e-4, nan_ok=True)
+    return int(explorer.scene_facts()["sample_index"])
+
+
+@pytest.mark.slow
+def test_widget_callbacks_redraw_the_expected_scene(explorer):
+    c = explorer.controls
+    facts = explorer.pool.facts
+    assert [v.model_name for v in explorer.last_views] == ["GAVA", "GAVA (-VM)"]
+    assert c["scene"].max == len(facts) - 1 and drawn_sample(explorer) == int(facts["sample_index"].iloc[0])
+
+    c["scene"].value = 7
+    assert explorer.position == 7 and drawn_sample(explorer) == int(facts["sample_index"].iloc[7])
+    assert f"scene 8 of {len(facts)}" in c["status"].value
+    c["next"].click()
+    assert c["scene"].value == 8 and drawn_sample(explorer) == int(facts["sample_index"].iloc[8])
+    c["previous"].click()
+    c["previous"].click()
+    assert drawn_sample(explorer) == int(facts["sample_index"].iloc[6])
+
+    c["worst"].click()  # the 5% worst of run A
+    errors = explorer.pool.errors(explorer.runs[0])["ade"]
+    expected = math.ceil(errors.notna().sum() * 0.05)
+    assert len(explorer.selection) == expected and c["scene"].max == expected - 1 and c["scene"].value == 0
+    assert explorer.scene_facts()[f"{explorer.run_a}: ade"] == pytest.approx(errors.max())
+    c["scene"].value = c["scene"].max
+    assert explorer.scene_facts()[f"{explorer.run_a}: ade"] >= errors.quantile(0.9)
+
+    c["difference"].click()
+    gap = (errors - explorer.pool.errors(explorer.runs[1])["ade"]).abs()
+    assert abs(explorer.scene_facts()[f"{explorer.run_a}: ade"]
+               - explorer.scene_facts()[f"{explorer.run_b}: ade"]) == pytest.approx(gap.max())
+
+    c["all"].click()
+    c["neighbours"].value = (3, c["neighbours"].max)
+    c["lat"].value = "keep"
+    keep = facts.index[(facts["neighbours"] >= 3) & (facts["lat"] == "keep")].tolist()
+    assert explorer.selection.tolist() == keep and drawn_sample(explorer) == int(facts["sample_index"].iloc[keep[0]])
+
+
+@pytest.mark.slow
+def test_switching_runs_and_split(explorer, tmp_path):
+    c = explorer.controls
+    c["run_b"].value = explorer.NONE
+    assert explorer.run_b is None and c["difference"].disabled
+    assert [v.model_name for v in explorer.last_views] == ["GAVA"] and len(explorer.last_figure.axes) == 3
+    other = next(label for label in explorer.candidates if label.startswith("GAVA (-VM)"))
+    c["run_a"].value = other
+    assert [v.label for v in explorer.last_views] == [other]
+    assert explorer.last_views[0].visual_weight.tolist() == [1.0] * len(explorer.last_views[0].cells)  # -VM
+    assert explorer.last_views[0].sector is None
+    c["split"].value = "test"
+    assert explorer.pool.split == "test" and len(explorer.selection) == len(explorer.pool.facts)
+    explorer.filter(ex.SceneFilter(rank="worst first", top_percent=10))
+    paths = explorer.save_scenes(tmp_path, 2)
+    assert len(paths) == 2 and all(p.stat().st_size > 0 for p in paths)
+    assert f"sample{int(explorer.pool.facts['sample_index'].iloc[explorer.selection[0]])}" in paths[0].name
