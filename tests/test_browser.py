@@ -5,8 +5,10 @@ runs), and headless Chromium checks that the slider and a figure rendered, that 
 5% worst filter and the two runs side by side answer, and that no cell reported an error.
 
 Needs Debian's ``chromium`` and ``chromium-driver`` (``.ci/run`` installs them); skipped, with
-the reason, only where they are absent. ``GAVA_LAB_SCREENSHOT=<path>`` also saves the page
-(how ``docs/figures/scene_explorer.png`` was made)."""
+the reason, only where they are absent. ``GAVA_LAB_SCREENSHOT=<path>`` also saves the page on
+the 5% worst scenes of the train split, and ``GAVA_LAB_EXPLORER_LOGS=<results root>`` serves
+those runs instead of the tiny ones (how ``docs/figures/scene_explorer.png`` was made: see
+docs/notebooks.md)."""
 
 import json
 import os
@@ -44,12 +46,13 @@ def wait_for(condition, timeout: float, what: str, interval: float = 0.5):
 
 
 @pytest.fixture()
-def lab(tmp_path, tiny_gava_pair):
+def lab(tmp_path, request):
     """A checkout-like folder (notebooks/07, logs/ -> the tiny runs) served by JupyterLab."""
+    logs = os.environ.get("GAVA_LAB_EXPLORER_LOGS") or request.getfixturevalue("tiny_gava_pair")
     notebooks = tmp_path / "checkout" / "notebooks"
     notebooks.mkdir(parents=True)
     shutil.copy(ROOT / "notebooks" / "07_scene_explorer.py", notebooks)
-    (tmp_path / "checkout" / "logs").symlink_to(tiny_gava_pair, target_is_directory=True)
+    (tmp_path / "checkout" / "logs").symlink_to(Path(logs).resolve(), target_is_directory=True)
     settings = tmp_path / "settings"
     settings.mkdir()
     shutil.copy(ROOT / "notebooks" / ".jupyterlab-overrides.json", settings / "overrides.json")
@@ -157,7 +160,7 @@ def drive_the_explorer(lab, browser):
     assert browser.find_elements(By.CSS_SELECTOR, ".widget-slider")
     figure = lambda: browser.find_elements(By.CSS_SELECTOR, ".widget-output img")  # noqa: E731
     wait_for(figure, 30, "the figure in the output widget")
-    assert "GAVA (table2_gava, seed 1)" in status() and "GAVA (-VM) (table2_no_vm, seed 1)" in status()
+    assert "GAVA (table2_gava, seed 1)" in status() and "GAVA (-VM) (table2_no_vm, seed 1)" in status()  # A and B
     first = figure()[0].get_attribute("src")
 
     click_button(browser, "next ▶")
@@ -171,8 +174,14 @@ def drive_the_explorer(lab, browser):
 
     target = os.environ.get("GAVA_LAB_SCREENSHOT")
     if target:
+        from selenium.webdriver.support.ui import Select
+
+        split = next(e for e in browser.find_elements(By.CSS_SELECTOR, ".widget-dropdown")
+                     if e.text.startswith("split"))
+        Select(split.find_element(By.TAG_NAME, "select")).select_by_visible_text("train")
+        wait_for(lambda: "train sample" in status(), 60, "the train split")
         click_button(browser, "5% worst of A")
-        wait_for(lambda: "worst first" in status(), 30, "the worst scenes again")
+        wait_for(lambda: "worst first" in status() and "train sample" in status(), 30, "the worst train scenes")
         box = browser.find_element(By.CSS_SELECTOR, ".widget-vbox")
         browser.execute_script("arguments[0].scrollIntoView({block: 'start'});", box)
         time.sleep(1)

@@ -28,7 +28,9 @@ import numpy as np
 import pandas as pd
 import torch
 from matplotlib.figure import Figure
-from matplotlib.patches import Ellipse, Rectangle, Wedge
+from matplotlib.lines import Line2D
+from matplotlib.patches import Ellipse, Patch, Rectangle, Wedge
+from matplotlib.ticker import MaxNLocator
 
 from gava_lab.data.grid import LANE_WIDTH_M, DetectionArea
 from gava_lab.data.prediction import HORIZONS_S, LAT_NAMES, LON_NAMES, STEPS_PER_SECOND, horizon_index, mode_name
@@ -345,9 +347,8 @@ def draw_road_scene(ax, scene: dict[str, torch.Tensor], view: SceneView, area: D
     if view.sector is not None:
         r, a, fr, fa = view.sector
         ax.add_patch(Wedge((0, 0), fr, 90 - fa, 90 + fa, fill=False, edgecolor="tab:purple", linestyle="--",
-                           linewidth=1.0, label=f"fringe: {fr:.0f} m, ±{fa:.0f}°"))
-        ax.add_patch(Wedge((0, 0), r, 90 - a, 90 + a, fill=False, edgecolor="tab:purple", linewidth=1.4,
-                           label=f"central: {r:.0f} m, ±{a:.0f}°"))
+                           linewidth=1.0))
+        ax.add_patch(Wedge((0, 0), r, 90 - a, 90 + a, fill=False, edgecolor="tab:purple", linewidth=1.4))
     nbrs, nbrs_mask = scene["nbrs"][0, :, :, :2].numpy(), scene["nbrs_mask"][0].numpy()
     neighbour_attention = view.attention[-1, 1:] if view.attention is not None else None
     top = float(neighbour_attention.max()) if neighbour_attention is not None and len(neighbour_attention) else 1.0
@@ -362,9 +363,9 @@ def draw_road_scene(ax, scene: dict[str, torch.Tensor], view: SceneView, area: D
             ax.annotate(f"V {view.visual_weight[k]:.1f}", (x + VEHICLE_WIDTH_M / 2, y), fontsize=5,
                         xytext=(1, 0), textcoords="offset points", va="center", zorder=6)
     hist = scene["hist"][0, :, :2].numpy()[scene["hist_mask"][0].numpy()]
-    ax.plot(hist[:, 0], hist[:, 1], color="black", linewidth=1.5, label="history (3 s)", zorder=5)
+    ax.plot(hist[:, 0], hist[:, 1], color="black", linewidth=1.5, zorder=5)
     if len(fut):
-        ax.plot(fut[:, 0], fut[:, 1], color="red", linestyle="--", linewidth=1.6, label="ground truth", zorder=7)
+        ax.plot(fut[:, 0], fut[:, 1], color="red", linestyle="--", linewidth=1.6, zorder=7)
     probs = view.prediction.mode_prob.numpy()
     n_modes = traj.shape[0]
     for m in np.argsort(-probs):
@@ -379,15 +380,31 @@ def draw_road_scene(ax, scene: dict[str, torch.Tensor], view: SceneView, area: D
             ax.add_patch(ellipse((mx, my), sx, sy, rho, facecolor=colour, edgecolor=colour,
                                  alpha=0.2 * strength, linewidth=0.6, zorder=5))
     _vehicle(ax, 0.0, 0.0, "yellow", zorder=8)
-    for code in sorted({int(a) for a in view.automation}):
-        ax.add_patch(Rectangle((0, 0), 0, 0, facecolor=automation_colour(code), edgecolor="black",
-                               label=AUTOMATION_NAMES[code] if code >= 0 else "automation unknown"))
     half = area.n_lanes * lane_width_m / 2 + 2.0
     ax.set_xlim(-half, half)
     ax.set_ylim(y_lo, y_hi)
     ax.set_xlabel("lateral x (m, stretched)", fontsize=7)
+    ax.xaxis.set_major_locator(MaxNLocator(5))
     ax.tick_params(labelsize=6)
-    ax.legend(fontsize=5, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    modes = [(h, label) for h, label in zip(*ax.get_legend_handles_labels()) if ": p=" in label]
+    ax.legend(*zip(*modes), fontsize=5, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
+              title="modes", title_fontsize=6)
+
+
+def key_handles() -> list:
+    """Legend entries of what every road panel shares (one figure legend, not one per panel)."""
+    line = lambda **style: Line2D([], [], **style)  # noqa: E731
+    return [
+        line(color="black", linewidth=1.5, label="history (3 s)"),
+        line(color="red", linestyle="--", linewidth=1.6, label="ground truth"),
+        line(color="tab:purple", linewidth=1.4, label="central sector"),
+        line(color="tab:purple", linestyle="--", linewidth=1.0, label="fringe sector"),
+        line(color="gold", linestyle=":", linewidth=1.4, label="detection area"),
+        line(color="tab:orange", linewidth=2.5, label="target's attention"),
+        Patch(facecolor="yellow", edgecolor="black", label="target"),
+        *[Patch(facecolor=automation_colour(code), edgecolor="black", label=name)
+          for code, name in enumerate(AUTOMATION_NAMES)],
+    ]
 
 
 def draw_errors(ax, views: Sequence[SceneView]) -> None:
@@ -397,6 +414,7 @@ def draw_errors(ax, views: Sequence[SceneView]) -> None:
         ax.bar(np.arange(len(HORIZONS_S)) + (j - (len(views) - 1) / 2) * width, view.errors[:5], width,
                color=palette.colour(view.model_name), label=view.label)
     ax.set_xticks(range(len(HORIZONS_S)), [f"{s} s" for s in HORIZONS_S], fontsize=7)
+    ax.yaxis.set_major_locator(MaxNLocator(3))
     ax.set_ylabel("error (m)", fontsize=7)
     ax.set_title("this scene: error of the evaluated mode", fontsize=8)
     ax.tick_params(labelsize=6)
@@ -414,11 +432,11 @@ def draw_attention(ax, view: SceneView, area: DetectionArea) -> None:
                           for c, (_, y) in zip(view.cells, view.positions)]
     weights = view.attention[-1]
     colours = ["yellow"] + [automation_colour(int(a)) for a in view.automation]
-    ax.barh(range(len(weights)), weights, color=colours, edgecolor="black", linewidth=0.4)
     if view.visual_weight is not None:
-        for k, v in enumerate(view.visual_weight, start=1):
-            ax.text(weights[k], k, f" V {v:.1f}", va="center", fontsize=5)
+        names = names[:1] + [f"{name}, V {v:.1f}" for name, v in zip(names[1:], view.visual_weight)]
+    ax.barh(range(len(weights)), weights, color=colours, edgecolor="black", linewidth=0.4)
     ax.set_yticks(range(len(weights)), names, fontsize=5)
+    ax.xaxis.set_major_locator(MaxNLocator(4))
     ax.invert_yaxis()
     ax.set_xlabel(f"target's attention (GAT layer {len(view.attention)}, mean of heads)", fontsize=6)
     ax.tick_params(labelsize=6)
@@ -430,25 +448,31 @@ def scene_figure(scene: dict[str, torch.Tensor], views: Sequence[SceneView], are
     errors of all runs at the bottom. A plain ``Figure`` (outside pyplot)."""
     n = len(views)
     fig = Figure(figsize=(6.0 * n, 9.0))  # not pyplot's: no figure is left open or shown twice
+    # fixed margins (no tight bbox: it draws the figure twice): the key on top, mode legends right
     grid = fig.add_gridspec(3, n, height_ratios=[4.2, 1.4, 1.0], hspace=0.45, wspace=0.75,
-                            left=0.08, right=0.85 if n == 1 else 0.88)
+                            left=0.5 / n, right=1 - 1.5 / (6.0 * n), top=0.86, bottom=0.05)
     for j, view in enumerate(views):
         ax = fig.add_subplot(grid[0, j])
         draw_road_scene(ax, scene, view, area, lane_width_m)
-        ax.set_title(view.label, fontsize=8, color=palette.colour(view.model_name))
+        sector = ("sector: central {:.0f} m, ±{:.0f}°; fringe {:.0f} m, ±{:.0f}°".format(*view.sector)
+                  if view.sector is not None else "no visual sector" if view.visual_weight is None
+                  or (view.visual_weight == 1).all() else "")
+        ax.set_title(f"{view.label}\n{sector}", fontsize=7, color=palette.colour(view.model_name))
         if j == 0:
             ax.set_ylabel("longitudinal y (m, ahead +)", fontsize=7)
         draw_attention(fig.add_subplot(grid[1, j]), view, area)
     draw_errors(fig.add_subplot(grid[2, :]), views)
+    fig.legend(handles=key_handles(), loc="upper center", ncol=5, fontsize=6, bbox_to_anchor=(0.5, 0.965),
+               frameon=False)
     if title:
-        fig.suptitle(title, fontsize=9)
+        fig.suptitle(title, fontsize=9, y=0.995)
     return fig
 
 
 def figure_png(fig, dpi: int = 90) -> bytes:
     """The figure as PNG bytes (shown in the Output widget whatever the kernel's backend)."""
     buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=dpi, bbox_inches="tight")
+    fig.savefig(buffer, format="png", dpi=dpi, pil_kwargs={"compress_level": 1})
     return buffer.getvalue()
 
 
