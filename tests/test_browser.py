@@ -55,7 +55,9 @@ def lab(tmp_path, request):
     (tmp_path / "checkout" / "logs").symlink_to(Path(logs).resolve(), target_is_directory=True)
     settings = tmp_path / "settings"
     settings.mkdir()
-    shutil.copy(ROOT / "notebooks" / ".jupyterlab-overrides.json", settings / "overrides.json")
+    overrides = json.loads((ROOT / "notebooks" / ".jupyterlab-overrides.json").read_text())  # as `make lab`
+    overrides["@jupyterlab/apputils-extension:notification"] = {"checkForUpdates": False, "fetchNews": "false"}
+    (settings / "overrides.json").write_text(json.dumps(overrides))
     port, token = free_port(), secrets.token_hex(16)
     env = {**os.environ, "JUPYTER_CONFIG_DIR": str(tmp_path / "config"), "JUPYTER_RUNTIME_DIR": str(tmp_path / "run"),
            "OMP_NUM_THREADS": "1"}

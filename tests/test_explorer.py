@@ -191,8 +191,11 @@ def test_switching_runs_and_split(explorer, tmp_path):
     assert [v.label for v in explorer.last_views] == [other]
     assert explorer.last_views[0].visual_weight.tolist() == [1.0] * len(explorer.last_views[0].cells)  # -VM
     assert explorer.last_views[0].sector is None
+    c["neighbours"].value = (1, 2)
     c["split"].value = "test"
+    most = int(explorer.pool.facts["neighbours"].max())
     assert explorer.pool.split == "test" and len(explorer.selection) == len(explorer.pool.facts)
+    assert c["neighbours"].value == (0, most) and drawn_sample(explorer) == int(explorer.pool.facts["sample_index"].iloc[0])
     explorer.filter(ex.SceneFilter(rank="worst first", top_percent=10))
     paths = explorer.save_scenes(tmp_path, 2)
     assert len(paths) == 2 and all(p.stat().st_size > 0 for p in paths)

@@ -9,6 +9,8 @@
 - :mod:`~gava_lab.reporting.groups`: errors per speed bin / automation type, paired gains.
 - :mod:`~gava_lab.reporting.plots`, :mod:`~gava_lab.reporting.sector` (Fig. 1),
   :mod:`~gava_lab.reporting.scenes` (Fig. 3), :mod:`~gava_lab.reporting.study` (Optuna).
+- :mod:`~gava_lab.reporting.explorer`: the interactive scene explorer (notebook 07);
+  :mod:`~gava_lab.reporting.calibration`: coverage and reliability figures (notebook 08).
 - :mod:`~gava_lab.reporting.outputs`: atomic PNG/CSV/markdown writing, missing-piece notes.
 - :mod:`~gava_lab.reporting.experiments`: the tables' experiments and the commands that produce
   each notebook's runs, read from `conf/`.

@@ -450,7 +450,7 @@ def scene_figure(scene: dict[str, torch.Tensor], views: Sequence[SceneView], are
     fig = Figure(figsize=(6.0 * n, 9.0))  # not pyplot's: no figure is left open or shown twice
     # fixed margins (no tight bbox: it draws the figure twice): the key on top, mode legends right
     grid = fig.add_gridspec(3, n, height_ratios=[4.2, 1.4, 1.0], hspace=0.45, wspace=0.75,
-                            left=0.5 / n, right=1 - 1.5 / (6.0 * n), top=0.86, bottom=0.05)
+                            left=1.3 / (6.0 * n), right=1 - 1.5 / (6.0 * n), top=0.86, bottom=0.05)
     for j, view in enumerate(views):
         ax = fig.add_subplot(grid[0, j])
         draw_road_scene(ax, scene, view, area, lane_width_m)
@@ -698,6 +698,11 @@ class SceneExplorer:
 
     def _on_split(self, split: str) -> None:
         self.set_split(split)
+        most = int(self.pool.facts["neighbours"].max())
+        self._busy = True  # the new split's neighbour range, all of it selected
+        self.controls["neighbours"].max = max(most, 1)
+        self.controls["neighbours"].value = (0, most)
+        self._busy = False
         self.filter(self._read_filter())
         self._reset_slider()
 
