@@ -63,8 +63,7 @@ def lab(tmp_path, request):
            "OMP_NUM_THREADS": "1"}
     command = [sys.executable, "-m", "jupyterlab", "--no-browser", "--ServerApp.ip=127.0.0.1", f"--ServerApp.port={port}",
                "--ServerApp.port_retries=0", f"--IdentityProvider.token={token}", f"--ServerApp.root_dir={notebooks}",
-               f"--LabApp.app_settings_dir={settings}", "--LabApp.expose_app_in_browser=True",
-               "--ServerApp.disable_check_xsrf=False"]
+               f"--LabApp.app_settings_dir={settings}", "--LabApp.expose_app_in_browser=True"]
     if os.geteuid() == 0:
         command.append("--allow-root")
     log = open(tmp_path / "lab.log", "w")
@@ -130,7 +129,7 @@ def click_button(driver, text: str) -> None:
     button.click()
 
 
-def test_explorer_runs_in_jupyterlab(lab, browser, tmp_path):
+def test_explorer_runs_in_jupyterlab(browser, lab, tmp_path):
     try:
         drive_the_explorer(lab, browser)
     except BaseException:
