@@ -134,27 +134,36 @@ def test_samples_are_independent_of_the_batch() -> None:
 
 
 @pytest.mark.parametrize("area_name", ["cslstm", "wide"])
-def test_eval_in_groups_of_similar_scenes_equals_one_pass(area_name: str) -> None:
+def test_groups_of_similar_scenes_equal_one_pass(area_name: str) -> None:
+    """scene_group_size changes speed only: outputs and gradients, in training (dropout 0, batch
+    norm on batch statistics) and in evaluation, are those of the whole batch in one pass."""
     from gava_lab.data.grid import DETECTION_AREAS
 
     area = DETECTION_AREAS[area_name]
-    torch.manual_seed(0)
-    net = instantiate(compose_net_config(SMALL, detection_area=area_name))
     batch = synthetic_batch(40, seed=5, area=area)
     # scenes from empty to crowded, shuffled: the groups cut the batch out of order
     crowd = torch.rand(40, generator=torch.Generator().manual_seed(1))
     batch["nbrs_cell_mask"] &= torch.rand(batch["nbrs_cell_mask"].shape) < crowd[:, None]
-    net(batch)  # batch-norm statistics
-    net.eval()
-    with torch.no_grad():
-        net.eval_group_size = 40
-        whole = net(batch)
-        net.eval_group_size = 7
-        grouped = net(batch)
     sizes = batch["nbrs_cell_mask"].sum(1)
     assert sizes.min() < 2 and sizes.max() > 4 * sizes.min() + 4
-    for key in whole:
-        torch.testing.assert_close(grouped[key], whole[key], rtol=1e-5, atol=1e-5, msg=key)
+    results = {}
+    for group_size in (40, 7):
+        torch.manual_seed(0)
+        net = instantiate(compose_net_config([*SMALL, "dropout=0.0", f"scene_group_size={group_size}"],
+                                             detection_area=area_name))
+        out = net(batch)
+        out["traj"].square().mean().backward()
+        grads = {n: p.grad.clone() for n, p in net.named_parameters() if p.grad is not None}
+        net.eval()
+        with torch.no_grad():
+            results[group_size] = (out, grads, net(batch))
+    (train, grads, evaluated), (train_g, grads_g, evaluated_g) = results[40], results[7]
+    for key in train:
+        torch.testing.assert_close(train_g[key], train[key], rtol=1e-5, atol=1e-5, msg=key)
+        torch.testing.assert_close(evaluated_g[key], evaluated[key], rtol=1e-5, atol=1e-5, msg=key)
+    assert grads_g.keys() == grads.keys()
+    for name in grads:
+        torch.testing.assert_close(grads_g[name], grads[name], rtol=1e-4, atol=1e-5, msg=name)
 
 
 def test_all_ones_adaptive_matrix_equals_minus_vm() -> None:

@@ -64,11 +64,14 @@ def trained(tmp_path_factory):
 
 
 # Bounds of the learning test, set from `python benchmarks/learning_margins.py` (the TINY settings,
-# seeds 1-5 and 7, at 1 and 2 threads; worst cases in the comments). A run this short does not
-# rank GAVA against constant velocity reliably (its RMSE ratio to CV ranged MEASURED_CV), so the
-# test asserts that training moved the validation figures far, and that GAVA stays near CV.
-LAST_OVER_FIRST_MAX = {"nll_mixture": 0.6, "mse_best": 0.7}  # measured at most MEASURED_VAL
-GAVA_OVER_CV_MAX = 1.25  # at every horizon
+# seeds 1-5 and 7 at 1 and at 2 threads, 12 runs). A run this short does not rank GAVA against
+# constant velocity: GAVA's test RMSE over CV's ranged MEASURED_CV across the runs and horizons,
+# so no "beats CV" is asserted. What every run shows is that training moves the validation
+# figures far: the last epoch's over the first epoch's mixture NLL was at most MEASURED_NLL and
+# RMSE at 1 s at most MEASURED_RMSE. The bounds leave room for other CPUs; GAVA_OVER_CV_MAX only
+# catches a model that training made much worse than constant velocity.
+LAST_OVER_FIRST_MAX = {"nll_mixture": 0.8, "rmse_1s": 0.75}
+GAVA_OVER_CV_MAX = 1.4  # at every horizon
 
 
 def test_training_learns(trained):

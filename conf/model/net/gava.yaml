@@ -19,7 +19,7 @@ d_model: 64
 n_heads: 4
 dropout: 0.1
 n_lon: 2  # 2: normal/braking (CS-LSTM labels); 3: + accelerating (STDAN labels)
-eval_group_size: 128  # speed only: out of training, larger batches run as groups of similar scenes
+scene_group_size: 32  # speed only: the vision and priority modules run on groups of similar scenes
 
 context:
   _target_: gava_lab.modules.context.ContextAwareModule

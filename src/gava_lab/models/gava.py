@@ -53,9 +53,9 @@ class GAVA(nn.Module):
     is read, so no path leads from any neighbour to the prediction.
 
     ``forward(batch) -> {"traj": (B, M, 25, 5), "lat_prob": (B, 3), "lon_prob": (B, n_lon)}``
-    reads only the history keys of the batch (never fut, fut_mask or the labels). Out of training,
-    a batch larger than ``eval_group_size`` runs as groups of scenes of similar size (the same
-    outputs, less padding). Every module
+    reads only the history keys of the batch (never fut, fut_mask or the labels). In a batch
+    larger than ``scene_group_size`` the vision and priority modules run on groups of scenes of
+    similar size (the same outputs, less padding). Every module
     runs on the present vehicles only, packed (N = 1 + the most neighbours in the batch; node 0
     the target), each node carrying its grid slot (:class:`~gava_lab.modules.nodes.SceneNodes`).
     """
@@ -76,12 +76,12 @@ class GAVA(nn.Module):
         n_heads: int = 4,
         dropout: float = 0.1,
         n_lon: int = 2,
-        eval_group_size: int = 128,
+        scene_group_size: int = 32,
     ) -> None:
         super().__init__()
-        if eval_group_size < 1:
-            raise ValueError(f"eval_group_size must be >= 1, got {eval_group_size}")
-        self.eval_group_size = int(eval_group_size)
+        if scene_group_size < 1:
+            raise ValueError(f"scene_group_size must be >= 1, got {scene_group_size}")
+        self.scene_group_size = int(scene_group_size)
         feature_names = tuple(str(f) for f in feature_names)
         if len(feature_names) != in_features or feature_names[:2] != ("x", "y"):
             raise ValueError(
@@ -115,31 +115,35 @@ class GAVA(nn.Module):
                 f"batch['hist'] has {batch['hist'].shape[-1]} features, the model expects "
                 f"{len(self.feature_names)} ({', '.join(self.feature_names)})"
             )
-        b = batch["hist"].shape[0]
-        if self.training or not self.use_neighbours or b <= self.eval_group_size:
-            return self._forward_scenes(batch)
-        # Out of training each sample's output depends on that sample alone (batch norm uses its
-        # running statistics, no dropout): scenes of similar size are run together, so that a
-        # batch is not padded to its largest scene, and the outputs are put back in batch order.
-        sizes = (batch["nbrs_cell_mask"] & batch["nbrs_mask"][:, :, -1]).sum(1)
-        order = torch.argsort(sizes, stable=True)
-        parts = []
-        for rows in torch.split(order, self.eval_group_size):
-            sub = {k: v.index_select(0, rows) if torch.is_tensor(v) and v.dim() and v.shape[0] == b else v
-                   for k, v in batch.items()}
-            parts.append(self._forward_scenes(sub))
-        inverse = torch.empty_like(order)
-        inverse[order] = torch.arange(b, device=order.device)
-        return {k: torch.cat([part[k] for part in parts]).index_select(0, inverse) for k in parts[0]}
-
-    def _forward_scenes(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         nodes = SceneNodes.from_batch(batch, self.area, neighbours=self.use_neighbours)
         context = self.context(nodes.states, nodes.step_mask, nodes.node_mask, nodes.automation)
         h_conv = self.interaction(nodes.states, nodes.step_mask, nodes.node_mask, nodes.slots)
-        visual = self.vision(h_conv, nodes.positions, batch["speed"], nodes.node_mask)
         # padding nodes (slot -1) take the extra, last slot embedding; they are masked anyway
         slots = torch.where(nodes.node_mask, nodes.slots, self.area.n_cells)
-        return self.priority(visual, nodes.node_mask, context, nodes.step_mask[:, 0], slots)
+        parts = (h_conv, nodes.positions, batch["speed"], nodes.node_mask, context, nodes.step_mask[:, 0], slots)
+        b = h_conv.shape[0]
+        if b <= self.scene_group_size:
+            return self._vision_and_priority(*parts)
+        # The vision and priority modules treat each scene on its own (no batch statistics):
+        # scenes of similar size run together, each group padded only to its largest scene,
+        # and the outputs are put back in batch order.
+        sizes = nodes.node_mask.sum(1)
+        order = torch.argsort(sizes, stable=True)
+        outputs = []
+        for rows in torch.split(order, self.scene_group_size):
+            width = int(sizes[rows[-1]])
+            group = [x.index_select(0, rows) for x in parts]
+            for i in (0, 1, 3, 6):  # the node axis of h_conv, positions, node_mask and slots
+                group[i] = group[i][:, :width]
+            outputs.append(self._vision_and_priority(*group))
+        inverse = torch.empty_like(order)
+        inverse[order] = torch.arange(b, device=order.device)
+        return {k: torch.cat([out[k] for out in outputs]).index_select(0, inverse) for k in outputs[0]}
+
+    def _vision_and_priority(self, h_conv, positions, speed, node_mask, context, steps, slots) -> dict[str, torch.Tensor]:
+        """Nodes (B, N, ...) to the model output: the vision-aware module, then the priority-aware one."""
+        visual = self.vision(h_conv, positions, speed, node_mask)
+        return self.priority(visual, node_mask, context, steps, slots)
 
 
 def compose_net_config(
