@@ -65,11 +65,12 @@ def trained(tmp_path_factory):
 
 # Bounds of the learning test, set from `python benchmarks/learning_margins.py` (the TINY settings,
 # seeds 1-5 and 7 at 1 and at 2 threads, 12 runs). A run this short does not rank GAVA against
-# constant velocity: GAVA's test RMSE over CV's ranged MEASURED_CV across the runs and horizons,
+# constant velocity: GAVA's test RMSE over CV's ranged 0.95-1.18 across the runs and horizons,
 # so no "beats CV" is asserted. What every run shows is that training moves the validation
-# figures far: the last epoch's over the first epoch's mixture NLL was at most MEASURED_NLL and
-# RMSE at 1 s at most MEASURED_RMSE. The bounds leave room for other CPUs; GAVA_OVER_CV_MAX only
-# catches a model that training made much worse than constant velocity.
+# figures far: the last epoch's mixture NLL over the first epoch's was at most 0.52, and RMSE
+# at 1 s at most 0.47 (the 3 s and 5 s RMSE and the best mode's MSE vary too much to bound).
+# The bounds leave room for other CPUs; GAVA_OVER_CV_MAX only catches a model that training
+# made much worse than constant velocity.
 LAST_OVER_FIRST_MAX = {"nll_mixture": 0.8, "rmse_1s": 0.75}
 GAVA_OVER_CV_MAX = 1.4  # at every horizon
 
