@@ -39,7 +39,10 @@ from __future__ import annotations
 
 HIST_STEPS = 16
 FUT_STEPS = 25
-GRID_CELLS = 39  # CS-LSTM's 13 x 3 grid, the layout of the peers' .mat files
+# CS-LSTM's 13 x 3 grid, the layout of the peers' .mat files (gava_lab.data.grid has every area)
+GRID_CELLS = 39
+GRID_ROWS = 13
+EGO_CELL = 19
 STATE_FEATURES = ("x", "y", "speed", "accel", "lane", "vehicle_class", "automation")
 DEFAULT_FEATURES = ("x", "y", "speed", "accel")
 LAT_CLASSES = 3
