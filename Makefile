@@ -43,6 +43,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/highd_throughput.py
 	$(BIN)/python benchmarks/model_speed.py --detection-area cslstm --threads 1
 	$(BIN)/python benchmarks/model_speed.py --detection-area wide --threads 1
+	$(BIN)/python benchmarks/train_loop_speed.py --threads 1
 
 clean:
 	rm -rf $(VENV)
