@@ -15,13 +15,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
 
 RUN = """
 import json, sys, torch
@@ -49,8 +49,7 @@ def main() -> None:
         for seed in args.seeds:
             out = home / f"run-t{threads}-s{seed}"
             code = RUN.format(threads=threads, tests=str(ROOT / "tests"), seed=seed, out=str(out))
-            env = {"GAVA_LAB_HOME": str(home), "OMP_NUM_THREADS": str(threads),
-                   **{k: v for k, v in __import__("os").environ.items() if k not in ("GAVA_LAB_HOME", "OMP_NUM_THREADS")}}
+            env = {**os.environ, "GAVA_LAB_HOME": str(home), "OMP_NUM_THREADS": str(threads)}
             result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=ROOT)
             line = next((x for x in result.stdout.splitlines() if x.startswith("FIGURES ")), None)
             if line is None:

@@ -27,6 +27,8 @@ import time
 import lightning as L
 import torch
 
+from model_speed import stand_in_loss
+
 
 class LoopTimer(L.Callback):
     """Wall time of the training batches after ``warmup`` and of each validation loop."""
@@ -59,10 +61,6 @@ class LoopTimer(L.Callback):
         if not trainer.sanity_checking:
             self.val_times.append(time.perf_counter() - self._val_start)
             self.val_samples = self._val_samples
-
-
-def stand_in_loss(out: dict[str, torch.Tensor]) -> torch.Tensor:
-    return out["traj"].square().mean() - out["lat_prob"].log().mean() - out["lon_prob"].log().mean()
 
 
 def main() -> None:

@@ -17,7 +17,7 @@ from torch import nn
 
 from gava_lab.data.batch import DEFAULT_FEATURES
 from gava_lab.data.grid import DetectionArea
-from gava_lab.modules.nodes import SceneNodes
+from gava_lab.modules.nodes import SceneNodes, size_groups
 
 NET_CONF_SUBDIR = ("model", "net")
 
@@ -128,16 +128,14 @@ class GAVA(nn.Module):
         # scenes of similar size run together, each group padded only to its largest scene,
         # and the outputs are put back in batch order.
         sizes = nodes.node_mask.sum(1)
-        order = torch.argsort(sizes, stable=True)
+        chunks, inverse = size_groups(sizes, -(-b // self.scene_group_size))
         outputs = []
-        for rows in torch.split(order, self.scene_group_size):
+        for rows in chunks:
             width = int(sizes[rows[-1]])
             group = [x.index_select(0, rows) for x in parts]
             for i in (0, 1, 3, 6):  # the node axis of h_conv, positions, node_mask and slots
                 group[i] = group[i][:, :width]
             outputs.append(self._vision_and_priority(*group))
-        inverse = torch.empty_like(order)
-        inverse[order] = torch.arange(b, device=order.device)
         return {k: torch.cat([out[k] for out in outputs]).index_select(0, inverse) for k in outputs[0]}
 
     def _vision_and_priority(self, h_conv, positions, speed, node_mask, context, steps, slots) -> dict[str, torch.Tensor]:

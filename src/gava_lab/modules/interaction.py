@@ -14,6 +14,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from gava_lab.data.grid import DetectionArea
+from gava_lab.modules.nodes import size_groups
 
 
 def backward_difference(values: torch.Tensor, valid: torch.Tensor, lag: int, dt: float) -> torch.Tensor:
@@ -197,22 +198,17 @@ class InteractionAwareModule(nn.Module):
         same whatever group it falls in (nothing is shared between rows).
         """
         m, p, _ = node.shape
-        width = (valid * torch.arange(1, p + 1, device=node.device)).amax(1) if m else valid.new_zeros(0)
-        groups = max(1, min(self.row_groups, m // self.min_group_rows))
-        if groups == 1:
-            w = max(int(width.max()) if m else 0, 1)
-            rows = self._dense_rows(node[:, :w], valid[:, :w], torch.where(neighbours[:, :w] >= w, w, neighbours[:, :w]))
-            return F.pad(rows, (0, p - w))
-        order = torch.argsort(width, stable=True)
+        if m == 0:
+            return node.new_zeros(0, 2 * self.conv.out_channels, p)
+        width = (valid * torch.arange(1, p + 1, device=node.device)).amax(1)
+        chunks, inverse = size_groups(width, min(self.row_groups, m // self.min_group_rows))
         parts = []
-        for rows in torch.tensor_split(order, groups):
+        for rows in chunks:
             w = max(int(width[rows[-1]]), 1)
             nb = neighbours.index_select(0, rows)[:, :w]
             part = self._dense_rows(node.index_select(0, rows)[:, :w], valid.index_select(0, rows)[:, :w],
                                     torch.where(nb >= w, w, nb))
             parts.append(F.pad(part, (0, p - w)))
-        inverse = torch.empty_like(order)
-        inverse[order] = torch.arange(m, device=order.device)
         return torch.cat(parts).index_select(0, inverse)
 
     def _dense_rows(self, node: torch.Tensor, valid: torch.Tensor, neighbours: torch.Tensor) -> torch.Tensor:

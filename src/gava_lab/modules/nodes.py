@@ -81,3 +81,13 @@ def gather_nodes(x: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
     """``x`` (B, N, *rest), ``index`` (B, P) -> (B, P, *rest)."""
     shape = index.shape + (1,) * (x.dim() - 2)
     return torch.gather(x, 1, index.view(shape).expand(*index.shape, *x.shape[2:]))
+
+
+def size_groups(sizes: torch.Tensor, groups: int) -> tuple[tuple[torch.Tensor, ...], torch.Tensor]:
+    """Rows of similar size together: ``sizes`` (M,) -> up to ``groups`` index tensors, the
+    consecutive chunks of the rows sorted by size (each chunk's last row its largest), and the
+    inverse permutation (M,) that puts the chunks' concatenated results back in row order."""
+    order = torch.argsort(sizes, stable=True)
+    inverse = torch.empty_like(order)
+    inverse[order] = torch.arange(order.numel(), device=order.device)
+    return torch.tensor_split(order, max(int(groups), 1)), inverse
