@@ -17,11 +17,15 @@ defaults:
   - logger: default
   - _self_
   - experiment: table1_gava
+  - recipe: cslstm_schedule   # after the experiment: the training recipe of every model
 
 task_name: train   # set by every experiment: the run's experiment in the results registry
 seed: 42
-# null: fresh run; "last": <run_dir>/checkpoints/last.ckpt; or a checkpoint path
+# null: fresh run; "last": <run_dir>/checkpoints/last.ckpt; "auto": last when it exists, else
+# fresh (gava-lab campaign); or a checkpoint path
 ckpt_path: null
+# false: fit and validate only, no test split (the recipe study); metrics.json has no test metrics
+test: true
 
 # shared by every model's test metrics (RMSE-by-speed bins); the visual-sector thresholds
 metrics:

@@ -18,11 +18,16 @@ optimizer:
   weight_decay: 0.0
 scheduler: null
 scheduler_monitor: val/rmse_5s
+scheduler_interval: epoch   # or step
 # MSE pre-training, then NLL + maneuver cross-entropy (CS-LSTM's schedule). One pre-training
 # epoch so that the short default trainer reaches the NLL phase; the published schedules are in
 # each model's comment.
+# The training recipe's other settings are the group recipe/ (conf/recipe/, docs/training.md).
 loss:
   pretrain_epochs: 1
   teacher_forcing: true
   ce_weight: 1.0
+  pretrain_ce: false   # true: the cross-entropy in the MSE phase too
+  mse_weight: 0.0      # > 0: that much of the MSE kept beside the NLL
+  ce_balance: 0.0      # > 0: class weights freq^-ce_balance in the cross-entropy
 metrics: ${metrics}

@@ -2,7 +2,10 @@
 
 Everything lands in the Hydra run directory ``cfg.paths.output_dir`` (see :mod:`gava_lab.runs`).
 ``ckpt_path=last`` resumes from ``<run_dir>/checkpoints/last.ckpt`` (point ``hydra.run.dir`` at
-the run to continue); any other value is a checkpoint path.
+the run to continue); ``ckpt_path=auto`` resumes from it when it exists and starts afresh
+otherwise (what ``gava-lab campaign`` runs); any other value is a checkpoint path.
+``test=false`` skips testing (a study on the validation split: ``metrics.json`` then holds no
+test metrics, and ``tested`` is null).
 """
 
 from __future__ import annotations
@@ -30,6 +33,10 @@ log = logging.getLogger(__name__)
 def resolve_ckpt_path(ckpt_path: str | None, run_dir: Path) -> str | None:
     if ckpt_path is None:
         return None
+    if ckpt_path == "auto":
+        ckpt_path = "last" if last_checkpoint(run_dir).is_file() else None
+        if ckpt_path is None:
+            return None
     path = last_checkpoint(run_dir) if ckpt_path == "last" else Path(ckpt_path)
     if not path.is_file():
         hint = " (set hydra.run.dir to the run to resume)" if ckpt_path == "last" else ""
@@ -105,11 +112,13 @@ def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None, kind: str =
     checkpoint = next((c for c in trainer.checkpoint_callbacks if isinstance(c, ModelCheckpoint)), None)
     best = tested_checkpoint(checkpoint) if trainable else None
     tested_step = read_checkpoint(best)["global_step"] if best else trainer.global_step
-    if trainable and best is None:
-        log.warning("no best checkpoint (no validation or no checkpoint callback): testing the final weights")
-    trainer.test(model, datamodule=datamodule, ckpt_path=best, verbose=False)
-    results = {model.name: model.test_results}
-    test_baselines(cfg, datamodule, results)
+    results = {}
+    if cfg.get("test", True):
+        if trainable and best is None:
+            log.warning("no best checkpoint (no validation or no checkpoint callback): testing the final weights")
+        trainer.test(model, datamodule=datamodule, ckpt_path=best, verbose=False)
+        results = {model.name: model.test_results}
+        test_baselines(cfg, datamodule, results)
 
     summary = {
         "kind": kind,
@@ -123,18 +132,20 @@ def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None, kind: str =
         "model": model.name,
         "best_checkpoint": run_relative(best, run_dir) if best else None,
         "tested": {"checkpoint": run_relative(best, run_dir) if best else "final weights",
-                   "global_step": tested_step} if trainable else None,
+                   "global_step": tested_step} if trainable and results else None,
         "epochs": trainer.current_epoch,
         "global_step": trainer.global_step,
         "train_time_s": round(train_time, 2),
         "compute": compute_record(),
         "validation": history.at_step(tested_step) if trainable else {},
+        "validation_history": history.history if trainable else [],
         **store_record(getattr(datamodule, "store_dir", None), cfg.paths.get("root_dir")),
         "detection_area": datamodule.dataset("test").detection_area.to_dict() if hasattr(datamodule, "dataset") else None,
         "models": results,
     }
     if trainer.is_global_zero:
         save_metrics(summary, run_dir)
-        report(results)
+        if results:
+            report(results)
         log.info("run directory: %s", run_dir)
     return summary

@@ -137,6 +137,12 @@ class StoreBatches(Dataset):
         self.veh_class = np.asarray(store.veh_class, dtype=np.int64)
         self.speed = feat[:, FEAT_COLUMNS.index("speed")]
 
+    def maneuver_counts(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """Label counts of the split: lateral (3,) and longitudinal (3,) classes."""
+        lat = np.bincount(np.asarray(self.store.sample_lat)[self.indices], minlength=3)
+        lon = np.bincount(np.asarray(self.lon)[self.indices], minlength=3)
+        return torch.from_numpy(lat), torch.from_numpy(lon)
+
     def __len__(self) -> int:
         return int(self.indices.size)
 

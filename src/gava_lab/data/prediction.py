@@ -97,6 +97,27 @@ def best_mode_xy(output: dict[str, torch.Tensor]) -> torch.Tensor:
     return select_mode(output["traj"], most_probable_mode(output["lat_prob"], output["lon_prob"]))[..., :2]
 
 
+def oracle_mode(traj: torch.Tensor, fut: torch.Tensor, fut_mask: torch.Tensor) -> torch.Tensor:
+    """(B,) mode whose means are closest to the ground truth (summed squared error over the valid
+    steps): the best of the modes, which needs the future and is a diagnostic only.
+    traj (B,M,T,5), fut (B,T,2), fut_mask (B,T) bool."""
+    err = ((traj[..., :2] - torch.where(fut_mask[..., None], fut, 0)[:, None]) ** 2).sum(-1)
+    return torch.where(fut_mask[:, None], err, 0).sum(-1).argmin(1)
+
+
+def evaluated_modes(output: dict[str, torch.Tensor], batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """(B,) mode of each reading of the mixture: ``predicted`` (the protocol's most probable
+    maneuver), ``true`` (the ground-truth maneuver's mode, what a perfect maneuver head would
+    pick) and ``oracle`` (:func:`oracle_mode`). A model with one mode gives mode 0 for all."""
+    traj, lat_prob, lon_prob = output["traj"], output["lat_prob"], output["lon_prob"]
+    if traj.shape[1] != lat_prob.shape[1] * lon_prob.shape[1]:
+        zero = torch.zeros(traj.shape[0], dtype=torch.long, device=traj.device)
+        return {"predicted": zero, "true": zero, "oracle": zero}
+    return {"predicted": most_probable_mode(lat_prob, lon_prob),
+            "true": true_mode(batch, lat_prob.shape[1]),
+            "oracle": oracle_mode(traj, batch["fut"], batch["fut_mask"])}
+
+
 def gaussian_head(raw: torch.Tensor) -> torch.Tensor:
     """(..., 5) raw decoder output -> mu_x, mu_y, sigma_x = exp, sigma_y = exp, rho = tanh."""
     return torch.cat([raw[..., :2], torch.exp(raw[..., 2:4]), torch.tanh(raw[..., 4:])], dim=-1)

@@ -9,7 +9,15 @@ phase as well, so that the maneuver heads, which pick the evaluated mode, train 
 With ``teacher_forcing`` (the CS-LSTM convention) both phases score the mode of the TRUE
 maneuver ``m = lon_label * n_lat + lat_label``. Without it, the MSE phase scores the best mode
 of each sample (winner takes all) and the NLL phase scores the whole mixture (trajectory form,
-weights from the predicted maneuver probabilities).
+weights from the predicted maneuver probabilities), so the NLL's gradient reaches the maneuver
+heads too.
+
+``mse_weight`` keeps an MSE term (of the same mode as the MSE phase) in the NLL phase: the NLL
+weights an error by 1/sigma^2, so with sigma_y of metres at 5 s it barely sees 5 s errors.
+``ce_balance`` weights each class's cross-entropy by ``freq**-ce_balance`` (normalised to a
+mean weight of 1 over the training labels; 0: unweighted, 1: every class counts as much as
+the others in all), so that a rare lane change is not learned away by the base rate. The
+class frequencies are the training split's (:meth:`TrajectoryLoss.set_class_frequencies`).
 """
 
 from __future__ import annotations
@@ -46,10 +54,22 @@ def masked_nll(params: torch.Tensor, fut: torch.Tensor, fut_mask: torch.Tensor) 
     return nll.sum() / fut_mask.sum().clamp_min(1)
 
 
-def maneuver_cross_entropy(prob: torch.Tensor, label: torch.Tensor) -> torch.Tensor:
-    """Mean ``-log prob[label]``; prob (B,C) rows summing to 1, label (B,) long."""
-    picked = prob.gather(1, label[:, None]).squeeze(1)
-    return -torch.log(picked.clamp_min(PROB_EPS)).mean()
+def maneuver_cross_entropy(prob: torch.Tensor, label: torch.Tensor,
+                           class_weight: torch.Tensor | None = None) -> torch.Tensor:
+    """Mean ``-w[label] log prob[label]``; prob (B,C) rows summing to 1, label (B,) long,
+    class_weight (C,) or None (all 1)."""
+    nll = -torch.log(prob.gather(1, label[:, None]).squeeze(1).clamp_min(PROB_EPS))
+    if class_weight is not None:
+        nll = nll * class_weight.to(nll.device)[label]
+    return nll.mean()
+
+
+def balanced_class_weights(counts: torch.Tensor, power: float) -> torch.Tensor:
+    """(C,) weights ``freq**-power`` scaled so that their mean over the labels is 1; classes
+    without labels weigh 0. counts (C,) label counts."""
+    freq = counts.double() / counts.sum().clamp_min(1)
+    weight = torch.where(freq > 0, freq.clamp_min(1e-12) ** -power, 0.0)
+    return (weight / (freq * weight).sum().clamp_min(1e-12)).float()
 
 
 class TrajectoryLoss(nn.Module):
@@ -61,14 +81,27 @@ class TrajectoryLoss(nn.Module):
         teacher_forcing: bool = True,
         ce_weight: float = 1.0,
         pretrain_ce: bool = False,
+        mse_weight: float = 0.0,
+        ce_balance: float = 0.0,
     ):
         super().__init__()
-        if pretrain_epochs < 0:
-            raise ValueError(f"loss.pretrain_epochs must be >= 0, got {pretrain_epochs}")
+        for name, value in (("pretrain_epochs", pretrain_epochs), ("ce_weight", ce_weight),
+                            ("mse_weight", mse_weight), ("ce_balance", ce_balance)):
+            if value < 0:
+                raise ValueError(f"loss.{name} must be >= 0, got {value}")
         self.pretrain_epochs = pretrain_epochs
         self.teacher_forcing = teacher_forcing
         self.ce_weight = ce_weight
         self.pretrain_ce = pretrain_ce
+        self.mse_weight = mse_weight
+        self.ce_balance = ce_balance
+        self.class_weights: dict[str, torch.Tensor | None] = {"lat": None, "lon": None}
+
+    def set_class_frequencies(self, lat_counts: torch.Tensor, lon_counts: torch.Tensor) -> None:
+        """The training labels' class counts, which ``ce_balance`` weights from (no-op at 0)."""
+        if self.ce_balance > 0:
+            self.class_weights = {"lat": balanced_class_weights(lat_counts, self.ce_balance),
+                                  "lon": balanced_class_weights(lon_counts, self.ce_balance)}
 
     def is_pretraining(self, epoch: int) -> bool:
         return epoch < self.pretrain_epochs
@@ -79,27 +112,33 @@ class TrajectoryLoss(nn.Module):
         traj, lat_prob, lon_prob = output["traj"], output["lat_prob"], output["lon_prob"]
         fut, fut_mask = batch["fut"], batch["fut_mask"]
         n_valid = fut_mask.sum().clamp_min(1)
-        if self.is_pretraining(epoch):
+        pretraining = self.is_pretraining(epoch)
+        parts = {}
+        if pretraining or self.mse_weight > 0:
             if self.teacher_forcing:
                 mse = masked_mse(select_mode(traj, true_mode(batch, lat_prob.shape[1]))[..., :2], fut, fut_mask)
             else:
                 per_mode = squared_error(traj[..., :2], fut[:, None], fut_mask[:, None]).sum(-1)  # (B,M)
                 mse = per_mode.min(dim=1).values.sum() / n_valid
+            parts["mse"] = mse
+        if pretraining:
             if not self.pretrain_ce:
-                return {"loss": mse, "mse": mse}
-            return self._with_ce({"mse": mse}, output, batch)
+                return {"loss": parts["mse"], **parts}
+            return self._with_ce(parts["mse"], parts, output, batch)
         if self.teacher_forcing:
             nll = masked_nll(select_mode(traj, true_mode(batch, lat_prob.shape[1])), fut, fut_mask)
         else:
             nll = mixture_trajectory_nll(traj, lat_prob, lon_prob, fut, fut_mask).sum() / n_valid
-        return self._with_ce({"nll": nll}, output, batch)
+        parts["nll"] = nll
+        trajectory_term = nll + self.mse_weight * parts["mse"] if "mse" in parts else nll
+        return self._with_ce(trajectory_term, parts, output, batch)
 
     def _with_ce(
-        self, parts: dict[str, torch.Tensor], output: dict[str, torch.Tensor], batch: dict[str, torch.Tensor]
+        self, trajectory_term: torch.Tensor, parts: dict[str, torch.Tensor], output: dict[str, torch.Tensor],
+        batch: dict[str, torch.Tensor],
     ) -> dict[str, torch.Tensor]:
-        """``parts`` (one trajectory term) plus both cross-entropies and the weighted total."""
-        ce_lat = maneuver_cross_entropy(output["lat_prob"], batch["lat_label"])
-        ce_lon = maneuver_cross_entropy(output["lon_prob"], batch["lon_label"])
-        (trajectory_term,) = parts.values()
+        """``parts`` (the trajectory terms) plus both cross-entropies and the weighted total."""
+        ce_lat = maneuver_cross_entropy(output["lat_prob"], batch["lat_label"], self.class_weights["lat"])
+        ce_lon = maneuver_cross_entropy(output["lon_prob"], batch["lon_label"], self.class_weights["lon"])
         loss = trajectory_term + self.ce_weight * (ce_lat + ce_lon)
         return {"loss": loss, **parts, "ce_lat": ce_lat, "ce_lon": ce_lon}

@@ -22,10 +22,11 @@ from gava_lab.data.prediction import (
     LON_NAMES,
     horizon_index,
     mode_probabilities,
+    evaluated_modes,
     most_probable_mode,
     select_mode,
 )
-from gava_lab.losses.gaussian import mixture_step_nll, mixture_trajectory_nll, per_mode_step_nll
+from gava_lab.losses.gaussian import PROB_EPS, mixture_step_nll, mixture_trajectory_nll, per_mode_step_nll
 from gava_lab.losses.trajectory import squared_error
 from gava_lab.metrics.calibration import EllipseCoverage, ManeuverCalibration
 
@@ -168,24 +169,98 @@ class GaussianNLL(Metric):
         }
 
 
-class ManeuverAccuracy(Metric):
-    """Accuracy of the argmax lateral and longitudinal maneuver predictions."""
+class ManeuverScores(Metric):
+    """One maneuver head against its labels: accuracy, balanced accuracy (the mean recall over
+    the classes present), cross-entropy, and the base-rate values beside them (always guessing
+    the most frequent class; predicting the class frequencies, whose cross-entropy is their
+    entropy), which an untrained head sits at.
+
+    ``update(prob (B,C), label (B,) long)``; ``compute()`` -> floats ``accuracy``,
+    ``balanced_accuracy``, ``cross_entropy``, ``base_accuracy``, ``base_cross_entropy``, and
+    ``count``. Cross-entropies in nats.
+    """
 
     full_state_update = False
 
-    def __init__(self, **kwargs):
+    def __init__(self, num_classes: int, **kwargs):
         super().__init__(**kwargs)
-        for name in ("lat_correct", "lon_correct", "count"):
-            self.add_state(name, torch.zeros((), dtype=torch.float64), dist_reduce_fx="sum")
+        self.num_classes = num_classes
+        self.add_state("confusion", torch.zeros(num_classes, num_classes, dtype=torch.float64), dist_reduce_fx="sum")
+        self.add_state("nll", torch.zeros((), dtype=torch.float64), dist_reduce_fx="sum")
+
+    def update(self, prob: torch.Tensor, label: torch.Tensor) -> None:
+        predicted = prob.argmax(-1)
+        pairs = label * self.num_classes + predicted
+        self.confusion += torch.bincount(pairs, minlength=self.num_classes ** 2).view_as(self.confusion).double()
+        picked = prob.gather(1, label[:, None]).squeeze(1).double()
+        self.nll -= torch.log(picked.clamp_min(PROB_EPS)).sum()
+
+    def compute(self) -> dict[str, float | None]:
+        per_class = self.confusion.sum(1)
+        n = per_class.sum()
+        if n == 0:
+            return dict.fromkeys(("accuracy", "balanced_accuracy", "cross_entropy", "base_accuracy",
+                                  "base_cross_entropy"), None) | {"count": 0}
+        present = per_class > 0
+        recall = self.confusion.diagonal()[present] / per_class[present]
+        freq = per_class[present] / n
+        return {
+            "accuracy": float(self.confusion.trace() / n),
+            "balanced_accuracy": float(recall.mean()),
+            "cross_entropy": float(self.nll / n),
+            "base_accuracy": float(freq.max()),
+            "base_cross_entropy": float(-(freq * freq.log()).sum()),
+            "count": int(n),
+        }
+
+
+READINGS = ("predicted", "true", "oracle")
+
+
+class ModeReadings(nn.Module):
+    """RMSE per future step of the three readings of the mixture
+    (:func:`~gava_lab.data.prediction.evaluated_modes`): the protocol's predicted mode, the true
+    maneuver's mode and the best of the modes. Their gaps say how much error the maneuver heads
+    cost (predicted - true) and how much the modes' spread could still buy (true - oracle).
+
+    ``update(output, batch)``; ``compute()`` -> ``{reading: (T,) rmse}``.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.rmse = nn.ModuleDict({reading: HorizonRMSE() for reading in READINGS})
 
     def update(self, output: dict[str, torch.Tensor], batch: dict[str, torch.Tensor]) -> None:
-        self.lat_correct += (output["lat_prob"].argmax(-1) == batch["lat_label"]).sum()
-        self.lon_correct += (output["lon_prob"].argmax(-1) == batch["lon_label"]).sum()
-        self.count += batch["lat_label"].numel()
+        for reading, mode in evaluated_modes(output, batch).items():
+            self.rmse[reading].update(select_mode(output["traj"], mode)[..., :2], batch["fut"], batch["fut_mask"])
 
     def compute(self) -> dict[str, torch.Tensor]:
-        n = self.count.clamp_min(1)
-        return {"lat": self.lat_correct / n, "lon": self.lon_correct / n, "count": self.count.clone()}
+        return {reading: metric.compute()["rmse"][0] for reading, metric in self.rmse.items()}
+
+    def reset(self) -> None:
+        for metric in self.rmse.values():
+            metric.reset()
+
+
+class ManeuverHeads(nn.Module):
+    """:class:`ManeuverScores` of the lateral and the longitudinal head; ``update(output,
+    batch)``, ``compute()`` -> ``{"lat": {...}, "lon": {...}}``."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.lat = ManeuverScores(LAT_CLASSES)
+        self.lon = ManeuverScores(len(LON_NAMES))
+
+    def update(self, output: dict[str, torch.Tensor], batch: dict[str, torch.Tensor]) -> None:
+        self.lat.update(output["lat_prob"], batch["lat_label"])
+        self.lon.update(output["lon_prob"], batch["lon_label"])
+
+    def compute(self) -> dict[str, dict]:
+        return {"lat": self.lat.compute(), "lon": self.lon.compute()}
+
+    def reset(self) -> None:
+        self.lat.reset()
+        self.lon.reset()
 
 
 def _float(value: torch.Tensor) -> float | None:
@@ -203,7 +278,10 @@ class TrajectoryMetrics(nn.Module):
 
     Keys: ``rmse_1s``..``rmse_5s``, ``rmse_steps`` (25), ``ade``, ``fde``, ``min_ade_<k>``,
     ``min_fde_<k>``, ``nll_best[_<h>s]``, ``nll_mixture[_<h>s]``, ``nll_mixture_trajectory``,
-    ``lat_acc``, ``lon_acc``, ``num_samples``, ``num_steps_5s``, ``rmse_by_speed`` and
+    ``lat_acc``, ``lon_acc``, ``maneuver`` (:class:`ManeuverHeads`: accuracy, balanced accuracy
+    and cross-entropy of each head beside their base-rate values), ``rmse_true_mode`` and
+    ``rmse_oracle`` (``{rmse_1s..}`` of the true maneuver's mode and of the best of the modes,
+    :class:`ModeReadings`), ``num_samples``, ``num_steps_5s``, ``rmse_by_speed`` and
     ``rmse_by_automation`` (``{bin: {rmse_1s.., num_samples}}``), and ``calibration``:
     ``coverage_<k>sigma_<h>s`` (k = 1, 2; the evaluated mode's ellipses, see
     :mod:`gava_lab.metrics.calibration`) and, for the ``lat`` and ``lon`` heads, ``accuracy``,
@@ -230,7 +308,8 @@ class TrajectoryMetrics(nn.Module):
         self.rmse_by_automation = HorizonRMSE(num_groups=len(AUTOMATION_NAMES))
         self.displacement = DisplacementErrors(k=min_k)
         self.nll = GaussianNLL()
-        self.maneuver = ManeuverAccuracy()
+        self.maneuver = ManeuverHeads()
+        self.readings = ModeReadings()
         self.coverage = EllipseCoverage()
         self.lat_calibration = ManeuverCalibration(LAT_CLASSES)
         self.lon_calibration = ManeuverCalibration(len(LON_NAMES))
@@ -247,6 +326,7 @@ class TrajectoryMetrics(nn.Module):
         self.displacement.update(output, batch)
         self.nll.update(output, batch)
         self.maneuver.update(output, batch)
+        self.readings.update(output, batch)
         self.coverage.update(evaluated, fut, fut_mask)
         self.lat_calibration.update(output["lat_prob"], batch["lat_label"])
         self.lon_calibration.update(output["lon_prob"], batch["lon_label"])
@@ -286,6 +366,7 @@ class TrajectoryMetrics(nn.Module):
         disp = self.displacement.compute()
         nll = self.nll.compute()
         man = self.maneuver.compute()
+        readings = self.readings.compute()
         k = self.num_modes if self.min_k is None else min(self.min_k, self.num_modes)
         return {
             **horizon_values(rmse),
@@ -299,9 +380,12 @@ class TrajectoryMetrics(nn.Module):
             "nll_mixture": _float(nll["mixture_mean"]),
             **horizon_values(nll["mixture"], "nll_mixture"),
             "nll_mixture_trajectory": _float(nll["mixture_trajectory"]),
-            "lat_acc": _float(man["lat"]),
-            "lon_acc": _float(man["lon"]),
-            "num_samples": int(man["count"].item()),
+            "lat_acc": man["lat"]["accuracy"],
+            "lon_acc": man["lon"]["accuracy"],
+            "maneuver": man,
+            "rmse_true_mode": horizon_values(readings["true"]),
+            "rmse_oracle": horizon_values(readings["oracle"]),
+            "num_samples": man["lat"]["count"],
             "num_steps_5s": int(overall["count"][0, horizon_index(5)].item()),
             "rmse_by_speed": self._groups(self.rmse_by_speed, self.speed_labels),
             "rmse_by_automation": self._groups(self.rmse_by_automation, AUTOMATION_NAMES),

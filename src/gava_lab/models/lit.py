@@ -32,10 +32,13 @@ from torch import nn
 
 from gava_lab.data.prediction import HORIZONS_S, best_mode_xy
 from gava_lab.losses import TrajectoryLoss, masked_mse, mixture_step_nll
-from gava_lab.metrics import HorizonRMSE, ManeuverAccuracy, TrajectoryMetrics, horizon_values
+from gava_lab.metrics import ManeuverHeads, ModeReadings, TrajectoryMetrics, horizon_values
 from gava_lab.models.constant_velocity import ConstantVelocity
 
 SCALAR_TEST_KEYS = ("ade", "fde", "nll_best", "nll_mixture", "lat_acc", "lon_acc")
+# ManeuverScores key -> the suffix of its val/<head>_<suffix> log
+VAL_MANEUVER_KEYS = {"accuracy": "acc", "balanced_accuracy": "bacc", "cross_entropy": "ce",
+                     "base_accuracy": "acc_base", "base_cross_entropy": "ce_base"}
 
 
 def _plain(value: Any) -> Any:
@@ -49,6 +52,7 @@ class TrajectoryPredictor(L.LightningModule):
         optimizer: Callable[..., torch.optim.Optimizer] | None = None,
         scheduler: Callable[..., Any] | None = None,
         scheduler_monitor: str = "val/rmse_5s",
+        scheduler_interval: str = "epoch",
         loss: Mapping | None = None,
         metrics: Mapping | None = None,
         name: str = "model",
@@ -56,6 +60,8 @@ class TrajectoryPredictor(L.LightningModule):
         kinematic_prior: bool = False,
     ):
         super().__init__()
+        if scheduler_interval not in ("epoch", "step"):
+            raise ValueError(f"scheduler_interval must be 'epoch' or 'step', got {scheduler_interval!r}")
         if output_scale <= 0:
             raise ValueError(f"output_scale must be > 0, got {output_scale}")
         loss, metrics = dict(_plain(loss) or {}), dict(_plain(metrics) or {})
@@ -63,6 +69,7 @@ class TrajectoryPredictor(L.LightningModule):
         self.save_hyperparameters(
             {
                 "scheduler_monitor": scheduler_monitor,
+                "scheduler_interval": scheduler_interval,
                 "loss": loss,
                 "metrics": metrics,
                 "name": name,
@@ -78,8 +85,8 @@ class TrajectoryPredictor(L.LightningModule):
         self.output_scale = float(output_scale)
         self.prior = ConstantVelocity() if kinematic_prior else None
         self.loss_fn = TrajectoryLoss(**loss)
-        self.val_rmse = HorizonRMSE()
-        self.val_maneuver = ManeuverAccuracy()
+        self.val_readings = ModeReadings()
+        self.val_maneuver = ManeuverHeads()
         self.test_metrics = TrajectoryMetrics(**metrics)
         self.test_results: dict | None = None  # the full metric set of the last test epoch
 
@@ -106,6 +113,11 @@ class TrajectoryPredictor(L.LightningModule):
             sync_dist=not on_step,
         )
 
+    def on_fit_start(self) -> None:
+        datamodule = getattr(self.trainer, "datamodule", None)
+        if self.loss_fn.ce_balance > 0 and hasattr(datamodule, "dataset"):
+            self.loss_fn.set_class_frequencies(*datamodule.dataset("train").maneuver_counts())
+
     def training_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> torch.Tensor:
         losses = self.loss_fn(self(batch), batch, self.current_epoch)
         self._log_losses("train", losses, batch["fut"].shape[0])
@@ -122,19 +134,22 @@ class TrajectoryPredictor(L.LightningModule):
         losses["mse_best"] = masked_mse(xy, fut, fut_mask)
         losses["nll_mixture"] = nll.sum() / fut_mask.sum().clamp_min(1)
         self._log_losses("val", losses, fut.shape[0])
-        self.val_rmse.update(xy, fut, fut_mask)
+        self.val_readings.update(output, batch)
         self.val_maneuver.update(output, batch)
 
     def on_validation_epoch_end(self) -> None:
-        rmse = self.val_rmse.compute()["rmse"][0]
-        maneuver = self.val_maneuver.compute()
-        values = {f"val/{k}": v for k, v in horizon_values(rmse).items() if v is not None}
-        values["val/lat_acc"] = float(maneuver["lat"])
-        values["val/lon_acc"] = float(maneuver["lon"])
+        values = {}
+        for reading, rmse in self.val_readings.compute().items():
+            prefix = "rmse" if reading == "predicted" else f"rmse_{reading}"
+            values.update({f"val/{k}": v for k, v in horizon_values(rmse, prefix).items() if v is not None})
+        for head, scores in self.val_maneuver.compute().items():
+            for key, name in VAL_MANEUVER_KEYS.items():
+                if scores[key] is not None:
+                    values[f"val/{head}_{name}"] = scores[key]
         if "val/rmse_5s" in values:
             self.log("val/rmse_5s", values.pop("val/rmse_5s"), prog_bar=True)
         self.log_dict(values)
-        self.val_rmse.reset()
+        self.val_readings.reset()
         self.val_maneuver.reset()
 
     def test_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
@@ -147,6 +162,21 @@ class TrajectoryPredictor(L.LightningModule):
         scalars.update({f"test/{k}": results[k] for k in SCALAR_TEST_KEYS})
         self.log_dict({k: v for k, v in scalars.items() if v is not None})
         self.test_metrics.reset()
+
+    def on_before_optimizer_step(self, optimizer: torch.optim.Optimizer) -> None:
+        """Every ``log_every_n_steps``: the gradient norm of each part of the network (its
+        top-level modules) and in all, before any clipping (``train/grad_norm/<part>``)."""
+        if self.trainer.global_step % max(self.trainer.log_every_n_steps, 1):
+            return
+        squares = {}
+        for name, param in self.net.named_parameters():
+            if param.grad is not None:
+                part = name.split(".", 1)[0]
+                squares[part] = squares.get(part, 0.0) + param.grad.detach().double().pow(2).sum()
+        if squares:
+            norms = {f"train/grad_norm/{part}": value.sqrt() for part, value in squares.items()}
+            norms["train/grad_norm/total"] = torch.stack(list(squares.values())).sum().sqrt()
+            self.log_dict(norms, on_step=True, on_epoch=False)
 
     def predict_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> dict[str, torch.Tensor]:
         return self(batch)
@@ -162,7 +192,7 @@ class TrajectoryPredictor(L.LightningModule):
             "lr_scheduler": {
                 "scheduler": self.scheduler_factory(optimizer=optimizer),
                 "monitor": self.hparams.scheduler_monitor,
-                "interval": "epoch",
+                "interval": self.hparams.scheduler_interval,
                 "frequency": 1,
             },
         }

@@ -1,0 +1,240 @@
+"""``gava-lab campaign <name> [--workers 2] [--status] [--dry-run]``: many training runs over
+several sittings, resumable by re-running the same command.
+
+A campaign is ``conf/campaign/<name>.yaml``::
+
+    root: results/<name>            # where the runs go (relative to the checkout)
+    seeds: [1, 2, 3]
+    overrides: [...]                # every run: the budget and what the campaign holds fixed
+    experiments:                    # name -> its own overrides, in the order they run
+      gava: [experiment=table1_gava]
+
+Each run (experiment x seed) is ``gava-lab train`` in its own single-thread process
+(``OMP_NUM_THREADS=1``), in the fixed directory ``<root>/<experiment>/seed<k>/`` with
+``ckpt_path=auto``: a run whose ``metrics.json`` exists is done and skipped (when its resolved
+config differs from what the campaign now composes it is reported as ``changed`` and left
+alone, never overwritten), one with a ``last.ckpt`` resumes exactly from it, any other starts
+afresh. A run a worker holds has a lock (``.campaign.lock``) so that a second invocation does not
+start it again. ``joblib`` runs up to ``--workers`` runs at a time, seeds outermost so that a
+cut-off campaign has every experiment at its first seeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import fcntl
+import json
+import os
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+from omegaconf import OmegaConf
+
+from gava_lab.config import CONF_DIR, compose
+from gava_lab.runs import CONFIG_FILE, METRICS_FILE, last_checkpoint, read_checkpoint
+
+CAMPAIGN_DIR = CONF_DIR / "campaign"
+REPO_ROOT = CONF_DIR.parent
+LOCK_FILE = ".campaign.lock"
+LOG_FILE = "campaign.log"
+# the sections of the resolved config that define what a run computes
+COMPARED_SECTIONS = ("model", "data", "trainer", "dataset", "preprocessing", "simulation", "seed", "test")
+SINGLE_THREAD = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+@dataclass(frozen=True)
+class CampaignRun:
+    experiment: str
+    seed: int
+    run_dir: Path
+    overrides: tuple[str, ...]
+
+    @property
+    def label(self) -> str:
+        return f"{self.experiment}/seed{self.seed}"
+
+    def command(self) -> list[str]:
+        return [sys.executable, "-m", "gava_lab.cli", "train", *self.overrides]
+
+    def composed(self) -> dict[str, Any]:
+        cfg = compose("train", [o for o in self.overrides if not o.startswith(("hydra.", "ckpt_path="))])
+        return _sections(cfg)
+
+    def planned_steps(self) -> int | None:
+        trainer = compose("train", [o for o in self.overrides if not o.startswith(("hydra.", "ckpt_path="))]).trainer
+        epochs, batches = trainer.get("max_epochs"), trainer.get("limit_train_batches")
+        return int(epochs) * int(batches) if isinstance(batches, int) and epochs else None
+
+
+def _sections(cfg) -> dict[str, Any]:
+    out = {}
+    for key in COMPARED_SECTIONS:
+        if key in cfg:
+            value = cfg[key]
+            try:
+                out[key] = OmegaConf.to_container(value, resolve=True) if OmegaConf.is_config(value) else value
+            except Exception:  # interpolations into hydra: or paths: that only a running app resolves
+                out[key] = None
+    return out
+
+
+def load_campaign(name: str) -> dict[str, Any]:
+    path = Path(name) if name.endswith(".yaml") else CAMPAIGN_DIR / f"{name}.yaml"
+    if not path.is_file():
+        known = sorted(p.stem for p in CAMPAIGN_DIR.glob("*.yaml"))
+        raise FileNotFoundError(f"campaign {name!r}: no {path}; known campaigns: {', '.join(known) or 'none'}")
+    spec = yaml.safe_load(path.read_text()) or {}
+    for key, kind in (("root", str), ("seeds", list), ("experiments", dict)):
+        if not isinstance(spec.get(key), kind) or not spec[key]:
+            raise ValueError(f"{path}: '{key}' must be a non-empty {kind.__name__}")
+    for exp, overrides in spec["experiments"].items():
+        if not isinstance(overrides, list):
+            raise ValueError(f"{path}: experiments.{exp} must be a list of overrides, got {overrides!r}")
+    spec["name"], spec["path"] = path.stem, path
+    return spec
+
+
+def campaign_runs(spec: dict[str, Any]) -> list[CampaignRun]:
+    root = Path(spec["root"])
+    root = root if root.is_absolute() else REPO_ROOT / root
+    runs = []
+    for seed in spec["seeds"]:
+        for exp, own in spec["experiments"].items():
+            run_dir = root / exp / f"seed{seed}"
+            overrides = (*spec.get("overrides", []), *own, f"seed={seed}", f"hydra.run.dir={run_dir}",
+                         "ckpt_path=auto")
+            runs.append(CampaignRun(exp, int(seed), run_dir, tuple(str(o) for o in overrides)))
+    return runs
+
+
+def is_locked(run_dir: Path) -> bool:
+    path = run_dir / LOCK_FILE
+    if not path.is_file():
+        return False
+    with path.open("a") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return True
+        fcntl.flock(handle, fcntl.LOCK_UN)
+    return False
+
+
+def run_state(run: CampaignRun) -> tuple[str, int | None]:
+    """(state, global step): ``done``, ``changed`` (done with another config), ``running``,
+    ``partial`` (a checkpoint to resume) or ``pending``."""
+    metrics = run.run_dir / METRICS_FILE
+    if metrics.is_file():
+        saved = yaml.safe_load((run.run_dir / CONFIG_FILE).read_text()) if (run.run_dir / CONFIG_FILE).is_file() else {}
+        step = json.loads(metrics.read_text()).get("global_step")
+        same = all(saved.get(k) == v for k, v in run.composed().items() if v is not None)
+        return ("done" if same else "changed"), step
+    if is_locked(run.run_dir):
+        return "running", _checkpoint_step(run.run_dir)
+    step = _checkpoint_step(run.run_dir)
+    return ("partial", step) if step is not None else ("pending", None)
+
+
+def _checkpoint_step(run_dir: Path) -> int | None:
+    path = last_checkpoint(run_dir)
+    if not path.is_file():
+        return None
+    try:
+        return int(read_checkpoint(path)["global_step"])
+    except (ValueError, KeyError):
+        return None
+
+
+def seconds_per_step(runs: list[CampaignRun]) -> dict[str, float]:
+    """Measured wall seconds per training step (validation included) of each experiment's done
+    runs, from their ``metrics.json``."""
+    rates: dict[str, list[float]] = {}
+    for run in runs:
+        path = run.run_dir / METRICS_FILE
+        if path.is_file():
+            m = json.loads(path.read_text())
+            if m.get("global_step") and m.get("train_time_s"):
+                rates.setdefault(run.experiment, []).append(m["train_time_s"] / m["global_step"])
+    return {exp: sum(v) / len(v) for exp, v in rates.items()}
+
+
+def status_table(spec: dict[str, Any], runs: list[CampaignRun], workers: int) -> str:
+    rates = seconds_per_step(runs)
+    fallback = max(rates.values()) if rates else None
+    lines = [f"campaign {spec['name']} ({spec['path'].relative_to(REPO_ROOT) if spec['path'].is_relative_to(REPO_ROOT) else spec['path']}): "
+             f"{len(runs)} runs under {spec['root']}"]
+    counts: dict[str, int] = {}
+    remaining_s, unknown = 0.0, 0
+    for run in runs:
+        state, step = run_state(run)
+        counts[state] = counts.get(state, 0) + 1
+        planned = run.planned_steps()
+        progress = f"step {step}" + (f" of {planned}" if planned else "") if step is not None else ""
+        lines.append(f"  {run.label:<32} {state:<8} {progress}")
+        if state in ("pending", "partial", "running"):
+            rate = rates.get(run.experiment, fallback)
+            if rate is None or planned is None:
+                unknown += 1
+            else:
+                remaining_s += rate * (planned - (step or 0))
+    summary = ", ".join(f"{n} {state}" for state, n in counts.items())
+    hours = f"about {remaining_s / 3600 / max(workers, 1):.1f} h left with {workers} workers"
+    if unknown:
+        hours += f" (+ {unknown} runs of unmeasured cost)" if remaining_s else f"; {unknown} runs of unmeasured cost"
+    lines.append(f"{summary}; {hours} at the measured seconds per step of finished runs")
+    return "\n".join(lines)
+
+
+def execute(run: CampaignRun) -> int:
+    """Train one run in a single-thread child process, holding its lock; the exit status."""
+    run.run_dir.mkdir(parents=True, exist_ok=True)
+    with (run.run_dir / LOCK_FILE).open("a") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return 0  # another invocation holds it
+        if (run.run_dir / METRICS_FILE).is_file():
+            return 0
+        env = {**os.environ, **SINGLE_THREAD}
+        start = time.time()
+        with (run.run_dir / LOG_FILE).open("a") as log:
+            log.write(f"# {time.strftime('%Y-%m-%d %H:%M:%S')} {' '.join(run.command()[3:])}\n")
+            log.flush()
+            code = subprocess.run(run.command(), cwd=REPO_ROOT, env=env, stdout=log, stderr=subprocess.STDOUT).returncode
+        print(f"{run.label}: exit {code} after {(time.time() - start) / 60:.1f} min", flush=True)
+        return code
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="gava-lab campaign", description=__doc__.split("\n\n")[0])
+    parser.add_argument("name", help="conf/campaign/<name>.yaml (or a path to a campaign file)")
+    parser.add_argument("--workers", type=int, default=2, help="runs at a time, one thread each (default 2)")
+    parser.add_argument("--status", action="store_true", help="list done / running / remaining runs and the hours left")
+    parser.add_argument("--dry-run", action="store_true", help="print the commands of the runs still to do")
+    args = parser.parse_args(argv)
+    if args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    spec = load_campaign(args.name)
+    runs = campaign_runs(spec)
+    if args.status:
+        print(status_table(spec, runs, args.workers))
+        return
+    todo = [run for run in runs if run_state(run)[0] in ("pending", "partial")]
+    if args.dry_run:
+        for run in todo:
+            print(f"OMP_NUM_THREADS=1 gava-lab train {' '.join(run.overrides)}")
+        print(f"{len(todo)} of {len(runs)} runs to do")
+        return
+    from joblib import Parallel, delayed
+
+    print(f"campaign {spec['name']}: {len(todo)} of {len(runs)} runs to do, {args.workers} at a time", flush=True)
+    codes = Parallel(n_jobs=args.workers, backend="threading")(delayed(execute)(run) for run in todo)
+    failed = [run.label for run, code in zip(todo, codes) if code != 0]
+    print(status_table(spec, runs, args.workers))
+    if failed:
+        raise SystemExit(f"gava-lab campaign: {len(failed)} runs failed ({', '.join(failed)}); see their {LOG_FILE}")
