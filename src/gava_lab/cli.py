@@ -10,6 +10,7 @@ Commands and their primary configs in ``conf/``:
 - ``sector-stats`` (train.yaml)    the visual sector on a store: field shares per speed bin, speed sensitivity
 - ``sweep``      (sweeps/*.yaml)   run or resume an Optuna study (see :mod:`gava_lab.sweep`)
 - ``campaign``   (campaign/*.yaml) many runs over several sittings, resumed by re-running it
+- ``curves``     (run directories) learning curves of one run, or several side by side
 - ``results``    (a runs root)     Table I / Table II style summaries over run directories
 
 Hydra's own flags work after the command, e.g. ``gava-lab train --cfg job`` or ``-m`` for
@@ -157,6 +158,7 @@ COMMANDS: dict[str, tuple[str, Callable[[DictConfig], object], str]] = {
 PLAIN_COMMANDS: dict[str, tuple[str, str]] = {
     "sweep": ("gava_lab.sweep", "run or resume an Optuna study: gava-lab sweep sweeps/<name>.yaml [--workers N]"),
     "campaign": ("gava_lab.campaign", "many resumable runs: gava-lab campaign <name> [--workers 2] [--status] [--dry-run]"),
+    "curves": ("gava_lab.reporting.curves", "learning curves of runs: gava-lab curves <run> [<run> ...] [--out PNG] [--table]"),
     "results": ("gava_lab.results", "summarise run directories: gava-lab results <root> [--table 1|2] [--calibration]"),
 }
 
