@@ -21,3 +21,4 @@ experiments:
   loose_clip: [recipe=loose_clip]
   cosine_lr: [recipe=cosine_lr]
   mse_kept: [recipe=mse_kept]
+  tf_mixture: [recipe=tf_mixture]   # added after the first four: balanced_ce's heads, the mixture NLL of mixture_nll
