@@ -1,0 +1,10 @@
+- experiment=table1_gava
+- trainer.max_epochs=6
+- trainer.limit_train_batches=250
+- model.loss.pretrain_epochs=2
+- data.val_subset=10240
+- ~callbacks.early_stopping
+- test=false
+- recipe=cosine_lr
+- seed=1
+- ckpt_path=auto
