@@ -12,7 +12,7 @@ from hydra.utils import instantiate
 from helpers import synthetic_batch
 from gava_lab.data.grid import DETECTION_AREAS, DetectionArea
 from gava_lab.models.gava import compose_net_config
-from gava_lab.modules.interaction import InteractionAwareModule, slot_neighbours
+from gava_lab.modules.interaction import InteractionAwareModule, lane_rank_neighbours, slot_neighbours
 from gava_lab.modules.nodes import SceneNodes
 from gava_lab.modules.vision import AdaptiveVisualMatrix, LearnedVisualMatrix
 
@@ -30,14 +30,31 @@ def test_presets() -> None:
         DetectionArea(cell_m=0)
 
 
-def full_slot_rows(module: InteractionAwareModule, nodes: SceneNodes, area: DetectionArea) -> torch.Tensor:
-    """Independent reference: D laid out over every grid slot (lane-major, one empty separator
-    slot after each lane so that lanes are not adjacent), 1x1 conv, ELU, masking, a library 3x3
-    convolution with zero padding; then each present node's row mean over the valid columns and
-    its entry with the target. -> (B, T, 2C, P) in the packed node order."""
+def layout_index(nodes: SceneNodes, area: DetectionArea, adjacency: str) -> tuple[torch.Tensor, int]:
+    """Where each packed node sits in a lane-major layout of D with one empty separator after each
+    lane, and the layout's width: by grid cell (``cell``), or by rank within the lane among the
+    present nodes (``lane_rank``), counted here with a loop, independently of the module."""
+    lane, row = nodes.slots // area.n_rows, nodes.slots % area.n_rows
+    if adjacency == "cell":
+        return lane * (area.n_rows + 1) + row, area.n_lanes * (area.n_rows + 1)
+    b, p = nodes.slots.shape
+    index = torch.full_like(nodes.slots, -1)
+    for i in range(b):
+        for k in range(p):
+            if nodes.node_mask[i, k]:
+                behind = [j for j in range(p) if nodes.node_mask[i, j] and lane[i, j] == lane[i, k] and row[i, j] < row[i, k]]
+                index[i, k] = lane[i, k] * (p + 1) + len(behind)
+    return index, area.n_lanes * (p + 1)
+
+
+def full_slot_rows(module: InteractionAwareModule, nodes: SceneNodes, area: DetectionArea,
+                   adjacency: str = "cell") -> torch.Tensor:
+    """Independent reference: D laid out over the layout of :func:`layout_index` (lanes not
+    adjacent), 1x1 conv, ELU, masking, a library 3x3 convolution with zero padding; then each
+    present node's row mean over the valid columns and its entry with the target.
+    -> (B, T, 2C, P) in the packed node order."""
     b, p, t, f = nodes.states.shape
-    width = area.n_lanes * (area.n_rows + 1)
-    full_index = (nodes.slots // area.n_rows) * (area.n_rows + 1) + nodes.slots % area.n_rows
+    full_index, width = layout_index(nodes, area, adjacency)
     states = nodes.states.new_zeros(b, width, t, f)
     steps = torch.zeros(b, width, t, dtype=torch.bool)
     for i in range(b):
@@ -59,9 +76,10 @@ def full_slot_rows(module: InteractionAwareModule, nodes: SceneNodes, area: Dete
     return torch.gather(rows, 2, index[:, None].expand(m, rows.shape[1], p)).reshape(b, -1, rows.shape[1], p)
 
 
+@pytest.mark.parametrize("adjacency", ["lane_rank", "cell"])
 @pytest.mark.parametrize("row_groups", [1, 5], ids=["one-width", "grouped-by-width"])
 @pytest.mark.parametrize("area_name", ["cslstm", "wide"])
-def test_interaction_rows_equal_a_full_slot_convolution(area_name: str, row_groups: int) -> None:
+def test_interaction_rows_equal_a_full_layout_convolution(area_name: str, row_groups: int, adjacency: str) -> None:
     area = DETECTION_AREAS[area_name]
     torch.manual_seed(0)
     batch = synthetic_batch(6, area=area, seed=3)
@@ -72,24 +90,42 @@ def test_interaction_rows_equal_a_full_slot_convolution(area_name: str, row_grou
     batch["nbrs_mask"][:, :, :3] &= torch.rand(batch["nbrs_mask"][:, :, :3].shape) < 0.7  # partial histories
     nodes = SceneNodes.from_batch(batch, area)
     # grouped: the 96 rows computed in 5 groups of rows of similar width, as large batches are
-    module = InteractionAwareModule(["x", "y", "speed", "accel"], area, row_groups=row_groups, min_group_rows=1).eval()
+    module = InteractionAwareModule(["x", "y", "speed", "accel"], area, row_groups=row_groups, min_group_rows=1,
+                                    adjacency=adjacency).eval()
     node, valid = module.node_states(nodes.states, nodes.step_mask & nodes.node_mask[..., None])
     b, t, p, _ = node.shape
-    neighbours = slot_neighbours(nodes.slots, nodes.node_mask, area)[:, None].expand(b, t, p, 3).reshape(b * t, p, 3)
+    around = module.kernel_neighbours(nodes.slots, nodes.node_mask)
+    neighbours = around[:, None].expand(b, t, p, 3).reshape(b * t, p, 3)
     packed = module.row_features(node.reshape(b * t, p, -1), valid.reshape(b * t, p), neighbours)
-    reference = full_slot_rows(module, nodes, area)
+    reference = full_slot_rows(module, nodes, area, adjacency)
     present = nodes.node_mask[:, None, None, :].expand_as(reference) & valid[:, :, None, :].expand_as(reference)
     assert present.sum() > 50
     if row_groups > 1:  # the groups really have different widths
         width = (valid.reshape(b * t, p) * torch.arange(1, p + 1)).amax(1)
         assert len(set(width.tolist())) > 1
     assert torch.allclose(packed.reshape(b, t, -1, p)[present], reference[present], atol=1e-5)
-    # the kernel's spatial part matters: neighbouring cells change a vehicle's row
-    assert (slot_neighbours(nodes.slots, nodes.node_mask, area)[..., [0, 2]] < p).any()
+    # the kernel's spatial part matters: neighbouring rows change a vehicle's row
+    assert (around[..., [0, 2]] < p).any()
+
+
+def test_lane_rank_neighbours_are_the_follower_and_the_leader_whatever_the_gap() -> None:
+    area = DETECTION_AREAS["wide"]
+    lane = lambda k: k * area.n_rows  # noqa: E731 - the first cell of lane k
+    # node 0 the target; 1 and 2 far behind and far ahead of it in its lane; 3 beside it (next lane)
+    slots = torch.tensor([[area.ego_cell, lane(2) + 0, lane(2) + 30, lane(3) + 7, -1]])
+    mask = slots >= 0
+    around = lane_rank_neighbours(slots, mask, area)[0].tolist()
+    pad = slots.shape[1]
+    assert around[0] == [1, 0, 2]
+    assert around[1] == [pad, 1, 0] and around[2] == [0, 2, pad]
+    assert around[3] == [pad, 3, pad] and around[4] == [pad, pad, pad]
+    # the cell layout sees none of these: the cells next to each vehicle are empty
+    assert (slot_neighbours(slots, mask, area)[0, :, [0, 2]] == pad).all()
 
 
 def test_interaction_depends_on_which_cells_are_adjacent() -> None:
-    """Moving a vehicle to a non-adjacent cell (same kinematics) changes its neighbour's row."""
+    """``adjacency: cell``: moving a vehicle to a non-adjacent cell (same kinematics) changes its
+    neighbour's row."""
     area = DETECTION_AREAS["cslstm"]
     batch = synthetic_batch(1, area=area, seed=1)
     cells = torch.zeros_like(batch["nbrs_cell_mask"])
@@ -102,10 +138,14 @@ def test_interaction_depends_on_which_cells_are_adjacent() -> None:
     moved["nbrs_cell_mask"][0, 4], moved["nbrs_cell_mask"][0, 10] = False, True
     moved["nbrs_mask"] = moved["nbrs_cell_mask"][..., None].expand_as(batch["nbrs_mask"]).clone()
     torch.manual_seed(0)
-    module = InteractionAwareModule(["x", "y", "speed", "accel"], area).eval()
+    module = InteractionAwareModule(["x", "y", "speed", "accel"], area, adjacency="cell").eval()
     out = module(*_node_args(batch, area))
     out_moved = module(*_node_args(moved, area))
     assert not torch.allclose(out[0, 1], out_moved[0, 1], atol=1e-5)  # the vehicle in cell 3
+    # by rank, the vehicle 6 cells ahead is still the leader: the row is the same
+    ranked = InteractionAwareModule(["x", "y", "speed", "accel"], area).eval()
+    ranked.load_state_dict(module.state_dict())
+    torch.testing.assert_close(ranked(*_node_args(batch, area))[0, 1], ranked(*_node_args(moved, area))[0, 1])
 
 
 def _node_args(batch, area):

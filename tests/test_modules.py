@@ -198,9 +198,30 @@ def test_uniform_visual_matrix_is_ones_and_node_features() -> None:
     h = torch.randn(2, 40, 3)
     w = torch.rand(2, 40)
     assert torch.equal(FilteredNodes()(h, w), h * w[..., None])
-    both = FilteredPlusRawNodes()(h, w)
+    both = FilteredPlusRawNodes(mode="concat")(h, w)
     assert both.shape == (2, 40, 6) and torch.equal(both[..., 3:], h)
-    assert FilteredNodes().out_features(3) == 3 and FilteredPlusRawNodes().out_features(3) == 6
+    assert FilteredNodes().out_features(3) == 3 and FilteredPlusRawNodes(mode="concat").out_features(3) == 6
+    h = torch.randn(2, 40, 4)
+    split = FilteredPlusRawNodes()(h, w)
+    assert split.shape == h.shape and FilteredPlusRawNodes().out_features(4) == 4
+    assert torch.equal(split[..., :2], h[..., :2] * w[..., None]) and torch.equal(split[..., 2:], h[..., 2:])
+    complement = FilteredPlusRawNodes(complement=True)(h, w)
+    assert torch.allclose(complement[..., 2:], h[..., 2:] * (1 - w[..., None]))
+    with pytest.raises(ValueError, match="mode"):
+        FilteredPlusRawNodes(mode="sum")
+
+
+def test_nvm_has_exactly_gavas_parameters_and_concat_has_more() -> None:
+    from hydra.utils import instantiate
+
+    from gava_lab.models.gava import compose_net_config
+
+    def count(overrides):
+        return sum(p.numel() for p in instantiate(compose_net_config(overrides, detection_area="wide")).parameters())
+
+    gava = count([])
+    assert count(["node_features=filtered_plus_raw"]) == gava
+    assert count(["node_features=filtered_plus_raw", "node_features.mode=concat"]) == gava + 32 * 64
 
 
 def test_nearby_bias() -> None:

@@ -9,6 +9,13 @@ defaults:
 task_name: table2_learned_vm
 model:
   name: GAVA (learned VM)
+  # Conditioned to move (issue 17): its 8 parameters get 10x the learning rate (Adam then moves a
+  # radius by ~10 cm a step), and the angle edge is 20 degrees wide instead of 10, so that about
+  # twice as many neighbours pass gradient to the half-angle.
+  lr_scales: {net.vision.visual_matrix: 10}
+  net:
+    visual_matrix:
+      edge_deg: 20.0
 report:
   table: 2
   order: 5   # ours, after the paper's columns (no reported values)

@@ -5,6 +5,7 @@
 # kinematic_prior (default) or published (Table I "as published"; docs/model.md).
 defaults:
   - output_form: kinematic_prior
+  - scheduler: none   # model/scheduler: none, exponential or cosine
   - _self_
 
 _target_: gava_lab.models.lit.TrajectoryPredictor
@@ -16,7 +17,7 @@ optimizer:
   _partial_: true
   lr: 0.001
   weight_decay: 0.0
-scheduler: null
+lr_scales: {}   # module path -> learning-rate factor, e.g. {net.vision.visual_matrix: 10}
 scheduler_monitor: val/rmse_5s
 scheduler_interval: epoch   # or step
 # MSE pre-training, then NLL + maneuver cross-entropy (CS-LSTM's schedule). One pre-training

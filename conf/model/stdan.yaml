@@ -5,12 +5,9 @@
 defaults:
   - net: stdan
   - predictor   # after the net: its net.n_lon follows data.lon_classes
+  - override scheduler: exponential
   - _self_
 
 name: STDAN
 optimizer:
   lr: 0.0005
-scheduler:
-  _target_: torch.optim.lr_scheduler.ExponentialLR
-  _partial_: true
-  gamma: 0.6

@@ -1,11 +1,9 @@
 # @package _global_
-# Cross-entropy from the start, and the learning rate decayed on a cosine from 1e-3 to 1e-5
-# over the run's epochs.
+# Cross-entropy from the start, and the learning rate decayed on a cosine from its start to 1e-5
+# over the run's epochs (model/scheduler/cosine.yaml, for every model: it replaces STDAN's).
+defaults:
+  - override /model/scheduler: cosine
+
 model:
   loss:
     pretrain_ce: true
-  scheduler:
-    _target_: torch.optim.lr_scheduler.CosineAnnealingLR
-    _partial_: true
-    T_max: ${trainer.max_epochs}
-    eta_min: 1.0e-5

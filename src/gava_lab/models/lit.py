@@ -58,6 +58,7 @@ class TrajectoryPredictor(L.LightningModule):
         name: str = "model",
         output_scale: float = 1.0,
         kinematic_prior: bool = False,
+        lr_scales: Mapping[str, float] | None = None,
     ):
         super().__init__()
         if scheduler_interval not in ("epoch", "step"):
@@ -75,6 +76,7 @@ class TrajectoryPredictor(L.LightningModule):
                 "name": name,
                 "output_scale": output_scale,
                 "kinematic_prior": kinematic_prior,
+                "lr_scales": dict(_plain(lr_scales) or {}),
             },
             logger=False,
         )
@@ -181,10 +183,33 @@ class TrajectoryPredictor(L.LightningModule):
     def predict_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> dict[str, torch.Tensor]:
         return self(batch)
 
+    def parameter_groups(self) -> list[dict[str, Any]]:
+        """The optimizer's parameter groups: one per ``lr_scales`` entry (a module path such as
+        ``net.vision.visual_matrix`` -> a factor on the learning rate of its parameters), then
+        the rest at the base rate. A path that names no module with parameters is an error."""
+        scales = self.hparams.get("lr_scales") or {}
+        claimed: set[int] = set()
+        groups = []
+        base_lr = getattr(self.optimizer_factory, "keywords", {}).get("lr")
+        for path, factor in scales.items():
+            try:
+                params = [p for p in self.get_submodule(path).parameters() if id(p) not in claimed]
+            except AttributeError:
+                params = []
+            if not params or factor <= 0:
+                raise ValueError(f"model.lr_scales: {path!r} -> {factor}: expected a module of the model with "
+                                 f"parameters (e.g. net.vision.visual_matrix) and a factor > 0")
+            if base_lr is None:
+                raise ValueError("model.lr_scales needs model.optimizer.lr to scale")
+            claimed.update(id(p) for p in params)
+            groups.append({"params": params, "lr": base_lr * float(factor)})
+        rest = [p for p in self.parameters() if id(p) not in claimed]
+        return [*groups, {"params": rest}] if groups else [{"params": rest}]
+
     def configure_optimizers(self) -> Any:
         if self.optimizer_factory is None:
             raise ValueError(f"model '{self.name}' has no optimizer configured (model.optimizer is null)")
-        optimizer = self.optimizer_factory(params=self.parameters())
+        optimizer = self.optimizer_factory(params=self.parameter_groups())
         if self.scheduler_factory is None:
             return optimizer
         return {

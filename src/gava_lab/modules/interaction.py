@@ -62,10 +62,9 @@ def node_kinematics(
 
 
 def slot_neighbours(slots: torch.Tensor, node_mask: torch.Tensor, area: DetectionArea) -> torch.Tensor:
-    """(B, P, 3) packed index of the node in the grid slot behind, the node itself and the node in
-    the slot ahead, within the same lane; ``P`` (one past the last node) where that slot is empty
-    or outside the lane, and for absent nodes. The 3 x 3 kernel of the interaction module reads
-    D at these rows and columns: the spatial neighbourhood of the detection area."""
+    """(B, P, 3) packed index of the node in the grid cell behind, the node itself and the node in
+    the cell ahead, within the same lane; ``P`` (one past the last node) where that cell is empty
+    or outside the lane, and for absent nodes (``adjacency: cell``)."""
     b, p = slots.shape
     pad = p
     lookup = slots.new_full((b, area.n_cells + 1), pad)  # last column: the slot of absent nodes
@@ -81,6 +80,26 @@ def slot_neighbours(slots: torch.Tensor, node_mask: torch.Tensor, area: Detectio
     return torch.stack(out, dim=-1)
 
 
+def lane_rank_neighbours(slots: torch.Tensor, node_mask: torch.Tensor, area: DetectionArea) -> torch.Tensor:
+    """(B, P, 3) packed index of the follower (the nearest vehicle behind in the same lane), the
+    node itself and the leader (the nearest ahead in the same lane); ``P`` where there is none,
+    and for absent nodes (``adjacency: lane_rank``). This orders D's rows and columns by lane,
+    then by rank within the lane, so that adjacent means leader and follower whatever the gap."""
+    b, p = slots.shape
+    lane, row = slots // area.n_rows, slots % area.n_rows
+    same_lane = (lane[:, :, None] == lane[:, None, :]) & node_mask[:, :, None] & node_mask[:, None, :]
+    rows = row[:, None, :].expand(b, p, p)
+    behind = torch.where(same_lane & (rows < row[:, :, None]), rows, -1).max(-1)
+    ahead = torch.where(same_lane & (rows > row[:, :, None]), rows, area.n_rows).min(-1)
+    pad = torch.full_like(slots, p)
+    own = torch.where(node_mask, torch.arange(p, device=slots.device).expand(b, p), pad)
+    return torch.stack([torch.where(behind.values >= 0, behind.indices, pad), own,
+                        torch.where(ahead.values < area.n_rows, ahead.indices, pad)], dim=-1)
+
+
+KERNEL_ADJACENCY = {"lane_rank": lane_rank_neighbours, "cell": slot_neighbours}
+
+
 class InteractionAwareModule(nn.Module):
     """Pairwise interaction matrices -> 1x1 conv -> ELU -> 3x3 conv over the grid slots -> row
     reduction -> GRU.
@@ -90,11 +109,14 @@ class InteractionAwareModule(nn.Module):
     ``A_man[i, j]`` in [0, 1], the agreement of the lateral-motion states
     ``tanh(lateral speed / lateral_speed_scale)`` and the acceleration/braking states
     ``tanh(a / accel_scale)`` of i and j (1: same behaviour), all from the observed history.
-    D's rows and columns are indexed by the vehicles' grid slots (lane, then longitudinal cell;
-    the target in the ego cell), so the 3 x 3 kernel at (i, j) reads the pairs of the vehicles in
-    the cells behind and ahead of i and of j in their lanes; empty cells are zero, like the
-    kernel's padding. This equals a 3 x 3 convolution of D laid out over all grid slots with a
-    zero row/column between lanes (tested against that computation), without forming it.
+    ``adjacency`` says what neighbouring rows and columns of D are. ``lane_rank`` (default): D is
+    ordered by lane, then by rank within the lane, so the 3 x 3 kernel at (i, j) reads the pairs
+    of the followers and leaders of i and of j in their lanes, whatever the gap. ``cell``: D is
+    laid out over the grid cells (lane, then longitudinal cell), so the kernel reads the cells
+    directly behind and ahead, which are shorter (4.57 m) than the spacing of vehicles and almost
+    always empty. Missing neighbours are zero, like the kernel's padding. Either equals a 3 x 3
+    convolution of D laid out in that order with a zero row/column between lanes (tested against
+    that computation), without forming it.
     Each row i is then reduced to its mean over the valid j and its entry with the target
     (j = 0); batch norm (over valid rows), ELU, dropout, and a GRU over the steps gives node i's
     feature.
@@ -119,8 +141,12 @@ class InteractionAwareModule(nn.Module):
         hidden_size: int | None = None,
         row_groups: int = 8,
         min_group_rows: int = 256,
+        adjacency: str = "lane_rank",
     ) -> None:
         super().__init__()
+        if adjacency not in KERNEL_ADJACENCY:
+            raise ValueError(f"adjacency must be one of {sorted(KERNEL_ADJACENCY)}, got {adjacency!r}")
+        self.adjacency = adjacency
         names = tuple(feature_names)
         if names[:2] != ("x", "y"):
             raise ValueError(f"feature_names must start with ('x', 'y'), got {names}")
@@ -142,6 +168,11 @@ class InteractionAwareModule(nn.Module):
         self.norm = nn.BatchNorm1d(2 * conv_channels)
         self.dropout = nn.Dropout(dropout)
         self.gru = nn.GRU(2 * conv_channels, self.out_features, batch_first=True)
+
+    def kernel_neighbours(self, slots: torch.Tensor, node_mask: torch.Tensor) -> torch.Tensor:
+        """(B, P, 3) the packed rows the kernel reads around each node (behind, itself, ahead;
+        ``P`` for none) under ``adjacency``."""
+        return KERNEL_ADJACENCY[self.adjacency](slots, node_mask, self.area)
 
     def kinematics(self, states: torch.Tensor, step_mask: torch.Tensor) -> tuple[torch.Tensor, ...]:
         """Speed, acceleration and lateral speed, each (..., T), zero at invalid steps."""
@@ -188,7 +219,7 @@ class InteractionAwareModule(nn.Module):
         """Rows of Y = conv3x3(ELU(conv1x1(D)) at valid pairs) over the grid slots.
 
         Node states (M, P, 4) of :meth:`node_states`, validity (M, P), slot neighbours (M, P, 3)
-        from :func:`slot_neighbours` -> (M, 2C, P): for each row i, the mean of Y[:, i, j] over
+        from :meth:`kernel_neighbours` -> (M, 2C, P): for each row i, the mean of Y[:, i, j] over
         the valid j and Y[:, i, 0], the pair with the target.
 
         Scenes differ a lot in size (1 to ~35 vehicles on the wide area), so the M rows are
@@ -264,7 +295,7 @@ class InteractionAwareModule(nn.Module):
         step_mask = step_mask & node_mask[..., None]
         node, step_valid = self.node_states(states, step_mask)
         t = node.shape[1]
-        neighbours = slot_neighbours(slots, node_mask, self.area)  # (B, P, 3)
+        neighbours = self.kernel_neighbours(slots, node_mask)  # (B, P, 3)
         neighbours = neighbours[:, None].expand(b, t, p, 3).reshape(b * t, p, 3)
         rows = self.row_features(node.reshape(b * t, p, -1), step_valid.reshape(b * t, p), neighbours)
         rows = rows.reshape(b, t, -1, p).permute(0, 3, 1, 2)  # (B, P, T', 2C)

@@ -271,19 +271,34 @@ class FilteredNodes(nn.Module):
 
 
 class FilteredPlusRawNodes(nn.Module):
-    """+NVM: [H_conv * V, H_conv] concatenated: (B, N, d), (B, N) -> (B, N, 2d).
+    """+NVM: node features that hold both what the visual matrix filtered and what it did not.
 
+    ``mode: split`` (default): the first half of H_conv's channels filtered by V, the rest as
+    they are, ``[H_conv[:, :d/2] * V, H_conv[:, d/2:]]``: (B, N, d), (B, N) -> (B, N, d), so
+    the network has exactly GAVA's parameters and Table II compares mechanisms, not sizes.
+    ``mode: concat``: ``[H_conv * V, H_conv]`` -> (B, N, 2d), a GAT input twice as wide (one
+    d x d_model weight more); it contains both GAVA's and -VM's inputs.
     ``complement: true`` reads the paper's "results that have not been recognised by the visual
-    matrix" as the part V filtered out instead: [H_conv * V, H_conv * (1 - V)]."""
+    matrix" as the part V filtered out, ``H_conv * (1 - V)``, in place of the raw part."""
 
-    def __init__(self, complement: bool = False) -> None:
+    MODES = ("split", "concat")
+
+    def __init__(self, mode: str = "split", complement: bool = False) -> None:
         super().__init__()
+        if mode not in self.MODES:
+            raise ValueError(f"node_features.mode must be one of {self.MODES}, got {mode!r}")
+        self.mode = mode
         self.complement = complement
 
     def out_features(self, in_features: int) -> int:
-        return 2 * in_features
+        return 2 * in_features if self.mode == "concat" else in_features
 
     def forward(self, h_conv: torch.Tensor, visual: torch.Tensor) -> torch.Tensor:
+        if self.mode == "split":
+            half = h_conv.shape[-1] // 2
+            filtered, raw = h_conv[..., :half], h_conv[..., half:]
+            seen = filtered * visual[..., None]
+            return torch.cat([seen, raw * (1 - visual[..., None]) if self.complement else raw], dim=-1)
         seen = h_conv * visual[..., None]
         return torch.cat([seen, h_conv - seen if self.complement else h_conv], dim=-1)
 

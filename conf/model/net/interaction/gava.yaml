@@ -8,6 +8,9 @@ speed_scale: 5.0      # m/s, divides velocity differences
 accel_scale: 1.0      # m/s^2, divides acceleration differences and sets the braking/accelerating state
 lateral_speed_scale: 0.5  # m/s, sets the lateral-motion state
 maneuver_window: 5    # steps over which the lateral speed is measured (1 s)
+# what adjacent rows of D are for the 3 x 3 kernel: lane_rank (follower and leader in the lane,
+# whatever the gap) or cell (the 4.57 m cells behind and ahead, nearly always empty)
+adjacency: lane_rank
 # speed only (the same numbers): rows of D computed densely in up to row_groups groups of
 # similar scene size, when a batch has at least min_group_rows rows (scenes x history steps) a group
 row_groups: 8

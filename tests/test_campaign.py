@@ -1,0 +1,95 @@
+"""``gava-lab campaign``: fixed run directories, skip what is done, resume what is not, refuse to
+redo a run whose config changed, and ``ckpt_path=auto``/``test=false`` underneath."""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from gava_lab.campaign import LOCK_FILE, campaign_runs, load_campaign, run_state, status_table
+from gava_lab.data.synthetic import synthetic_ngsim, write_ngsim_txt
+from gava_lab.runs import LAST_CHECKPOINT
+from gava_lab.train import resolve_ckpt_path
+
+
+def write_campaign(path: Path, root: Path, overrides: list[str], seeds=(1, 2)) -> Path:
+    path.write_text(yaml.safe_dump({"root": str(root), "seeds": list(seeds), "overrides": overrides,
+                                    "experiments": {"gava": ["experiment=table1_gava"],
+                                                    "no_vm": ["experiment=table2_no_vm"]}}))
+    return path
+
+
+def test_runs_are_fixed_directories_seeds_outermost(tmp_path) -> None:
+    spec = load_campaign(str(write_campaign(tmp_path / "c.yaml", tmp_path / "out", ["trainer.max_epochs=2"])))
+    runs = campaign_runs(spec)
+    assert [r.label for r in runs] == ["gava/seed1", "no_vm/seed1", "gava/seed2", "no_vm/seed2"]
+    assert runs[2].run_dir == tmp_path / "out" / "gava" / "seed2"
+    assert runs[0].overrides[-3:] == ("seed=1", f"hydra.run.dir={runs[0].run_dir}", "ckpt_path=auto")
+    assert all(run_state(r) == ("pending", None) for r in runs)
+
+
+def test_bad_campaign_files_are_named(tmp_path) -> None:
+    with pytest.raises(FileNotFoundError, match="known campaigns: .*recipe_screen"):
+        load_campaign("no_such_campaign")
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump({"root": "x", "seeds": [], "experiments": {"a": []}}))
+    with pytest.raises(ValueError, match="bad.yaml: 'seeds' must be a non-empty list"):
+        load_campaign(str(path))
+
+
+def test_a_locked_run_is_running_and_not_started_twice(tmp_path) -> None:
+    spec = load_campaign(str(write_campaign(tmp_path / "c.yaml", tmp_path / "out", [], seeds=[1])))
+    run = campaign_runs(spec)[0]
+    run.run_dir.mkdir(parents=True)
+    with (run.run_dir / LOCK_FILE).open("a") as held:
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        assert run_state(run)[0] == "running"
+        from gava_lab.campaign import execute
+
+        assert execute(run) == 0 and not (run.run_dir / "campaign.log").exists()
+    assert run_state(run)[0] == "pending"
+
+
+def test_ckpt_path_auto(tmp_path) -> None:
+    assert resolve_ckpt_path("auto", tmp_path) is None
+    (tmp_path / "checkpoints").mkdir()
+    (tmp_path / "checkpoints" / LAST_CHECKPOINT).write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError):
+        resolve_ckpt_path("auto", tmp_path)  # a broken resume point is an error, not a fresh start
+
+
+@pytest.mark.slow
+def test_campaign_trains_skips_and_refuses_changed_runs(tmp_path) -> None:
+    write_ngsim_txt(synthetic_ngsim(n_vehicles=60, track_frames=200, seed=3), tmp_path / "synthetic.txt")
+    overrides = ["dataset=ngsim", f"dataset.paths=[{tmp_path / 'synthetic.txt'}]", "trainer.max_epochs=1",
+                 "trainer.limit_train_batches=3", "trainer.limit_test_batches=2", "data.batch_size=16",
+                 "data.eval_batch_size=64", "data.val_subset=128", "model.net.d_model=16",
+                 "callbacks.progress_bar.refresh_rate=0", f"paths.root_dir={tmp_path}"]
+    campaign = write_campaign(tmp_path / "c.yaml", tmp_path / "out", [*overrides, "test=false"], seeds=[1])
+
+    def run(*flags: str) -> subprocess.CompletedProcess:
+        return subprocess.run([sys.executable, "-m", "gava_lab.cli", "campaign", str(campaign), *flags],
+                              capture_output=True, text=True, timeout=600)
+
+    first = run("--workers", "2")
+    assert first.returncode == 0, first.stdout[-3000:] + first.stderr[-3000:]
+    assert "2 of 2 runs to do" in first.stdout
+    for exp in ("gava", "no_vm"):
+        metrics = json.loads((tmp_path / "out" / exp / "seed1" / "metrics.json").read_text())
+        assert metrics["global_step"] == 3 and metrics["compute"]["threads"] == 1
+        assert metrics["models"] == {} and metrics["tested"] is None  # test=false: no test split read
+        assert metrics["validation_history"] and "val/lat_bacc" in metrics["validation_history"][-1]
+    again = run()
+    assert again.returncode == 0 and "0 of 2 runs to do" in again.stdout
+    status = run("--status")
+    assert "2 done" in status.stdout and "h left" in status.stdout
+    write_campaign(campaign, tmp_path / "out", [*overrides, "test=false", "model.optimizer.lr=0.01"], seeds=[1])
+    changed = run("--status")
+    assert "2 changed" in changed.stdout
+    assert "0 of 2 runs to do" in run("--dry-run").stdout
