@@ -77,7 +77,7 @@ def test_variant_parts_are_the_configured_modules() -> None:
     assert torch.equal(v, torch.ones(3, 40))
     plus_nvm = build(VARIANTS["+NVM"])
     assert isinstance(plus_nvm.vision.node_features, FilteredPlusRawNodes)
-    assert plus_nvm.vision.layers[0].linear.in_features == 2 * plus_nvm.interaction.out_features
+    assert plus_nvm.vision.layers[0].linear.in_features == plus_nvm.interaction.out_features  # mode split
 
 
 def test_gradients_reach_every_parameter() -> None:

@@ -11,15 +11,8 @@ from omegaconf import OmegaConf
 
 from gava_lab.data.datamodule import StoreBatches
 from gava_lab.data.errors import DataFormatError
-from gava_lab.data.mat_io import (
-    LAYOUTS,
-    MatSource,
-    MoCADSource,
-    export_mat,
-    import_mat,
-    read_mat_file,
-    split_files,
-)
+from gava_lab.data.mat_export import export_mat
+from gava_lab.data.readers.mat import LAYOUTS, MatSource, MoCADSource, import_mat, read_mat_file, split_files
 from gava_lab.data.ngsim_format import METRES_PER_FOOT
 from gava_lab.data.preprocess import PreprocessSettings, build_store
 from gava_lab.data.readers.ngsim import NGSIMSource

@@ -366,7 +366,9 @@ def test_colours_are_fixed_per_model_whatever_the_figure():
     fixed = [palette.colour(m) for m in ("GAVA", "GAVA (-IaM)", "GAVA (-VM)", "GAVA (+NVM)", "STDAN", "CS-LSTM",
                                          "CS-LSTM(M)", "S-LSTM", "Constant velocity")]
     assert len(set(fixed)) == len(fixed)
-    assert palette.colour("some new model") == palette.colour("some new model")
+    # a new name's colour comes from its text, not from the order in which figures meet names
+    assert palette.colours(["new model a", "new model b"])["new model b"] == \
+        palette.colours(["new model b", "new model a"])["new model b"]
 
 
 def test_one_seed_draws_no_error_bars_and_says_so():

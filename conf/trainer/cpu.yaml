@@ -1,4 +1,4 @@
-# The small default: a few short epochs that fit the 10-minute demo on a 2-core CPU.
+# The small default: 4 epochs of 300 batches, what the demo trains (its measured wall time is in the README).
 _target_: lightning.pytorch.Trainer
 default_root_dir: ${paths.output_dir}
 accelerator: cpu

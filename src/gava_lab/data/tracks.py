@@ -32,10 +32,6 @@ TRACK_COLUMNS = {
 }
 
 
-def empty_tracks() -> pd.DataFrame:
-    return pd.DataFrame({name: pd.Series(dtype=dtype) for name, dtype in TRACK_COLUMNS.items()})
-
-
 def as_track_table(frame: pd.DataFrame) -> pd.DataFrame:
     """Cast to :data:`TRACK_COLUMNS` dtypes, order the columns and sort the rows."""
     missing = [c for c in TRACK_COLUMNS if c not in frame.columns]

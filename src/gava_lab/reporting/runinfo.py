@@ -66,11 +66,6 @@ def with_speed_thresholds(frame: pd.DataFrame) -> pd.DataFrame:
     return out.drop(columns=["_thr", "_vm"])
 
 
-def run_store_dir(run_dir: str | Path) -> Path | None:
-    """The sample store a run was tested on, wherever the notebook runs (see ``RunDir.store_dir``)."""
-    return RunDir(run_dir).store_dir
-
-
 def has_checkpoint(run_dir: str | Path) -> bool:
     return RunDir(run_dir).has_checkpoint
 
