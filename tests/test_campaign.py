@@ -93,3 +93,22 @@ def test_campaign_trains_skips_and_refuses_changed_runs(tmp_path) -> None:
     changed = run("--status")
     assert "2 changed" in changed.stdout
     assert "0 of 2 runs to do" in run("--dry-run").stdout
+
+
+def test_dirty_means_the_code_not_the_results(tmp_path) -> None:
+    from gava_lab.runs import git_state
+
+    def git(*args):
+        subprocess.run(["git", "-C", str(tmp_path), *args], check=True, capture_output=True)
+
+    git("init", "-q")
+    for name in ("src/code.py", "results/run/metrics.json"):
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text("0\n")
+    git("add", "-A")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "x")
+    assert git_state(tmp_path / "src")["dirty"] is False
+    (tmp_path / "results" / "run" / "metrics.json").write_text("1\n")  # a campaign run writing
+    assert git_state(tmp_path / "src")["dirty"] is False
+    (tmp_path / "src" / "code.py").write_text("1\n")
+    assert git_state(tmp_path / "src")["dirty"] is True

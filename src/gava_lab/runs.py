@@ -167,15 +167,16 @@ def compute_record() -> dict[str, Any]:
 
 def git_state(directory: str | os.PathLike | None = None) -> dict[str, Any]:
     """``{"commit": sha or None, "dirty": bool or None}`` of the checkout holding ``directory``
-    (default: this package's sources); None where git or the checkout is absent."""
+    (default: this package's sources); None where git or the checkout is absent. ``dirty`` is
+    about the code: changes to tracked files outside ``results/`` (where campaign runs write)."""
     where = str(directory or Path(__file__).resolve().parent)
     try:
         commit = subprocess.run(["git", "-C", where, "rev-parse", "HEAD"], capture_output=True, text=True,
                                 timeout=10)
         if commit.returncode != 0:
             return {"commit": None, "dirty": None}
-        status = subprocess.run(["git", "-C", where, "status", "--porcelain", "--untracked-files=no"],
-                                capture_output=True, text=True, timeout=10)
+        status = subprocess.run(["git", "-C", where, "status", "--porcelain", "--untracked-files=no", "--",
+                                 ":/", ":(exclude,top)results"], capture_output=True, text=True, timeout=10)
     except (OSError, subprocess.SubprocessError):
         return {"commit": None, "dirty": None}
     return {"commit": commit.stdout.strip(), "dirty": bool(status.stdout.strip()) if status.returncode == 0 else None}

@@ -86,6 +86,7 @@ def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None, kind: str =
     check_train_settings(cfg)
     L.seed_everything(cfg.seed, workers=True)
     run_dir = Path(cfg.paths.output_dir)
+    code = git_state()  # the code this invocation runs, before anyone can commit during the fit
     ckpt_path = resolve_ckpt_path(cfg.get("ckpt_path"), run_dir)
     model: TrajectoryPredictor = instantiate(cfg.model)
     trainable = has_trainable_parameters(model)
@@ -125,7 +126,7 @@ def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None, kind: str =
         "task_name": cfg.get("task_name"),
         "experiment": cfg.get("task_name"),
         "seed": cfg.seed,
-        "git": git_state(),
+        "git": code,
         "budget": trainer_budget(cfg.trainer, epochs=trainer.current_epoch,
                                  train_batches=trainer.num_training_batches if trainable else None,
                                  test_samples=(model.test_results or {}).get("num_samples")),
