@@ -99,6 +99,19 @@ def test_mse_kept_beside_the_nll_and_the_ce_from_the_start() -> None:
         TrajectoryLoss(mse_weight=-1)
 
 
+def test_teacher_forced_pretraining_then_the_mixture_nll() -> None:
+    from gava_lab.losses import mixture_trajectory_nll
+
+    output, batch = _output_and_batch()
+    hybrid = TrajectoryLoss(pretrain_epochs=1, teacher_forcing=True, mixture_nll=True)
+    forced = TrajectoryLoss(pretrain_epochs=1, teacher_forcing=True)
+    assert float(hybrid(output, batch, epoch=0)["mse"]) == float(forced(output, batch, epoch=0)["mse"])
+    mixture = mixture_trajectory_nll(output["traj"], output["lat_prob"], output["lon_prob"], batch["fut"],
+                                     batch["fut_mask"]).sum() / batch["fut_mask"].sum()
+    assert float(hybrid(output, batch, epoch=1)["nll"]) == pytest.approx(float(mixture), rel=1e-6)
+    assert float(forced(output, batch, epoch=1)["nll"]) != pytest.approx(float(mixture), rel=1e-3)
+
+
 def test_ce_balance_weights_from_the_training_labels() -> None:
     output, batch = _output_and_batch()
     loss = TrajectoryLoss(pretrain_epochs=0, ce_balance=1.0)
@@ -187,7 +200,7 @@ def test_curves_command_writes_a_png(tmp_path, capsys) -> None:
 
 def test_recipes_compose_with_every_model() -> None:
     for recipe in ("cslstm_schedule", "ce_from_start", "mixture_nll", "balanced_ce", "loose_clip", "cosine_lr",
-                   "mse_kept"):
+                   "mse_kept", "tf_mixture"):
         for experiment in ("table1_gava", "table1_stdan", "table1_cslstm"):
             cfg = compose("train", [f"experiment={experiment}", f"recipe={recipe}"])
             TrajectoryLoss(**cfg.model.loss)

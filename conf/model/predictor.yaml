@@ -31,4 +31,5 @@ loss:
   pretrain_ce: false   # true: the cross-entropy in the MSE phase too
   mse_weight: 0.0      # > 0: that much of the MSE kept beside the NLL
   ce_balance: 0.0      # > 0: class weights freq^-ce_balance in the cross-entropy
+  mixture_nll: null    # the NLL of the whole mixture (null: exactly when not teacher forcing)
 metrics: ${metrics}

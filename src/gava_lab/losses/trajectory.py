@@ -10,7 +10,10 @@ With ``teacher_forcing`` (the CS-LSTM convention) both phases score the mode of 
 maneuver ``m = lon_label * n_lat + lat_label``. Without it, the MSE phase scores the best mode
 of each sample (winner takes all) and the NLL phase scores the whole mixture (trajectory form,
 weights from the predicted maneuver probabilities), so the NLL's gradient reaches the maneuver
-heads too.
+heads too. ``mixture_nll`` sets the NLL phase on its own (None: the mixture exactly when not
+teacher forcing): ``teacher_forcing: true, mixture_nll: true`` pre-trains each maneuver's mode on
+its own samples, so that modes stay bound to their maneuvers (the evaluation protocol picks
+the mode by maneuver), and then scores the mixture, whose gradient reaches the heads.
 
 ``mse_weight`` keeps an MSE term (of the same mode as the MSE phase) in the NLL phase: the NLL
 weights an error by 1/sigma^2, so with sigma_y of metres at 5 s it barely sees 5 s errors.
@@ -83,6 +86,7 @@ class TrajectoryLoss(nn.Module):
         pretrain_ce: bool = False,
         mse_weight: float = 0.0,
         ce_balance: float = 0.0,
+        mixture_nll: bool | None = None,
     ):
         super().__init__()
         for name, value in (("pretrain_epochs", pretrain_epochs), ("ce_weight", ce_weight),
@@ -95,6 +99,7 @@ class TrajectoryLoss(nn.Module):
         self.pretrain_ce = pretrain_ce
         self.mse_weight = mse_weight
         self.ce_balance = ce_balance
+        self.mixture_nll = (not teacher_forcing) if mixture_nll is None else bool(mixture_nll)
         self.class_weights: dict[str, torch.Tensor | None] = {"lat": None, "lon": None}
 
     def set_class_frequencies(self, lat_counts: torch.Tensor, lon_counts: torch.Tensor) -> None:
@@ -125,10 +130,10 @@ class TrajectoryLoss(nn.Module):
             if not self.pretrain_ce:
                 return {"loss": parts["mse"], **parts}
             return self._with_ce(parts["mse"], parts, output, batch)
-        if self.teacher_forcing:
-            nll = masked_nll(select_mode(traj, true_mode(batch, lat_prob.shape[1])), fut, fut_mask)
-        else:
+        if self.mixture_nll:
             nll = mixture_trajectory_nll(traj, lat_prob, lon_prob, fut, fut_mask).sum() / n_valid
+        else:
+            nll = masked_nll(select_mode(traj, true_mode(batch, lat_prob.shape[1])), fut, fut_mask)
         parts["nll"] = nll
         trajectory_term = nll + self.mse_weight * parts["mse"] if "mse" in parts else nll
         return self._with_ce(trajectory_term, parts, output, batch)
