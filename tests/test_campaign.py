@@ -56,6 +56,15 @@ def test_a_locked_run_is_running_and_not_started_twice(tmp_path) -> None:
     assert run_state(run)[0] == "pending"
 
 
+def test_config_differences_name_the_keys() -> None:
+    from gava_lab.campaign import config_differences
+
+    saved = {"model": {"lr": 1, "loss": {"a": 1}}, "seed": 1}
+    assert config_differences(saved, saved) == []
+    assert config_differences(saved, {"model": {"lr": 2, "loss": {"a": 1, "b": 0}}, "seed": 1}) == \
+        ["model.loss.b", "model.lr"]
+
+
 def test_ckpt_path_auto(tmp_path) -> None:
     assert resolve_ckpt_path("auto", tmp_path) is None
     (tmp_path / "checkpoints").mkdir()
@@ -91,7 +100,7 @@ def test_campaign_trains_skips_and_refuses_changed_runs(tmp_path) -> None:
     assert "2 done" in status.stdout and "h left" in status.stdout
     write_campaign(campaign, tmp_path / "out", [*overrides, "test=false", "model.optimizer.lr=0.01"], seeds=[1])
     changed = run("--status")
-    assert "2 changed" in changed.stdout
+    assert "2 changed" in changed.stdout and "differs in model.optimizer.lr" in changed.stdout
     assert "0 of 2 runs to do" in run("--dry-run").stdout
 
 

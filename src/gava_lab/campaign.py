@@ -125,15 +125,32 @@ def is_locked(run_dir: Path) -> bool:
     return False
 
 
+def config_differences(saved: Any, composed: Any, prefix: str = "") -> list[str]:
+    """Dotted keys whose values differ between two nested configs (a key on one side only
+    included)."""
+    if isinstance(saved, dict) and isinstance(composed, dict):
+        out = []
+        for key in sorted(set(saved) | set(composed), key=str):
+            out += config_differences(saved.get(key), composed.get(key), f"{prefix}{key}.")
+        return out
+    return [] if saved == composed else [prefix.rstrip(".")]
+
+
+def changed_keys(run: CampaignRun) -> list[str]:
+    """The config keys of a finished run that differ from what the campaign composes now."""
+    path = run.run_dir / CONFIG_FILE
+    saved = (yaml.safe_load(path.read_text()) or {}) if path.is_file() else {}
+    return [key for section, value in run.composed().items() if value is not None
+            for key in config_differences({section: saved.get(section)}, {section: value})]
+
+
 def run_state(run: CampaignRun) -> tuple[str, int | None]:
-    """(state, global step): ``done``, ``changed`` (done with another config), ``running``,
-    ``partial`` (a checkpoint to resume) or ``pending``."""
+    """(state, global step): ``done``, ``changed`` (done with another config: see
+    :func:`changed_keys`), ``running``, ``partial`` (a checkpoint to resume) or ``pending``."""
     metrics = run.run_dir / METRICS_FILE
     if metrics.is_file():
-        saved = yaml.safe_load((run.run_dir / CONFIG_FILE).read_text()) if (run.run_dir / CONFIG_FILE).is_file() else {}
         step = json.loads(metrics.read_text()).get("global_step")
-        same = all(saved.get(k) == v for k, v in run.composed().items() if v is not None)
-        return ("done" if same else "changed"), step
+        return ("changed" if changed_keys(run) else "done"), step
     if is_locked(run.run_dir):
         return "running", _checkpoint_step(run.run_dir)
     step = _checkpoint_step(run.run_dir)
@@ -175,6 +192,9 @@ def status_table(spec: dict[str, Any], runs: list[CampaignRun], workers: int) ->
         counts[state] = counts.get(state, 0) + 1
         planned = run.planned_steps()
         progress = f"step {step}" + (f" of {planned}" if planned else "") if step is not None else ""
+        if state == "changed":
+            keys = changed_keys(run)
+            progress += f"; differs in {', '.join(keys[:3])}" + (f" and {len(keys) - 3} more" if len(keys) > 3 else "")
         lines.append(f"  {run.label:<32} {state:<8} {progress}")
         if state in ("pending", "partial", "running"):
             rate = rates.get(run.experiment, fallback)
