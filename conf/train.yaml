@@ -17,7 +17,7 @@ defaults:
   - logger: default
   - _self_
   - experiment: table1_gava
-  - recipe: cslstm_schedule   # after the experiment: the training recipe of every model
+  - recipe: balanced_clip_mse   # after the experiment: the training recipe of every model (conf/recipe/)
 
 task_name: train   # set by every experiment: the run's experiment in the results registry
 seed: 42
