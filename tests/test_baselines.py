@@ -215,10 +215,12 @@ def quiet_trainer(**kwargs):
                      enable_model_summary=False, **kwargs)
 
 
+@pytest.mark.parametrize("recipe", ["cslstm_schedule", "balanced_clip_mse"])
 @pytest.mark.parametrize("experiment", ["table1_cslstm_m", "table1_slstm", "table1_stdan"])
 @pytest.mark.parametrize("pretrain_epochs", [1, 0])
-def test_one_training_step_through_the_shared_lightning_module(tmp_path, experiment, pretrain_epochs):
-    cfg = compose_train(tmp_path, f"experiment={experiment}", f"model.loss.pretrain_epochs={pretrain_epochs}")
+def test_one_training_step_through_the_shared_lightning_module(tmp_path, experiment, pretrain_epochs, recipe):
+    cfg = compose_train(tmp_path, f"experiment={experiment}", f"model.loss.pretrain_epochs={pretrain_epochs}",
+                        f"recipe={recipe}")
     torch.manual_seed(0)
     model: TrajectoryPredictor = instantiate(cfg.model)
     before = {k: v.clone() for k, v in model.state_dict().items()}
@@ -228,14 +230,17 @@ def test_one_training_step_through_the_shared_lightning_module(tmp_path, experim
     )
     after = model.state_dict()
     unchanged = {k for k in before if before[k].is_floating_point() and torch.equal(before[k], after[k])}
-    # MSE pre-training scores the trajectory only: the maneuver heads wait for the NLL + CE phase
+    # CS-LSTM's MSE pre-training scores the trajectory only: the maneuver heads wait for the NLL +
+    # CE phase; the default recipe trains them from the first step
     heads = {k for k in before if k.startswith(("net.lat_head.", "net.lon_head.", "net.generator.lat_head.",
                                                 "net.generator.lon_head."))}
     assert len(heads) == (0 if experiment == "table1_slstm" else 4)  # table1_slstm is uni-modal: no heads
-    assert unchanged == (heads if pretrain_epochs == 1 else set()), f"{experiment}: {sorted(unchanged)}"
+    waiting = pretrain_epochs == 1 and recipe == "cslstm_schedule"
+    assert unchanged == (heads if waiting else set()), f"{experiment}: {sorted(unchanged)}"
     assert all(torch.isfinite(v).all() for v in after.values() if v.is_floating_point())
     logged = model.trainer.logged_metrics
-    assert ("train/mse_epoch" in logged) == (pretrain_epochs == 1)
+    assert float(logged["train/pretraining"]) == float(pretrain_epochs == 1)
+    assert "train/mse_epoch" in logged or pretrain_epochs == 0  # the default recipe keeps an MSE term after
     assert {"val/rmse_1s", "val/rmse_5s", "val/lat_acc"} <= set(logged)
 
 

@@ -59,8 +59,9 @@ def test_one_training_step_per_ablation(tmp_path, experiment, pretrain_epochs):
     assert changed, f"{experiment}: no parameter moved"
     assert all(torch.isfinite(v).all() for v in after.values() if v.is_floating_point())
     logged = model.trainer.logged_metrics
-    assert ("train/mse_epoch" in logged) == (pretrain_epochs == 1)
     assert ("train/nll_epoch" in logged) == (pretrain_epochs == 0)
+    assert float(logged["train/pretraining"]) == float(pretrain_epochs == 1)
+    assert "train/mse_epoch" in logged or pretrain_epochs == 0  # the default recipe keeps an MSE term after
     assert {"val/rmse_1s", "val/rmse_5s", "val/lat_acc"} <= set(logged)
 
 

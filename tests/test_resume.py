@@ -132,7 +132,8 @@ def test_best_checkpoint_holds_the_weights_of_its_score(home, uninterrupted):
     history = last["callbacks"]["ValidationHistory"]["history"]
     assert [h["step"] for h in history] == [BATCHES, 2 * BATCHES, 3 * BATCHES]
     # the pre-training epoch's val/mse is not carried into the NLL epochs as if they had logged it
-    assert "val/mse" in history[0] and not any("val/mse" in h for h in history[1:])
+    # only what each validation logged: the NLL phase's val/nll is not in the pre-training epoch
+    assert "val/nll" not in history[0] and all("val/nll" in h for h in history[1:])
     assert uninterrupted["compute"] == {"threads": 1, "interop_threads": uninterrupted["compute"]["interop_threads"],
                                         "OMP_NUM_THREADS": "1", "deterministic": True}
 

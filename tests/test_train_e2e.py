@@ -21,6 +21,11 @@ TRAIN_BATCHES = 100
 TINY = [
     "simulation.duration_s=240",
     "seed=7",
+    # the margins of benchmarks/learning_margins.py were measured with CS-LSTM's schedule: this
+    # test checks that the pipeline learns, not which recipe learns best (docs/training.md); with
+    # the default recipe the first epoch already trains the heads and 1 s RMSE last/first was 0.91
+    # (seed 7): re-measure the margins before moving this
+    "recipe=cslstm_schedule",
     "preprocessing/detection_area=cslstm",  # 13 x 3: this is a pipeline test; the wide area trains in test_notebooks
     "trainer.max_epochs=3",
     f"trainer.limit_train_batches={TRAIN_BATCHES}",

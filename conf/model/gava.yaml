@@ -1,4 +1,4 @@
-# GAVA (Liao et al., ICRA 2024) trained as CS-LSTM/STDAN are: MSE pre-training, then NLL + CE.
+# GAVA (Liao et al., ICRA 2024); its training recipe (loss schedule, clip) is the group recipe/ (conf/recipe/).
 defaults:
   - net: gava
   - predictor   # after the net: its net.n_lon follows data.lon_classes

@@ -273,9 +273,10 @@ def sector_parameter_figure(vms, max_speed_kmh: float | None = None):
 
 
 def newest_learned_run(roots) -> Path | None:
-    """The newest run directory under ``roots`` trained with the learned visual sector (its
-    ``config.yaml`` names :class:`~gava_lab.modules.vision.LearnedVisualMatrix`) that holds
-    checkpoints, or None."""
+    """The newest finished run directory under ``roots`` (its ``metrics.json`` written) trained
+    with the learned visual sector (its ``config.yaml`` names
+    :class:`~gava_lab.modules.vision.LearnedVisualMatrix`) that holds its best checkpoint, or
+    None. A run still training (a campaign's) is passed over."""
     from omegaconf import OmegaConf
 
     target = "gava_lab.modules.vision.LearnedVisualMatrix"
@@ -283,8 +284,9 @@ def newest_learned_run(roots) -> Path | None:
     for root in map(Path, roots):
         for config in root.rglob("config.yaml") if root.is_dir() else []:
             vm = OmegaConf.select(OmegaConf.load(config), "model.net.visual_matrix._target_")
-            if vm == target and (config.parent / "checkpoints").is_dir():
-                found.append(config.parent)
+            run = config.parent
+            if vm == target and (run / "metrics.json").is_file() and (run / "checkpoints" / "best.ckpt").is_file():
+                found.append(run)
     return max(found, key=lambda d: d.stat().st_mtime) if found else None
 
 
