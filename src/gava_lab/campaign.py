@@ -29,6 +29,7 @@ import subprocess
 import sys
 import time
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -61,14 +62,22 @@ class CampaignRun:
     def command(self) -> list[str]:
         return [sys.executable, "-m", "gava_lab.cli", "train", *self.overrides]
 
+    def config(self):
+        """The run's training config as the campaign composes it now (composed once per run)."""
+        return _compose_run(tuple(o for o in self.overrides if not o.startswith(("hydra.", "ckpt_path="))))
+
     def composed(self) -> dict[str, Any]:
-        cfg = compose("train", [o for o in self.overrides if not o.startswith(("hydra.", "ckpt_path="))])
-        return _sections(cfg)
+        return _sections(self.config())
 
     def planned_steps(self) -> int | None:
-        trainer = compose("train", [o for o in self.overrides if not o.startswith(("hydra.", "ckpt_path="))]).trainer
+        trainer = self.config().trainer
         epochs, batches = trainer.get("max_epochs"), trainer.get("limit_train_batches")
         return int(epochs) * int(batches) if isinstance(batches, int) and epochs else None
+
+
+@lru_cache(maxsize=256)
+def _compose_run(overrides: tuple[str, ...]):
+    return compose("train", list(overrides))
 
 
 def _sections(cfg) -> dict[str, Any]:

@@ -1,0 +1,9 @@
+- trainer.limit_train_batches=500
+- model.loss.pretrain_epochs=1
+- data.val_subset=10240
+- ~callbacks.early_stopping
+- test=false
+- experiment=table1_gava
+- trainer.max_epochs=12
+- seed=1
+- ckpt_path=auto
