@@ -277,11 +277,15 @@ def test_newest_learned_run_reads_the_configs(tmp_path) -> None:
 
     for name, target, ckpt in (("adaptive", "gava_lab.modules.vision.AdaptiveVisualMatrix", True),
                                ("learned_no_ckpt", "gava_lab.modules.vision.LearnedVisualMatrix", False),
-                               ("learned", "gava_lab.modules.vision.LearnedVisualMatrix", True)):
+                               ("learned", "gava_lab.modules.vision.LearnedVisualMatrix", True),
+                               ("learned_unfinished", "gava_lab.modules.vision.LearnedVisualMatrix", None)):
         run = tmp_path / "logs" / name
         run.mkdir(parents=True)
         (run / "config.yaml").write_text(f"model:\n  net:\n    visual_matrix:\n      _target_: {target}\n")
-        if ckpt:
+        if ckpt is not False:  # None: still training, a resume point but no metrics.json, no best.ckpt
             (run / "checkpoints").mkdir()
+            (run / "checkpoints" / ("best.ckpt" if ckpt else "last.ckpt")).write_bytes(b"")
+        if ckpt:
+            (run / "metrics.json").write_text("{}")
     assert newest_learned_run([tmp_path / "logs", tmp_path / "missing"]) == tmp_path / "logs" / "learned"
     assert newest_learned_run([tmp_path / "missing"]) is None
