@@ -428,7 +428,7 @@ trainer:
   default_root_dir: /work/main/results/recipe_confirm/gava/seed1
   accelerator: cpu
   devices: 1
-  max_epochs: 12
+  max_epochs: 8
   limit_train_batches: 500
   limit_val_batches: 1.0
   limit_test_batches: 1.0

@@ -278,7 +278,7 @@ trainer:
   default_root_dir: ${paths.output_dir}
   accelerator: cpu
   devices: 1
-  max_epochs: 12
+  max_epochs: 8
   limit_train_batches: 500
   limit_val_batches: 1.0
   limit_test_batches: 1.0

@@ -119,13 +119,13 @@ hydra:
     - ~callbacks.early_stopping
     - test=false
     - experiment=table1_gava
-    - trainer.max_epochs=12
+    - trainer.max_epochs=8
     - seed=1
     - ckpt_path=auto
   job:
     name: ${task_name}
     chdir: false
-    override_dirname: ckpt_path=auto,data.val_subset=10240,experiment=table1_gava,model.loss.pretrain_epochs=1,seed=1,test=false,trainer.limit_train_batches=500,trainer.max_epochs=12,~callbacks.early_stopping
+    override_dirname: ckpt_path=auto,data.val_subset=10240,experiment=table1_gava,model.loss.pretrain_epochs=1,seed=1,test=false,trainer.limit_train_batches=500,trainer.max_epochs=8,~callbacks.early_stopping
     id: ???
     num: ???
     config_name: train

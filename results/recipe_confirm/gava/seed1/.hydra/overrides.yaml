@@ -4,6 +4,6 @@
 - ~callbacks.early_stopping
 - test=false
 - experiment=table1_gava
-- trainer.max_epochs=12
+- trainer.max_epochs=8
 - seed=1
 - ckpt_path=auto

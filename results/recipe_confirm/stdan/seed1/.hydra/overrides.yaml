@@ -1,0 +1,10 @@
+- trainer.limit_train_batches=500
+- model.loss.pretrain_epochs=1
+- data.val_subset=10240
+- ~callbacks.early_stopping
+- test=false
+- experiment=table1_stdan
+- trainer.max_epochs=6
+- model.scheduler.gamma=0.91
+- seed=1
+- ckpt_path=auto
