@@ -38,7 +38,7 @@ from gava_lab.data.datamodule import StoreBatches
 from gava_lab.data.store import SampleStore
 from gava_lab.reporting.experiments import table_experiments
 
-TABLE1_EXPERIMENTS = tuple(table_experiments(1).values())  # from conf/experiment/ (report.table: 1)
+TABLE1_EXPERIMENTS = tuple(table_experiments(1).values())  # from conf/experiment/ (report.tables)
 REFERENCE_MODEL = "CS-LSTM"
 
 

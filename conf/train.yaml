@@ -33,12 +33,12 @@ metrics:
   min_k: null
 
 # Where the reporting notebooks place the run (gava_lab.reporting.experiments): the paper
-# table it belongs to (1, 2 or null), its row/column name there (our model names are the
-# paper's) and its place among the rows. Set by the experiment files.
+# tables it is a row (Table I) or column (Table II) of, each with its place there ({table:
+# place}; one run may serve several tables), and its name there (our model names are the
+# paper's). Set by the experiment files, the only home of table membership.
 report:
-  table: null
+  tables: {}
   row: ${model.name}
-  order: 99
   # our dataset names (cfg.dataset.name) -> the paper's datasets; .mat files are the peers'
   # NGSIM releases
   paper_datasets: {ngsim: NGSIM, ngsim_us101: NGSIM, mat: NGSIM, highd: HighD, mocad: MoCAD}

@@ -28,7 +28,7 @@
 RESULTS_ROOT = "../logs"  # a directory holding run directories (metrics.json + config.yaml)
 QUICK = False  # smaller figures
 OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
-EXPERIMENTS = ["table1_*"]  # the runs that make Table I (fnmatch patterns on the experiment)
+EXPERIMENTS = None  # fnmatch patterns on the experiment; None: Table I's (report.tables in conf/experiment/)
 OURS = "GAVA"  # the model whose improvement is computed
 HORIZON_S = 5  # horizon of the improvement (the paper: 5 s)
 INCLUDE_CONSTANT_VELOCITY = True  # the constant-velocity baseline tested inside every run
@@ -46,6 +46,7 @@ from gava_lab.reporting import compare, experiments, paper, plots, runinfo
 from gava_lab.reporting.outputs import NotebookOutputs
 
 TABLE1 = experiments.table_experiments(1)  # {row: experiment}, from conf/experiment/
+EXPERIMENTS = EXPERIMENTS or list(TABLE1.values())
 
 out = NotebookOutputs("02_main_results", Path(OUT_DIR), dpi=80 if QUICK else 150)
 metric = plots.horizon_metric(HORIZON_S)

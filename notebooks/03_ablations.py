@@ -27,8 +27,8 @@
 RESULTS_ROOT = "../logs"  # a directory holding run directories (metrics.json + config.yaml)
 QUICK = False  # smaller figures
 OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
-EXPERIMENTS = ["table2_*"]  # the runs that make Table II (fnmatch patterns on the experiment)
-THRESHOLD_EXPERIMENTS = ["table2_gava"]  # GAVA runs compared across speed thresholds
+EXPERIMENTS = None  # fnmatch patterns on the experiment; None: Table II's (report.tables in conf/experiment/)
+THRESHOLD_EXPERIMENTS = ["table1_gava"]  # GAVA runs compared across speed thresholds
 HORIZON_S = 5  # horizon of the bar charts
 
 # %%
@@ -43,6 +43,7 @@ from gava_lab.reporting import compare, experiments, paper, plots, runinfo
 from gava_lab.reporting.outputs import NotebookOutputs
 
 TABLE2 = experiments.table_experiments(2)  # {variant: experiment} in the paper's column order
+EXPERIMENTS = EXPERIMENTS or list(TABLE2.values())
 SPEED_THRESHOLDS = experiments.preset_command("speed_thresholds")
 
 out = NotebookOutputs("03_ablations", Path(OUT_DIR), dpi=80 if QUICK else 150)

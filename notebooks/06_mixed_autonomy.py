@@ -30,7 +30,7 @@
 RESULTS_ROOT = "../logs"  # a directory holding run directories (metrics.json + config.yaml)
 QUICK = False  # smaller figures
 OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
-EXPERIMENTS = ["table2_*"]  # runs compared per speed bin / automation type, and paired for the VM gain
+EXPERIMENTS = None  # runs compared per speed bin / automation type, paired for the VM gain; None: Table II's
 PENETRATION_EXPERIMENTS = ["gava_sumo"]  # SUMO runs at several AV penetration rates
 HORIZON_S = 5  # horizon of the figures
 OURS = "GAVA"
@@ -49,6 +49,7 @@ from gava_lab.reporting import compare, experiments, groups, plots, runinfo
 from gava_lab.reporting.outputs import NotebookOutputs
 
 VM_PAIR = experiments.table_command(2, [OURS, REFERENCE])
+EXPERIMENTS = EXPERIMENTS or list(experiments.table_experiments(2).values())
 AV_PENETRATION = experiments.preset_command("av_penetration")
 out = NotebookOutputs("06_mixed_autonomy", Path(OUT_DIR), dpi=80 if QUICK else 150)
 metric = plots.horizon_metric(HORIZON_S)
@@ -128,9 +129,9 @@ elif not automation.empty:
     out.table(automation, "automation", title="RMSE (m) by the target's automation type, " + plots.ci_phrase(automation),
               display=compare.format_summary(automation, [*by, "group", "num_samples"]))
     display(compare.format_summary(automation, [*by, "group", "num_samples"]))
-    without = [g for g in groups.AUTOMATION_ORDER if g not in set(automation["group"])]
+    without = [g for g in groups.AUTOMATION_NAMES if g not in set(automation["group"])]
     valued = set(automation.loc[automation[metric].notna(), "group"])
-    no_value = [g for g in groups.AUTOMATION_ORDER if g in set(automation["group"]) and g not in valued]
+    no_value = [g for g in groups.AUTOMATION_NAMES if g in set(automation["group"]) and g not in valued]
     caption = "".join([f"; no test samples of {', '.join(without)}" if without else "",
                        f"; no {HORIZON_S} s future for {', '.join(no_value)}" if no_value else ""])
     if without or no_value:

@@ -36,7 +36,7 @@
 RESULTS_ROOT = "../logs"  # a directory holding run directories (metrics.json + config.yaml)
 QUICK = False  # smaller figures
 OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
-EXPERIMENTS = ["table1_*"]  # the runs of Table I (fnmatch patterns on the experiment)
+EXPERIMENTS = None  # fnmatch patterns on the experiment; None: Table I's (report.tables in conf/experiment/)
 INCLUDE_CONSTANT_VELOCITY = True  # the constant-velocity baseline tested inside every run
 
 # %%
@@ -48,6 +48,7 @@ from IPython.display import Markdown, display
 from gava_lab import results
 from gava_lab.reporting import calibration, compare, experiments
 from gava_lab.reporting.outputs import NotebookOutputs
+EXPERIMENTS = EXPERIMENTS or list(experiments.table_experiments(1).values())
 
 out = NotebookOutputs("08_calibration", Path(OUT_DIR), dpi=80 if QUICK else 150)
 root = Path(RESULTS_ROOT)

@@ -46,10 +46,10 @@ TINY_TRAINING = [
 
 @pytest.fixture(scope="session")
 def tiny_gava_pair(tmp_path_factory):
-    """``logs/`` of a tiny multirun of GAVA (table2_gava) and GAVA (-VM) (table2_no_vm), seed 1,
+    """``logs/`` of a tiny multirun of GAVA (table1_gava) and GAVA (-VM) (table2_no_vm), seed 1,
     on the tiny simulation (the scene explorer's tests)."""
     home = tmp_path_factory.mktemp("gava_pair")
-    result = subprocess.run([sys.executable, "-m", "gava_lab.cli", "train", "-m", "experiment=table2_gava,table2_no_vm",
+    result = subprocess.run([sys.executable, "-m", "gava_lab.cli", "train", "-m", "experiment=table1_gava,table2_no_vm",
                              "seed=1", f"paths.root_dir={home}", *TINY_TRAINING], capture_output=True, text=True,
                             timeout=600)
     assert result.returncode == 0, result.stderr[-3000:]

@@ -161,7 +161,7 @@ def drive_the_explorer(lab, browser):
     assert browser.find_elements(By.CSS_SELECTOR, ".widget-slider")
     figure = lambda: browser.find_elements(By.CSS_SELECTOR, ".widget-output img")  # noqa: E731
     wait_for(figure, 30, "the figure in the output widget")
-    assert "GAVA (table2_gava, seed 1)" in status() and "GAVA (-VM) (table2_no_vm, seed 1)" in status()  # A and B
+    assert "GAVA (table1_gava, seed 1)" in status() and "GAVA (-VM) (table2_no_vm, seed 1)" in status()  # A and B
     first = figure()[0].get_attribute("src")
 
     click_button(browser, "next ▶")

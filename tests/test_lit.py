@@ -11,6 +11,7 @@ from gava_lab.config import compose
 from gava_lab.data.batch import FUT_STEPS
 from helpers import synthetic_batch
 from gava_lab.models.lit import TrajectoryPredictor
+from gava_lab.reporting import experiments
 
 
 class SyntheticBatches(Dataset):
@@ -41,10 +42,7 @@ def compose_train(tmp_path, *overrides):
                                        *overrides])
 
 
-@pytest.mark.parametrize(
-    "experiment", ["table2_gava", "table2_no_iam", "table2_no_vm", "table2_nvm", "table2_no_pairwise",
-                   "table2_learned_vm"]
-)
+@pytest.mark.parametrize("experiment", list(experiments.table_experiments(2).values()))
 @pytest.mark.parametrize("pretrain_epochs", [1, 0])  # epoch 0 in the MSE phase / the NLL + CE phase
 def test_one_training_step_per_ablation(tmp_path, experiment, pretrain_epochs):
     cfg = compose_train(tmp_path, f"experiment={experiment}", f"model.loss.pretrain_epochs={pretrain_epochs}")
@@ -68,12 +66,12 @@ def test_one_training_step_per_ablation(tmp_path, experiment, pretrain_epochs):
 def test_ablation_switches_reach_the_network(tmp_path):
     names = {
         exp: instantiate(compose_train(tmp_path, f"experiment={exp}").model.net)
-        for exp in ("table2_gava", "table2_no_iam", "table2_no_vm", "table2_nvm")
+        for exp in ("table1_gava", "table2_no_iam", "table2_no_vm", "table2_nvm")
     }
     modules = {exp: {type(m).__name__ for m in net.modules()} for exp, net in names.items()}
-    assert "OwnHistoryNodeEncoder" in modules["table2_no_iam"] - modules["table2_gava"]
-    assert "UniformVisualMatrix" in modules["table2_no_vm"] - modules["table2_gava"]
-    assert "FilteredPlusRawNodes" in modules["table2_nvm"] - modules["table2_gava"]
+    assert "OwnHistoryNodeEncoder" in modules["table2_no_iam"] - modules["table1_gava"]
+    assert "UniformVisualMatrix" in modules["table2_no_vm"] - modules["table1_gava"]
+    assert "FilteredPlusRawNodes" in modules["table2_nvm"] - modules["table1_gava"]
 
 
 def test_without_teacher_forcing_and_with_a_scheduler(tmp_path):

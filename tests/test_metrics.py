@@ -6,12 +6,8 @@ import torch
 from gava_lab.data.batch import FUT_STEPS, HIST_STEPS
 from helpers import synthetic_batch
 from gava_lab.data.prediction import horizon_index, mode_index
-from gava_lab.metrics import (
-    HorizonRMSE,
-    TrajectoryMetrics,
-    speed_bin,
-    speed_bin_labels,
-)
+from gava_lab.data.speed import KMH_PER_MS, speed_bin, speed_bin_labels
+from gava_lab.metrics import HorizonRMSE, TrajectoryMetrics
 from gava_lab.models.constant_velocity import ConstantVelocity
 
 STEPS = torch.arange(1, FUT_STEPS + 1, dtype=torch.float64)
@@ -120,7 +116,7 @@ def test_breakdown_by_speed_and_automation():
 def test_speed_bin_edges():
     thresholds = torch.tensor([30.0, 60.0, 90.0])
     kmh = torch.tensor([0.0, 29.9, 30.0, 59.9, 60.0, 90.0, 200.0])
-    assert speed_bin(kmh / 3.6, thresholds).tolist() == [0, 0, 1, 1, 2, 3, 3]
+    assert speed_bin(kmh / KMH_PER_MS, thresholds).tolist() == [0, 0, 1, 1, 2, 3, 3]
     assert speed_bin_labels([30, 60, 90])[1] == "30-60 km/h"
 
 

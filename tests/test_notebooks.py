@@ -1,6 +1,6 @@
 """Every notebook of notebooks/ (discovered, one parametrised test), executed headless once in
-quick mode against tiny real results: a multirun of table2_gava / table2_no_vm / table1_gava
-over 2 seeds, CS-LSTM (table1_cslstm) over 2 seeds and a 3-trial Optuna study. Each must write
+quick mode against tiny real results: a multirun of table1_gava (GAVA in Tables I and II) and
+table2_no_vm over 2 seeds, CS-LSTM (table1_cslstm) over 2 seeds and a 3-trial Optuna study. Each must write
 what its manifest lists; the per-notebook tests then check the numbers against
 gava_lab.results over the same runs."""
 
@@ -29,6 +29,8 @@ TINY = [
 # the tiny simulation's test split has no 5 s futures, no lane change and no braking event
 HORIZON = 4
 RMSE = list(results.RMSE_COLUMNS)
+TABLE1 = list(experiments.table_experiments(1).values())  # experiment names, from conf/experiment/
+TABLE2 = list(experiments.table_experiments(2).values())
 
 
 def _cli(*args, timeout=600):
@@ -42,7 +44,7 @@ def _cli(*args, timeout=600):
 def tiny_results(tmp_path_factory):
     home = tmp_path_factory.mktemp("results")
     paths = f"paths.root_dir={home}"
-    _cli("train", "-m", "experiment=table2_gava,table2_no_vm,table1_gava", "seed=1,2", paths, *TINY,
+    _cli("train", "-m", "experiment=table1_gava,table2_no_vm", "seed=1,2", paths, *TINY,
          "model.net.d_model=16")
     _cli("train", "-m", "experiment=table1_cslstm", "seed=1,2", paths, *TINY)
     _cli("sweep", str(SWEEP_SPEC), paths, "--sweep-dir", str(home / "logs" / "sweeps" / "tiny_sweep_test"))
@@ -110,7 +112,7 @@ def test_02_main_results_match_the_registry(tiny_results):
            "table1_reported.csv", "table1_rmse_vs_horizon.png", "table1_reported_rmse.png")
     table = pd.read_csv(out / "table1_measured.csv")
     trained = table[table["model"].isin(["GAVA", "CS-LSTM"])]
-    expected = _summary(tiny_results, ["table1_*"])
+    expected = _summary(tiny_results, TABLE1)
     assert set(expected["model"]) == {"GAVA", "CS-LSTM"} and (expected["n"] == 2).all()
     _same(trained, expected, ["dataset", "model"], [*RMSE, *(f"{m}_ci95" for m in RMSE), "n"])
     assert "Constant velocity" in set(table["model"])  # the baseline tested inside the runs
@@ -131,7 +133,7 @@ def test_03_ablations_match_the_registry(tiny_results):
     expect(manifest, "table2_measured.csv", "table2_side_by_side.csv", "table2_reported.csv", "table2_ablations.png",
            "thresholds_sweep.csv", "thresholds_sweep.png")
     table = pd.read_csv(out / "table2_measured.csv")
-    _same(table, _summary(tiny_results, ["table2_*"]), ["dataset", "model"], [*RMSE, "n"])
+    _same(table, _summary(tiny_results, TABLE2), ["dataset", "model"], [*RMSE, "n"])
     assert set(table["model"]) == {"GAVA", "GAVA (-VM)"}
     thresholds = pd.read_csv(out / "thresholds_sweep.csv")
     assert thresholds["thresholds_label"].tolist() == ["30/60/90 km/h"]
@@ -172,7 +174,7 @@ def test_06_mixed_autonomy(tiny_results):
     expect(manifest, "speed_bins.csv", "speed_bins.png", "automation.csv", "automation.png", "vm_gain.csv",
            "vm_gain.png")
     column = f"rmse_{HORIZON}s"
-    frame = compare.select_runs(results.collect(tiny_results / "logs"), ["table2_*"]).set_index(["model", "seed"])
+    frame = compare.select_runs(results.collect(tiny_results / "logs"), TABLE2).set_index(["model", "seed"])
     expected = np.mean([frame.loc[("GAVA (-VM)", s), column] - frame.loc[("GAVA", s), column] for s in (1, 2)])
     gain = pd.read_csv(out / "vm_gain.csv")
     assert gain.loc[gain["by"] == "overall", "gain"].item() == pytest.approx(expected)
@@ -197,7 +199,7 @@ def test_08_calibration_matches_the_registry(tiny_results):
            "calibration_reliability.csv")
     table = pd.read_csv(out / "calibration_summary.csv")
     trained = table[table["model"].isin(["GAVA", "CS-LSTM"])]
-    expected = _summary(tiny_results, ["table1_*"], metrics=results.CALIBRATION_COLUMNS)
+    expected = _summary(tiny_results, TABLE1, metrics=results.CALIBRATION_COLUMNS)
     _same(trained, expected, ["dataset", "model"], [*results.CALIBRATION_COLUMNS, "n"])
     assert table["calibration/coverage_1sigma_1s"].between(0, 1).all()
     pooled = pd.read_csv(out / "calibration_reliability.csv")

@@ -93,7 +93,7 @@ def test_side_by_side_maps_our_datasets_to_the_papers():
 
 
 def test_select_runs_by_experiment_pattern_model_and_kind():
-    frame = pd.DataFrame({"experiment": ["table1_gava", "table2_gava", None, "table1_cslstm"],
+    frame = pd.DataFrame({"experiment": ["table1_gava", "table2_no_vm", None, "table1_cslstm"],
                           "model": ["GAVA", "GAVA", "GAVA", "Constant velocity"],
                           "kind": ["trained", "trained", "trained", "baseline"]})
     assert len(compare.select_runs(frame, ["table1_*"])) == 1
@@ -156,13 +156,13 @@ def test_settings_keep_one_comparable_set_of_runs(tmp_path):
     adaptive = {"model": {"net": {"visual_matrix": {"_target_": "gava_lab.modules.vision.AdaptiveVisualMatrix",
                                                     "speed_thresholds_kmh": [30.0, 60.0, 90.0]}}}}
     runs = [
-        _run(tmp_path, "a1", ["experiment=table2_gava", "seed=1", "paths.root_dir=/x"], adaptive),
+        _run(tmp_path, "a1", ["experiment=table1_gava", "seed=1", "paths.root_dir=/x"], adaptive),
         _run(tmp_path, "a2", ["experiment=table2_no_vm", "seed=1"], {"model": {"net": {"visual_matrix": {
             "_target_": "gava_lab.modules.vision.UniformVisualMatrix"}}}}),
-        _run(tmp_path, "b1", ["experiment=table2_gava", "seed=1", "model.net.visual_matrix.speed_thresholds_kmh=[20,50,80]"],
+        _run(tmp_path, "b1", ["experiment=table1_gava", "seed=1", "model.net.visual_matrix.speed_thresholds_kmh=[20,50,80]"],
              adaptive),
     ]
-    frame = pd.DataFrame({"run_dir": runs, "experiment": ["table2_gava", "table2_no_vm", "table2_gava"],
+    frame = pd.DataFrame({"run_dir": runs, "experiment": ["table1_gava", "table2_no_vm", "table1_gava"],
                           "dataset": ["sumo"] * 3, "av_penetration": [0.6, None, 0.6]})
     kept, left = runinfo.comparable_runs(frame)
     assert list(kept["run_dir"]) == runs[:2] and list(left["run_dir"]) == runs[2:]
@@ -328,14 +328,43 @@ def test_tables_are_read_from_the_experiment_configs():
     assert experiments.table_experiments(1) == {"GAVA": "table1_gava", "STDAN": "table1_stdan",
                                                 "CS-LSTM": "table1_cslstm", "CS-LSTM(M)": "table1_cslstm_m",
                                                 "S-LSTM": "table1_slstm"}
-    assert list(experiments.table_experiments(2)) == ["GAVA (-IaM)", "GAVA (-VM)", "GAVA (+NVM)", "GAVA",
-                                                      "GAVA (-pairwise)", "GAVA (learned VM)"]  # ours last
-    # the multirun presets run every experiment of their table (glob over the file names)
-    for table, preset in ((1, "table1_models"), (2, "table2_ablation")):
-        pattern = experiments.preset_params(preset)["experiment"]
-        assert pattern == f"glob(table{table}_*)"
-        assert all(name.startswith(f"table{table}_") for name in experiments.table_experiments(table).values())
+    # the paper's column order, ours last; GAVA's column is Table I's run (one config, one run)
+    assert experiments.table_experiments(2) == {
+        "GAVA (-IaM)": "table2_no_iam", "GAVA (-VM)": "table2_no_vm", "GAVA (+NVM)": "table2_nvm",
+        "GAVA": "table1_gava", "GAVA (-pairwise)": "table2_no_pairwise", "GAVA (learned VM)": "table2_learned_vm"}
     assert experiments.paper_dataset("ngsim_us101") == "NGSIM" and experiments.paper_dataset("sumo") is None
+
+
+@pytest.mark.parametrize("preset, table", [("table1_models", 1), ("table2_ablation", 2)])
+def test_the_table_presets_sweep_the_experiments_of_their_table(preset, table):
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from gava_lab.config import conf_dir
+
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+        cfg = hydra_compose("train", [f"+multirun={preset}"], return_hydra_config=True)
+    swept = cfg.hydra.sweeper.params.experiment.split(",")
+    assert swept == list(experiments.table_experiments(table).values())
+
+
+def test_membership_is_declared_by_each_experiment_file_alone():
+    """The experiment files' own report.tables (read raw, as the presets do) are what composing
+    them gives: no experiment inherits another's place in a table."""
+    from gava_lab.config import compose, declared_tables
+
+    for name, tables in declared_tables().items():
+        composed = compose("train", [f"experiment={name}"]).report.tables or {}
+        assert {int(k): int(v) for k, v in composed.items()} == tables, name
+
+
+def test_task_name_is_the_experiment_file_name():
+    from gava_lab.config import compose, declared_tables
+
+    for name in declared_tables():
+        assert compose("train", [f"experiment={name}"]).task_name == name
 
 
 def test_the_av_penetration_command_is_the_preset():
@@ -352,7 +381,7 @@ def test_a_toy_baseline_needs_no_edit_under_reporting(tmp_path):
     shutil.copytree(CONF_DIR, conf)
     (conf / "experiment" / "table1_toy.yaml").write_text(
         "# @package _global_\ndefaults:\n  - override /model: constant_velocity\n\n"
-        "task_name: table1_toy\nmodel:\n  name: Toy\nreport:\n  table: 1\n  order: 5\n")
+        "task_name: table1_toy\nmodel:\n  name: Toy\nreport:\n  tables: {1: 5}\n")
     rows = experiments.table_experiments(1, conf)
     assert list(rows)[-1] == "Toy" and rows["Toy"] == "table1_toy"
     assert "table1_toy" in experiments.table_command(1, ["Toy", "GAVA"], config_dir=conf)

@@ -40,7 +40,7 @@ def test_summarize_groups_by_model():
 @pytest.mark.slow
 def test_collect_over_a_multirun(tmp_path):
     result = subprocess.run(
-        [sys.executable, "-m", "gava_lab.cli", "train", "-m", "experiment=table2_gava,table2_no_vm", "seed=1,2",
+        [sys.executable, "-m", "gava_lab.cli", "train", "-m", "experiment=table1_gava,table2_no_vm", "seed=1,2",
          f"paths.root_dir={tmp_path}", *TINY],
         capture_output=True, text=True, timeout=900,
     )
@@ -48,7 +48,7 @@ def test_collect_over_a_multirun(tmp_path):
     frame = collect(tmp_path / "logs")
     assert len(frame) == 4
     assert sorted(zip(frame["experiment"], frame["seed"])) == [
-        ("table2_gava", 1), ("table2_gava", 2), ("table2_no_vm", 1), ("table2_no_vm", 2)]
+        ("table1_gava", 1), ("table1_gava", 2), ("table2_no_vm", 1), ("table2_no_vm", 2)]
     assert set(frame["model"]) == {"GAVA", "GAVA (-VM)"} and set(frame["dataset"]) == {"sumo"}
     assert frame["rmse_1s"].notna().all() and (frame["rmse_1s"] > 0).all()  # tiny scenario: no 5 s futures in test
     with_cv = collect(tmp_path / "logs", include_baselines=True)
@@ -60,7 +60,7 @@ def test_collect_over_a_multirun(tmp_path):
     (sweep,) = (tmp_path / "logs" / "multiruns").iterdir()
     assert (sweep / "multirun.yaml").is_file()
     assert sorted(p.name for p in sweep.iterdir() if p.is_dir()) == [
-        "0_table2_gava", "1_table2_gava", "2_table2_no_vm", "3_table2_no_vm"]
+        "0_table1_gava", "1_table1_gava", "2_table2_no_vm", "3_table2_no_vm"]
     printed = subprocess.run([sys.executable, "-m", "gava_lab.cli", "results", str(sweep), "--table", "2"],
                              capture_output=True, text=True, timeout=120)
     assert printed.returncode == 0 and "GAVA (-VM)" in printed.stdout

@@ -7,4 +7,4 @@ defaults:
 
 task_name: gava_sumo
 report:
-  table: null
+  tables: null   # not a table row (replaces table1_gava's)

@@ -9,5 +9,4 @@ model:
   net:
     use_maneuvers: true
 report:
-  table: 1
-  order: 3   # place among the table's rows (Table II: the paper's column order)
+  tables: {1: 3}

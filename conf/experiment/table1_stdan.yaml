@@ -7,5 +7,4 @@ task_name: table1_stdan
 model:
   name: STDAN
 report:
-  table: 1
-  order: 1   # place among the table's rows (Table II: the paper's column order)
+  tables: {1: 1}

@@ -17,5 +17,4 @@ model:
     visual_matrix:
       edge_deg: 20.0
 report:
-  table: 2
-  order: 5   # ours, after the paper's columns (no reported values)
+  tables: {2: 5}

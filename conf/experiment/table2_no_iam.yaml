@@ -13,5 +13,4 @@ model:
   net:
     use_neighbours: false
 report:
-  table: 2
-  order: 0   # place among the table's rows (Table II: the paper's column order)
+  tables: {2: 0}

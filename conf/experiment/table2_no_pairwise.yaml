@@ -10,5 +10,4 @@ task_name: table2_no_pairwise
 model:
   name: GAVA (-pairwise)
 report:
-  table: 2
-  order: 4   # ours, after the paper's columns (no reported values)
+  tables: {2: 4}

@@ -8,5 +8,4 @@ task_name: table2_no_vm
 model:
   name: GAVA (-VM)
 report:
-  table: 2
-  order: 1   # place among the table's rows (Table II: the paper's column order)
+  tables: {2: 1}

@@ -8,5 +8,4 @@ task_name: table2_nvm
 model:
   name: GAVA (+NVM)
 report:
-  table: 2
-  order: 2   # place among the table's rows (Table II: the paper's column order)
+  tables: {2: 2}

@@ -4,6 +4,6 @@
 hydra:
   sweeper:
     params:
-      experiment: table2_gava
+      experiment: table1_gava
       model.net.visual_matrix.speed_thresholds_kmh: "[20,50,80],[30,60,90],[40,70,100]"
       seed: 1,2,3

@@ -115,6 +115,7 @@ def _sector_stats(cfg: DictConfig) -> None:
 
     from gava_lab.data.datamodule import TrajectoryDataModule
     from gava_lab.data.pipeline import prepare_store
+    from gava_lab.data.speed import DEFAULT_SPEED_THRESHOLDS_KMH
     from gava_lab.reporting.sector import sector_statistics
 
     vm_cfg = cfg.model.get("net", {}).get("visual_matrix")
@@ -126,7 +127,7 @@ def _sector_stats(cfg: DictConfig) -> None:
     store_dir = prepare_store(cfg)
     split = cfg.get("split", "test")
     dataset = TrajectoryDataModule(store_dir, features=list(cfg.data.features)).dataset(split)
-    thresholds = cfg.metrics.speed_thresholds_kmh or [30.0, 60.0, 90.0]
+    thresholds = cfg.metrics.speed_thresholds_kmh or list(DEFAULT_SPEED_THRESHOLDS_KMH)
     stats = sector_statistics(dataset, vm, thresholds, max_samples=int(cfg.get("samples", 20000)),
                               seed=int(cfg.get("sample_seed", 0)))
     area = dataset.detection_area

@@ -11,9 +11,34 @@ CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 
 
 def register_resolvers() -> None:
-    """Resolvers used in ``conf/``: ``${len:${data.features}}``."""
+    """Resolvers used in ``conf/``: ``${len:${data.features}}``; ``${table_experiments:1}``, the
+    experiments of a paper table as a sweep list (``conf/multirun/``)."""
     if not OmegaConf.has_resolver("len"):
         OmegaConf.register_new_resolver("len", lambda seq: len(seq))
+    if not OmegaConf.has_resolver("table_experiments"):
+        OmegaConf.register_new_resolver("table_experiments", lambda table: ",".join(table_experiments(int(table))))
+
+
+def declared_tables(config_dir: str | Path | None = None) -> dict[str, dict[int, int]]:
+    """``{experiment: {table: place}}``: the ``report.tables`` block of each experiment file of
+    ``conf/experiment/``, the one home of table membership. Read from the files, not composed,
+    so that it also works inside a running Hydra app (a multirun preset's sweep list)."""
+    directory = Path(config_dir).resolve() if config_dir is not None else conf_dir()
+    out = {}
+    for path in sorted((directory / "experiment").glob("*.yaml")):
+        report = (OmegaConf.to_container(OmegaConf.load(path)) or {}).get("report") or {}
+        tables = report.get("tables") or {}
+        if not isinstance(tables, dict):
+            raise ValueError(f"{path}: report.tables must map a paper table to a place, e.g. {{1: 0, 2: 3}}; "
+                             f"got {tables!r}")
+        out[path.stem] = {int(table): int(place) for table, place in tables.items()}
+    return out
+
+
+def table_experiments(table: int, config_dir: str | Path | None = None) -> list[str]:
+    """The experiments of paper table ``table`` in their places (ties by name)."""
+    rows = [(places[table], name) for name, places in declared_tables(config_dir).items() if table in places]
+    return [name for _, name in sorted(rows)]
 
 
 def is_terminal(stream=None) -> bool:

@@ -34,8 +34,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from gava_lab.data.prediction import HORIZONS_S, RMSE_COLUMNS
-from gava_lab.reporting.compare import mean_ci_cell
+from gava_lab.data.prediction import HORIZONS_S, RMSE_COLUMNS, column_horizon, horizon_label
 from gava_lab.runs import EVAL, TRIAL, RunDir, below_campaign_budget, describe_budget, describe_campaign
 
 ID_COLUMNS = ("run_dir", "kind", "run_kind", "model", "variant", "experiment", "dataset", "seed", "av_penetration")
@@ -170,19 +169,39 @@ def summarize(
     return pd.DataFrame(rows)
 
 
+NO_CI = "n = 1, no CI"  # the wording of every table and figure for a single seed
+
+
+def ci_scope(n: Iterable[int]) -> str:
+    """How the intervals of groups with seed counts ``n`` read: ``'95% CI over seeds'`` when every
+    group has several seeds, :data:`NO_CI` when none has (or no group), else ``'95% CI over seeds
+    where n > 1'``."""
+    n = [int(v) for v in n]
+    if not n or all(v <= 1 for v in n):
+        return NO_CI
+    return "95% CI over seeds" if all(v > 1 for v in n) else "95% CI over seeds where n > 1"
+
+
 def ci_title(summary: pd.DataFrame, what: str = "RMSE (m)") -> str:
-    """``'RMSE (m), mean ± 95% CI over seeds'``, or ``'..., n = 1, no CI'`` when no group has two
-    seeds (and ``'mean ± 95% CI over seeds where n > 1'`` for a mix)."""
-    n = summary["n"] if "n" in summary and len(summary) else pd.Series([], dtype=int)
-    if len(n) == 0 or (n <= 1).all():
-        return f"{what}, n = 1, no CI"
-    if (n > 1).all():
-        return f"{what}, mean ± 95% CI over seeds"
-    return f"{what}, mean ± 95% CI over seeds where n > 1 (n = 1: no CI)"
+    """``'RMSE (m), mean ± 95% CI over seeds'`` (see :func:`ci_scope`), ``'RMSE (m), n = 1, no CI'``."""
+    scope = ci_scope(summary["n"] if "n" in summary else [])
+    return f"{what}, {scope}" if scope == NO_CI else f"{what}, mean ± {scope}"
 
 
 def seeds_cell(n) -> str:
+    """A table's seed count: ``'3'``, ``'1 (no CI)'``; ``'-'`` without a value."""
+    if n is None or (isinstance(n, float) and math.isnan(n)):
+        return "-"
     return "1 (no CI)" if int(n) == 1 else str(int(n))
+
+
+def mean_ci_cell(mean: float, half: float, decimals: int = 2) -> str:
+    """``'1.23 ± 0.04'``; ``'1.23'`` without an interval (one seed); ``'-'`` without a value."""
+    if mean is None or (isinstance(mean, float) and math.isnan(mean)):
+        return "-"
+    if half is None or (isinstance(half, float) and math.isnan(half)):
+        return f"{mean:.{decimals}f}"
+    return f"{mean:.{decimals}f} ± {half:.{decimals}f}"
 
 
 def budget_note(frame: pd.DataFrame) -> str | None:
@@ -234,7 +253,7 @@ def _int(value):
 
 def format_table1(summary: pd.DataFrame, metrics: Sequence[str] = RMSE_COLUMNS) -> str:
     """Rows: dataset, model; columns: RMSE (m) at 1-5 s, mean ± 95% CI over seeds."""
-    header = ["dataset", "model", *[m.replace("rmse_", "") for m in metrics], "seeds"]
+    header = ["dataset", "model", *[horizon_label(m) for m in metrics], "seeds"]
     lines = [header]
     for _, r in summary.iterrows():
         lines.append([str(r.get("dataset")), str(r["model"]), *[mean_ci_cell(r[m], r[f"{m}_ci95"]) for m in metrics],
@@ -249,7 +268,7 @@ def format_table2(summary: pd.DataFrame, metrics: Sequence[str] = RMSE_COLUMNS) 
     names = [f"{r['model']} [{r['dataset']}]" if several else str(r["model"]) for _, r in summary.iterrows()]
     lines = [["time (s)", *names]]
     for m in metrics:
-        lines.append([m.replace("rmse_", "").replace("s", ""),
+        lines.append([str(column_horizon(m)),
                       *[mean_ci_cell(r[m], r[f"{m}_ci95"]) for _, r in summary.iterrows()]])
     lines.append(["seeds", *[seeds_cell(n) for n in summary["n"]]])
     return _render(lines, ci_title(summary))

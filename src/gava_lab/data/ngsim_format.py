@@ -56,5 +56,5 @@ INTEGER_COLUMNS = (
 )
 
 AUTOMATION_HUMAN, AUTOMATION_ACC, AUTOMATION_CACC = 0, 1, 2
-AUTOMATION_NAMES = {AUTOMATION_HUMAN: "human", AUTOMATION_ACC: "ACC", AUTOMATION_CACC: "CACC"}
+AUTOMATION_NAMES = ("human", "ACC", "CACC")  # indexed by the automation code above
 CLASS_NAMES = {1: "motorcycle", 2: "car", 3: "truck"}

@@ -25,7 +25,30 @@ LAT_NAMES = ("keep", "left", "right")
 LON_NAMES = ("normal", "braking", "accelerating")
 STEPS_PER_SECOND = 5
 HORIZONS_S = (1, 2, 3, 4, 5)
-RMSE_COLUMNS = tuple(f"rmse_{s}s" for s in HORIZONS_S)
+
+
+def horizon_column(seconds: int, prefix: str = "rmse") -> str:
+    """The metric name of a horizon: ``horizon_column(5) == 'rmse_5s'``,
+    ``horizon_column(5, 'rmse_true') == 'rmse_true_5s'``."""
+    if seconds not in HORIZONS_S:
+        raise ValueError(f"horizon must be one of {HORIZONS_S} s, got {seconds}")
+    return f"{prefix}_{seconds}s"
+
+
+def column_horizon(column: str) -> int:
+    """The horizon in seconds of a :func:`horizon_column` name (``'rmse_true_5s'`` -> 5)."""
+    tail = column.rsplit("_", 1)[-1]
+    if not (tail.endswith("s") and tail[:-1].isdigit()):
+        raise ValueError(f"{column!r} is not a per-horizon metric name such as 'rmse_5s'")
+    return int(tail[:-1])
+
+
+def horizon_label(column: str) -> str:
+    """``'rmse_5s'`` -> ``'5 s'``: the column header of tables and plots."""
+    return f"{column_horizon(column)} s"
+
+
+RMSE_COLUMNS = tuple(horizon_column(s) for s in HORIZONS_S)
 
 
 def horizon_index(seconds: int) -> int:

@@ -2,8 +2,6 @@
 
 from gava_lab.metrics.calibration import EllipseCoverage, ManeuverCalibration, expected_coverage
 from gava_lab.metrics.trajectory import (
-    AUTOMATION_NAMES,
-    DEFAULT_SPEED_THRESHOLDS_KMH,
     DisplacementErrors,
     GaussianNLL,
     HorizonRMSE,
@@ -12,13 +10,9 @@ from gava_lab.metrics.trajectory import (
     ModeReadings,
     TrajectoryMetrics,
     horizon_values,
-    speed_bin,
-    speed_bin_labels,
 )
 
 __all__ = [
-    "AUTOMATION_NAMES",
-    "DEFAULT_SPEED_THRESHOLDS_KMH",
     "DisplacementErrors",
     "EllipseCoverage",
     "GaussianNLL",
@@ -30,6 +24,4 @@ __all__ = [
     "TrajectoryMetrics",
     "expected_coverage",
     "horizon_values",
-    "speed_bin",
-    "speed_bin_labels",
 ]

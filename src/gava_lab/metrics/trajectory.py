@@ -20,6 +20,7 @@ from gava_lab.data.batch import LAT_CLASSES
 from gava_lab.data.prediction import (
     HORIZONS_S,
     LON_NAMES,
+    horizon_column,
     horizon_index,
     mode_probabilities,
     evaluated_modes,
@@ -28,22 +29,9 @@ from gava_lab.data.prediction import (
 )
 from gava_lab.losses.gaussian import PROB_EPS, mixture_step_nll, mixture_trajectory_nll, per_mode_step_nll
 from gava_lab.losses.trajectory import squared_error
+from gava_lab.data.ngsim_format import AUTOMATION_NAMES
+from gava_lab.data.speed import DEFAULT_SPEED_THRESHOLDS_KMH, speed_bin, speed_bin_labels
 from gava_lab.metrics.calibration import EllipseCoverage, ManeuverCalibration
-
-AUTOMATION_NAMES = ("human", "ACC", "CACC")
-DEFAULT_SPEED_THRESHOLDS_KMH = (30.0, 60.0, 90.0)
-
-
-def speed_bin_labels(thresholds_kmh: Sequence[float]) -> list[str]:
-    """Names of the bins cut by the thresholds, e.g. ``['<30', '30-60', '60-90', '>=90']`` km/h."""
-    t = [f"{v:g}" for v in thresholds_kmh]
-    return [f"<{t[0]} km/h"] + [f"{a}-{b} km/h" for a, b in zip(t[:-1], t[1:])] + [f">={t[-1]} km/h"]
-
-
-def speed_bin(speed_ms: torch.Tensor, thresholds_kmh: torch.Tensor) -> torch.Tensor:
-    """(B,) bin index of speeds in m/s against ascending thresholds in km/h (right-closed lower)."""
-    return torch.bucketize(speed_ms * 3.6, thresholds_kmh, right=True)
-
 
 class HorizonRMSE(Metric):
     """RMSE per future step, optionally per group (speed bin, automation type, ...).
@@ -270,7 +258,7 @@ def _float(value: torch.Tensor) -> float | None:
 
 def horizon_values(rmse_steps: torch.Tensor, prefix: str = "rmse") -> dict[str, float | None]:
     """``{'rmse_1s': ..., ..., 'rmse_5s': ...}`` from a (T,) per-step tensor."""
-    return {f"{prefix}_{s}s": _float(rmse_steps[horizon_index(s)]) for s in HORIZONS_S}
+    return {horizon_column(s, prefix): _float(rmse_steps[horizon_index(s)]) for s in HORIZONS_S}
 
 
 class TrajectoryMetrics(nn.Module):

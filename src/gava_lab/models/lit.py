@@ -30,7 +30,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from torch import nn
 
-from gava_lab.data.prediction import HORIZONS_S, best_mode_xy
+from gava_lab.data.prediction import RMSE_COLUMNS, best_mode_xy
 from gava_lab.losses import TrajectoryLoss, masked_mse, mixture_step_nll
 from gava_lab.metrics import ManeuverHeads, ModeReadings, TrajectoryMetrics, horizon_values
 from gava_lab.models.constant_velocity import ConstantVelocity
@@ -160,7 +160,7 @@ class TrajectoryPredictor(L.LightningModule):
     def on_test_epoch_end(self) -> None:
         results = self.test_metrics.compute()
         self.test_results = results
-        scalars = {f"test/rmse_{s}s": results[f"rmse_{s}s"] for s in HORIZONS_S}
+        scalars = {f"test/{c}": results[c] for c in RMSE_COLUMNS}
         scalars.update({f"test/{k}": results[k] for k in SCALAR_TEST_KEYS})
         self.log_dict({k: v for k, v in scalars.items() if v is not None})
         self.test_metrics.reset()

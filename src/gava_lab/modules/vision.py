@@ -14,10 +14,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from gava_lab.data.speed import DEFAULT_SPEED_THRESHOLDS_KMH, KMH_PER_MS, speed_bin
 from gava_lab.layers import DenseGATLayer
-
-KMH_PER_MS = 3.6
-
 
 class AdaptiveVisualMatrix(nn.Module):
     """Speed-adaptive visual sectors: central, fringe and peripheral field weights.
@@ -32,7 +30,7 @@ class AdaptiveVisualMatrix(nn.Module):
 
     def __init__(
         self,
-        speed_thresholds_kmh: Sequence[float] = (30.0, 60.0, 90.0),
+        speed_thresholds_kmh: Sequence[float] = DEFAULT_SPEED_THRESHOLDS_KMH,
         central_radii_m: Sequence[float] = (30.0, 50.0, 70.0, 90.0),
         central_half_angles_deg: Sequence[float] = (90.0, 75.0, 60.0, 45.0),
         fringe_radius_factor: float = 1.5,
@@ -62,7 +60,7 @@ class AdaptiveVisualMatrix(nn.Module):
 
     def speed_bin(self, speed: torch.Tensor) -> torch.Tensor:
         """(B,) m/s -> (B,) long bin index; a speed equal to a threshold is in the upper bin."""
-        return torch.bucketize(speed * KMH_PER_MS, self.thresholds_kmh, right=True)
+        return speed_bin(speed, self.thresholds_kmh)
 
     def sector(self, speed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(B,) m/s -> central radius (B,) m and half-angle (B,) degrees."""

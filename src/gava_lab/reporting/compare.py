@@ -14,8 +14,9 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 import pandas as pd
 
-from gava_lab.data.prediction import RMSE_COLUMNS
+from gava_lab.data.prediction import RMSE_COLUMNS, horizon_label
 from gava_lab.reporting.experiments import paper_dataset
+from gava_lab.results import mean_ci_cell, seeds_cell
 
 
 def select_runs(
@@ -105,21 +106,12 @@ def side_by_side(
     return merged[columns + ["n"]]
 
 
-def mean_ci_cell(mean: float, half: float, decimals: int = 2) -> str:
-    """``'1.23 ± 0.04'``; ``'1.23'`` without an interval (one seed); ``'-'`` without a value."""
-    if mean is None or (isinstance(mean, float) and math.isnan(mean)):
-        return "-"
-    if half is None or (isinstance(half, float) and math.isnan(half)):
-        return f"{mean:.{decimals}f}"
-    return f"{mean:.{decimals}f} ± {half:.{decimals}f}"
-
-
 def format_side_by_side(frame: pd.DataFrame, metrics: Sequence[str] = RMSE_COLUMNS) -> pd.DataFrame:
     """Display version of :func:`side_by_side`: one ``'<h> s ours'`` and one ``'<h> s paper'``
     text column per horizon."""
     out = frame[["dataset", "model"]].copy()
     for m in metrics:
-        label = m.replace("rmse_", "").replace("s", " s")
+        label = horizon_label(m)
         out[f"{label} ours"] = [mean_ci_cell(a, b) for a, b in zip(frame[m], frame[f"{m}_ci95"])]
         out[f"{label} paper"] = [mean_ci_cell(v, math.nan) for v in frame[f"reported_{m}"]]
     out["seeds"] = frame["n"].astype(int)
@@ -133,10 +125,6 @@ def format_summary(summary: pd.DataFrame, keys: Sequence[str], metrics: Sequence
         out[m] = [mean_ci_cell(a, b) for a, b in zip(summary[m], summary[f"{m}_ci95"])]
     out["seeds"] = summary["n"].astype(int)
     return out
-
-
-def _horizon_label(metric: str) -> str:
-    return metric.replace("rmse_", "").replace("s", " s")
 
 
 def _cells(frame: pd.DataFrame, metric: str) -> list[str]:
@@ -155,17 +143,11 @@ def table1_layout(frame: pd.DataFrame, models: Sequence[str] | None = None,
         part = part.drop_duplicates("model").set_index("model")
         for m in metrics:
             cells = dict(zip(part.index, _cells(part.reset_index(), m)))
-            rows.append({"dataset": dataset, "time": _horizon_label(m), **{n: cells.get(n, "-") for n in names}})
+            rows.append({"dataset": dataset, "time": horizon_label(m), **{n: cells.get(n, "-") for n in names}})
         if "n" in part:
             rows.append({"dataset": dataset, "time": "seeds",
-                         **{n: _seeds(part["n"].get(n)) for n in names}})
+                         **{n: seeds_cell(part["n"].get(n)) for n in names}})
     return pd.DataFrame(rows, columns=["dataset", "time", *names])
-
-
-def _seeds(n) -> str:
-    if n is None or (isinstance(n, float) and math.isnan(n)):
-        return "-"
-    return "1 (no CI)" if int(n) == 1 else str(int(n))
 
 
 def table2_layout(frame: pd.DataFrame, variants: Sequence[str] | None = None,
@@ -178,7 +160,7 @@ def table2_layout(frame: pd.DataFrame, variants: Sequence[str] | None = None,
     rows = []
     for m in metrics:
         cells = dict(zip(part.index, _cells(part.reset_index(), m)))
-        rows.append({"time": _horizon_label(m), **{n: cells.get(n, "-") for n in names}})
+        rows.append({"time": horizon_label(m), **{n: cells.get(n, "-") for n in names}})
     if "n" in part:
-        rows.append({"time": "seeds", **{n: _seeds(part["n"].get(n)) for n in names}})
+        rows.append({"time": "seeds", **{n: seeds_cell(part["n"].get(n)) for n in names}})
     return pd.DataFrame(rows, columns=["time", *names])

@@ -2,9 +2,10 @@
 experiments make Table I and Table II (their ``report`` block), the paper's name of each of our
 datasets, and the commands that produce missing runs (from ``conf/multirun/`` presets).
 
-Nothing here lists an experiment: adding a baseline is its network, its net config, its
-experiment file (``report.table: 1``) and its test; it then appears in the notebooks and in the
-commands they print.
+Nothing here lists an experiment: table membership is the ``report.tables`` block of each
+experiment file (:func:`gava_lab.config.declared_tables`). Adding a baseline is its network, its
+net config, its experiment file (``report.tables: {1: <place>}``) and its test; it then appears
+in the notebooks, in the multirun presets and in the commands they print.
 """
 
 from __future__ import annotations
@@ -16,7 +17,8 @@ from pathlib import Path
 import yaml
 from omegaconf import OmegaConf
 
-from gava_lab.config import compose, conf_dir
+from gava_lab.config import compose, conf_dir, declared_tables
+from gava_lab.config import table_experiments as config_table_experiments
 
 MAIN_JOB = "gava-lab train"
 SAMPLE_STORE = "gava-lab preprocess"
@@ -24,10 +26,9 @@ SAMPLE_STORE = "gava-lab preprocess"
 
 @dataclass(frozen=True)
 class Experiment:
-    name: str          # conf/experiment/<name>.yaml, also the run's task_name
-    table: int | None  # the paper table it is a row (Table I) or column (Table II) of
-    row: str           # its name there: the model name of its runs
-    order: int
+    name: str                 # conf/experiment/<name>.yaml, also the run's task_name
+    tables: dict[int, int]    # {paper table: its place there} (Table I rows, Table II columns)
+    row: str                  # its name there: the model name of its runs
 
 
 def _conf(config_dir: str | Path | None) -> Path:
@@ -36,24 +37,19 @@ def _conf(config_dir: str | Path | None) -> Path:
 
 @lru_cache(maxsize=8)
 def _experiments(config_dir: Path) -> tuple[Experiment, ...]:
-    found = []
-    for path in sorted((config_dir / "experiment").glob("*.yaml")):
-        cfg = compose("train", [f"experiment={path.stem}"], config_dir)
-        report = cfg.get("report") or {}
-        table = report.get("table")
-        found.append(Experiment(path.stem, None if table is None else int(table), str(report.get("row")),
-                                int(report.get("order", 99))))
-    return tuple(sorted(found, key=lambda e: (e.table or 0, e.order, e.name)))
+    return tuple(Experiment(name, tables, str(compose("train", [f"experiment={name}"], config_dir).report.row))
+                 for name, tables in declared_tables(config_dir).items())
 
 
 def experiments(config_dir: str | Path | None = None) -> list[Experiment]:
-    """Every experiment of ``conf/experiment/`` (not ``best/``), by table then order."""
+    """Every experiment of ``conf/experiment/``, by name."""
     return list(_experiments(_conf(config_dir)))
 
 
 def table_experiments(table: int, config_dir: str | Path | None = None) -> dict[str, str]:
     """``{row name: experiment}`` of the experiments in paper table ``table``, in table order."""
-    return {e.row: e.name for e in experiments(config_dir) if e.table == table}
+    rows = {e.name: e.row for e in experiments(config_dir)}
+    return {rows[name]: name for name in config_table_experiments(table, _conf(config_dir))}
 
 
 @lru_cache(maxsize=8)

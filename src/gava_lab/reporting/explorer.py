@@ -35,7 +35,8 @@ from matplotlib.ticker import MaxNLocator
 from gava_lab.data.grid import LANE_WIDTH_M, DetectionArea
 from gava_lab.data.prediction import HORIZONS_S, LAT_NAMES, LON_NAMES, STEPS_PER_SECOND, horizon_index, mode_name
 from gava_lab.data.prediction import most_probable_mode, select_mode
-from gava_lab.metrics.trajectory import AUTOMATION_NAMES, DEFAULT_SPEED_THRESHOLDS_KMH, speed_bin_labels
+from gava_lab.data.ngsim_format import AUTOMATION_NAMES
+from gava_lab.data.speed import DEFAULT_SPEED_THRESHOLDS_KMH, KMH_PER_MS, speed_bin, speed_bin_labels
 from gava_lab.modules.nodes import SceneNodes
 from gava_lab.predict import Prediction, Predictor
 from gava_lab.reporting import palette
@@ -78,7 +79,7 @@ class ExplorerRun:
 
 
 def run_label(model: str, experiment: str | None, seed) -> str:
-    """``'GAVA (table2_gava, seed 1)'``."""
+    """``'GAVA (table1_gava, seed 1)'``."""
     return f"{model} ({experiment or 'no experiment'}, seed {seed})"
 
 
@@ -166,8 +167,8 @@ class ScenePool:
         labels = speed_bin_labels(self.thresholds_kmh)
         rows = []
         for batch in self._chunks(dataset):
-            kmh = batch["speed"].numpy().astype(float) * 3.6
-            bins = np.searchsorted(np.asarray(self.thresholds_kmh), kmh, side="right")
+            kmh = batch["speed"].numpy().astype(float) * KMH_PER_MS
+            bins = speed_bin(batch["speed"], self.thresholds_kmh).numpy()
             rows.append(pd.DataFrame({
                 "sample_index": batch["index"].numpy(), "speed_kmh": kmh, "speed_bin": [labels[b] for b in bins],
                 "lat": [LAT_NAMES[int(v)] for v in batch["lat_label"]],

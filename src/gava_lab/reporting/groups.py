@@ -15,12 +15,12 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
+from gava_lab.data.ngsim_format import AUTOMATION_NAMES
 from gava_lab.data.prediction import RMSE_COLUMNS
 from gava_lab.results import mean_ci, summarize
 
 SPEED = "rmse_by_speed"
 AUTOMATION = "rmse_by_automation"
-AUTOMATION_ORDER = ("human", "ACC", "CACC")
 
 
 def speed_label_key(label: str) -> tuple[float, float]:
@@ -43,7 +43,7 @@ def group_labels(frame: pd.DataFrame, prefix: str) -> list[str]:
                 labels.append(label)
     if prefix == SPEED:
         return sorted(labels, key=speed_label_key)
-    return sorted(labels, key=lambda g: AUTOMATION_ORDER.index(g) if g in AUTOMATION_ORDER else len(AUTOMATION_ORDER))
+    return sorted(labels, key=lambda g: AUTOMATION_NAMES.index(g) if g in AUTOMATION_NAMES else len(AUTOMATION_NAMES))
 
 
 def long_by_group(

@@ -12,6 +12,9 @@ from collections.abc import Iterable
 
 import matplotlib.pyplot as plt
 
+from gava_lab.data.ngsim_format import AUTOMATION_NAMES
+from gava_lab.data.prediction import LAT_NAMES, LON_NAMES, RMSE_COLUMNS, horizon_label
+
 _TAB10 = plt.get_cmap("tab10").colors
 _TAB20 = plt.get_cmap("tab20").colors
 
@@ -25,18 +28,16 @@ FIXED: dict[str, tuple] = {
     "CS-LSTM(M)": _TAB10[6],       # pink
     "S-LSTM": _TAB10[8],           # olive
     "Constant velocity": _TAB10[7],  # grey
-    # horizons
-    "1 s": plt.get_cmap("viridis")(0.0), "2 s": plt.get_cmap("viridis")(0.25), "3 s": plt.get_cmap("viridis")(0.5),
-    "4 s": plt.get_cmap("viridis")(0.75), "5 s": plt.get_cmap("viridis")(0.95),
-    # target automation types
-    "human": _TAB10[7], "ACC": _TAB10[9], "CACC": _TAB10[6],
 }
+_VIRIDIS = plt.get_cmap("viridis")
+FIXED.update({horizon_label(c): _VIRIDIS(min(i / (len(RMSE_COLUMNS) - 1), 0.95)) for i, c in enumerate(RMSE_COLUMNS)})
+# target automation types
+FIXED.update(zip(AUTOMATION_NAMES, (_TAB10[7], _TAB10[9], _TAB10[6])))
 # maneuver modes (Fig. 3): lateral by hue family, longitudinal by shade; none is red (the
 # ground truth) or grey (the neighbours)
-_MODE_COLOURS = {"keep": (_TAB20[0], _TAB20[1], _TAB20[18]), "left": (_TAB20[4], _TAB20[5], _TAB20[16]),
-                 "right": (_TAB20[8], _TAB20[9], _TAB20[2])}
-for _lat, _shades in _MODE_COLOURS.items():
-    for _lon, _shade in zip(("normal", "braking", "accelerating"), _shades):
+_MODE_SHADES = ((_TAB20[0], _TAB20[1], _TAB20[18]), (_TAB20[4], _TAB20[5], _TAB20[16]), (_TAB20[8], _TAB20[9], _TAB20[2]))
+for _lat, _shades in zip(LAT_NAMES, _MODE_SHADES):
+    for _lon, _shade in zip(LON_NAMES, _shades):
         FIXED[f"{_lat}/{_lon}"] = _shade
 FIXED["single"] = _TAB10[0]
 

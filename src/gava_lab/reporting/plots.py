@@ -15,8 +15,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from gava_lab.data.prediction import HORIZONS_S, RMSE_COLUMNS
+from gava_lab.data.prediction import RMSE_COLUMNS, column_horizon, horizon_column, horizon_label
 from gava_lab.reporting.palette import colours
+from gava_lab.results import NO_CI, ci_scope
 
 
 def _ci(values) -> np.ndarray | None:
@@ -26,16 +27,12 @@ def _ci(values) -> np.ndarray | None:
 
 
 def seeds_label(n) -> str:
-    return "n = 1, no CI" if int(n) <= 1 else f"n = {int(n)}"
+    return NO_CI if int(n) <= 1 else f"n = {int(n)}"
 
 
 def ci_phrase(summary: pd.DataFrame) -> str:
-    """``'95% CI over seeds'`` when every group has several seeds, ``'n = 1, no CI'`` when none
-    has, else ``'95% CI where n > 1'``: for figure titles."""
-    n = summary["n"] if "n" in summary and len(summary) else pd.Series([1])
-    if (n <= 1).all():
-        return "n = 1, no CI"
-    return "95% CI over seeds" if (n > 1).all() else "95% CI where n > 1"
+    """For figure titles: :func:`gava_lab.results.ci_scope` of the summary's groups."""
+    return ci_scope(summary["n"] if "n" in summary else [])
 
 
 def add_note(fig, note: str | None, width: int = 140):
@@ -56,7 +53,7 @@ def legend_outside(ax, **kwargs) -> None:
 def _horizon_panels(panels: list, metrics: Sequence[str]):
     """A row of RMSE-against-horizon axes, one per panel, and the horizons in seconds."""
     fig, axes = plt.subplots(1, max(len(panels), 1), figsize=(6.8 * max(len(panels), 1), 3.8), squeeze=False)
-    return fig, axes[0], [int(m.split("_")[1].rstrip("s")) for m in metrics]
+    return fig, axes[0], [column_horizon(m) for m in metrics]
 
 
 def _draw_reported(ax, horizons, rows: pd.DataFrame, metrics: Sequence[str], hue: str, cmap: dict) -> None:
@@ -153,7 +150,7 @@ def grouped_bars(
             ax.plot(pos, values, linestyle="none", marker="D", markerfacecolor="none", markeredgecolor="black",
                     label=f"{name} (paper)" if np.isfinite(values).any() else None)
     ax.set_xticks(np.arange(len(xs)), [str(v) for v in xs], rotation=0)
-    ax.set_ylabel(ylabel or metric.replace("rmse_", "RMSE at ").replace("s", " s") + " (m)")
+    ax.set_ylabel(ylabel or _metric_label(metric))
     ax.grid(axis="y", alpha=0.3)
     legend_outside(ax)
     return ax
@@ -181,7 +178,7 @@ def metric_vs(
     if categorical:
         ax.set_xticks(range(len(order)), [str(v) for v in order])
     ax.set_xlabel(xlabel or x)
-    ax.set_ylabel(metric.replace("rmse_", "RMSE at ").replace("s", " s") + " (m)")
+    ax.set_ylabel(_metric_label(metric))
     ax.grid(alpha=0.3)
     legend_outside(ax)
     return ax
@@ -193,11 +190,18 @@ def long_by_horizon(frame: pd.DataFrame, metrics: Sequence[str] = RMSE_COLUMNS) 
     parts = []
     for m in metrics:
         ci = frame[f"{m}_ci95"] if f"{m}_ci95" in frame else np.nan
-        parts.append(frame.assign(horizon=m.replace("rmse_", "").replace("s", " s"), value=frame[m], value_ci95=ci))
+        parts.append(frame.assign(horizon=horizon_label(m), value=frame[m], value_ci95=ci))
     return pd.concat(parts, ignore_index=True)
 
 
+def _metric_label(metric: str) -> str:
+    """``'rmse_5s'`` -> ``'RMSE at 5 s (m)'``; another column keeps its name (``'value (m)'``)."""
+    try:
+        return f"RMSE at {horizon_label(metric)} (m)"
+    except ValueError:
+        return f"{metric} (m)"
+
+
 def horizon_metric(seconds: int) -> str:
-    if seconds not in HORIZONS_S:
-        raise ValueError(f"horizon must be one of {HORIZONS_S} s, got {seconds}")
-    return f"rmse_{seconds}s"
+    """The RMSE column of a horizon in seconds (:func:`gava_lab.data.prediction.horizon_column`)."""
+    return horizon_column(seconds)

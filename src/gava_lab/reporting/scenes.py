@@ -20,6 +20,7 @@ from matplotlib.patches import Ellipse, Rectangle
 
 from gava_lab.data.batch import DEFAULT_FEATURES
 from gava_lab.data.datamodule import StoreBatches, TrajectoryDataModule
+from gava_lab.data.speed import KMH_PER_MS
 from gava_lab.data.prediction import HORIZONS_S, LAT_NAMES, LON_NAMES, STEPS_PER_SECOND, mode_name, mode_probabilities
 from gava_lab.reporting import palette
 from gava_lab.reporting.sector import VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
@@ -182,7 +183,7 @@ def scene_table(batch: dict[str, torch.Tensor], output: dict[str, torch.Tensor],
         err = torch.linalg.norm(pred - batch["fut"][i], dim=-1)[mask]
         last = int(torch.nonzero(mask).flatten()[-1]) + 1 if mask.any() else 0
         rows.append({
-            "kind": kind, "sample_index": int(batch["index"][i]), "speed_kmh": float(batch["speed"][i]) * 3.6,
+            "kind": kind, "sample_index": int(batch["index"][i]), "speed_kmh": float(batch["speed"][i]) * KMH_PER_MS,
             "lat_label": LAT_NAMES[int(batch["lat_label"][i])], "lon_label": LON_NAMES[int(batch["lon_label"][i])],
             "neighbours": int(neighbour_counts(batch)[i]),
             "most_probable_mode": mode_name(int(best[i]), probs.shape[1]), "probability": float(probs[i, best[i]]),

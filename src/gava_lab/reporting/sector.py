@@ -19,8 +19,7 @@ import torch
 from matplotlib.patches import Rectangle, Wedge
 
 from gava_lab.data.grid import LANE_WIDTH_M, DetectionArea
-from gava_lab.metrics.trajectory import speed_bin_labels
-from gava_lab.modules.vision import KMH_PER_MS
+from gava_lab.data.speed import DEFAULT_SPEED_THRESHOLDS_KMH, KMH_PER_MS, speed_bin, speed_bin_labels
 
 VEHICLE_LENGTH_M = 4.5
 VEHICLE_WIDTH_M = 1.8
@@ -53,8 +52,8 @@ def busiest_scene(batch: dict[str, torch.Tensor]) -> int:
 
 
 def _thresholds(vm) -> list[float]:
-    """The speed thresholds of a visual matrix (the paper's 30/60/90 km/h for a learned one)."""
-    return [float(v) for v in getattr(vm, "thresholds_kmh", (30.0, 60.0, 90.0))]
+    """The speed thresholds of a visual matrix (the paper's for a learned one)."""
+    return [float(v) for v in getattr(vm, "thresholds_kmh", DEFAULT_SPEED_THRESHOLDS_KMH)]
 
 
 def bin_speeds_kmh(vm) -> list[float]:
@@ -102,7 +101,7 @@ def visual_matrix_on_grid(vm, speeds_kmh, lane_width_m: float = LANE_WIDTH_M,
     for speed in speeds_kmh:
         v = visual_weights(vm, centres, speed / KMH_PER_MS)
         v[area.ego_cell] = 1.0
-        b = int(torch.bucketize(torch.tensor([float(speed)]), torch.tensor(thresholds), right=True)[0])
+        b = int(speed_bin(float(speed) / KMH_PER_MS, thresholds))
         for cell, ((x, y), value) in enumerate(zip(centres, v)):
             rows.append({"speed_kmh": float(speed), "speed_bin": labels[b], "cell": cell,
                          "lane": cell // area.n_rows, "row": cell % area.n_rows, "x": x, "y": y, "V": float(value)})
@@ -210,7 +209,7 @@ def sector_figure(vm, scene: Scene, lane_width_m: float = LANE_WIDTH_M, resoluti
     labels = speed_bin_labels(thresholds)
 
     def bin_of(speed_ms: float) -> int:
-        return int(torch.bucketize(torch.tensor([speed_ms * KMH_PER_MS]), torch.tensor(thresholds), right=True)[0])
+        return int(speed_bin(speed_ms, thresholds))
 
     actual_bin = bin_of(scene.speed)
     radii = vm.sector(torch.tensor(speeds) / KMH_PER_MS)[0]
@@ -348,7 +347,7 @@ def sector_statistics(dataset, vm, thresholds_kmh, max_samples: int = 20000, see
         batch = dataset[pick[start:start + batch_size].tolist()]
         present = batch["nbrs_cell_mask"] & batch["nbrs_mask"][:, :, -1]
         positions = torch.cat([torch.zeros_like(batch["nbrs"][:, :1, -1, :2]), batch["nbrs"][:, :, -1, :2]], 1)
-        bins = torch.bucketize(batch["speed"] * KMH_PER_MS, thresholds, right=True)
+        bins = speed_bin(batch["speed"], thresholds)
         field = vm.fields(positions, batch["speed"])[:, 1:]
         v_low = vm(positions, torch.full_like(batch["speed"], low))[:, 1:]
         v_high = vm(positions, torch.full_like(batch["speed"], high))[:, 1:]

@@ -6,7 +6,7 @@ from collections.abc import Mapping
 
 import pandas as pd
 
-from gava_lab.data.prediction import HORIZONS_S
+from gava_lab.data.prediction import RMSE_COLUMNS, horizon_label
 
 
 def rmse_dataframe(results: Mapping[str, Mapping]) -> pd.DataFrame:
@@ -15,9 +15,9 @@ def rmse_dataframe(results: Mapping[str, Mapping]) -> pd.DataFrame:
     Missing or null entries become NaN.
     """
     rows = {
-        name: [metrics.get(f"rmse_{s}s") for s in HORIZONS_S] for name, metrics in results.items()
+        name: [metrics.get(c) for c in RMSE_COLUMNS] for name, metrics in results.items()
     }
-    frame = pd.DataFrame.from_dict(rows, orient="index", columns=[f"{s} s" for s in HORIZONS_S], dtype=float)
+    frame = pd.DataFrame.from_dict(rows, orient="index", columns=[horizon_label(c) for c in RMSE_COLUMNS], dtype=float)
     frame.index.name = "model"
     return frame
 
