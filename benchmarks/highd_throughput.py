@@ -20,7 +20,8 @@ import numpy as np
 import pandas as pd
 
 from gava_lab.data.preprocess import build_store
-from gava_lab.data.readers.highd import HighDSource, write_highd_recording
+from gava_lab.data.readers.highd import HighDSource
+from gava_lab.data.synthetic import write_highd_recording
 
 UPPER = (2.0, 5.75, 9.5, 13.25)
 LOWER = (16.0, 19.75, 23.5, 27.25)

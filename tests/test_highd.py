@@ -24,8 +24,8 @@ from gava_lab.data.readers.highd import (
     find_recordings,
     highd_file_and_direction,
     highd_recording,
-    write_highd_recording,
 )
+from gava_lab.data.synthetic import write_highd_recording
 
 UPPER = [2.0, 5.75, 9.5, 13.25]  # three upper lanes (driving leftwards), median side last
 LOWER = [16.0, 19.75, 23.5, 27.25]  # three lower lanes (driving rightwards), median side first

@@ -22,9 +22,11 @@ from filelock import FileLock, Timeout
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
-from gava_lab.data.preprocess import PREPROCESS_VERSION, PreprocessSettings, build_store, format_summary, summarize
+from gava_lab.data.preprocess import build_store
 from gava_lab.data.errors import DataFormatError
+from gava_lab.data.settings import PREPROCESS_VERSION, PreprocessSettings
 from gava_lab.data.store import SPLITS, SampleStore, incomplete_reason, leftover_dirs
+from gava_lab.data.summary import format_summary, summarize
 
 log = logging.getLogger(__name__)
 

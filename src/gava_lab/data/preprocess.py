@@ -1,7 +1,9 @@
 """Vectorised preprocessing of a track table into a :class:`~gava_lab.data.store.SampleStore`.
 
 The conventions are those of CS-LSTM's ``preprocess_data.m`` (Deo & Trivedi 2018), which STDAN
-and GAVA inherit, so that results can sit beside the published ones:
+and GAVA inherit, so that results can sit beside the published ones (settings:
+:class:`~gava_lab.data.settings.PreprocessSettings`; the store's counts:
+:func:`~gava_lab.data.summary.summarize`):
 
 - a sample is every row of a vehicle with at least ``t_h`` earlier rows (3 s) and a later frame
   beyond ``frame + d_s - 1`` (at least one future step); histories are ``t_h`` frames back and
@@ -36,74 +38,15 @@ nothing here feeds them to a model as input.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
-
 import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
 from gava_lab.data.grid import DetectionArea
+from gava_lab.data.settings import SPLIT_CONVENTIONS, PreprocessSettings
 from gava_lab.data.store import FEAT_COLUMNS, SPLITS, SampleStore
+from gava_lab.data.summary import summarize
 from gava_lab.data.tracks import TRACK_COLUMNS
-
-PREPROCESS_VERSION = 3  # 3: tracks split at missing frames
-SPLIT_CONVENTIONS = {
-    "vehicle_id": "by vehicle id within each recording (CS-LSTM): id <= round(0.7 max) train, "
-    "<= round(0.8 max) val, else test; neighbours restricted to the sample's own split",
-    "rows": "consecutive 70/10/20 of each recording's sample rows in (vehicle id, frame) order (STDAN); "
-    "tracks shared by all splits; vehicles straddling a boundary appear once per split",
-}
-
-
-@dataclass(frozen=True)
-class PreprocessSettings:
-    """Sample extraction settings (frames at 10 Hz, lengths in metres)."""
-
-    t_h: int = 30
-    t_f: int = 50
-    d_s: int = 2
-    lat_window: int = 40
-    lon_future: int = 50
-    lon_past: int = 30
-    braking_ratio: float = 0.8
-    accelerating_ratio: float = 1.25
-    detection_area: DetectionArea = field(default_factory=DetectionArea)
-    split: str = "vehicle_id"
-    split_fractions: tuple[float, float, float] = (0.7, 0.1, 0.2)
-    version: int = field(default=PREPROCESS_VERSION)
-
-    def __post_init__(self) -> None:
-        if self.split not in SPLIT_CONVENTIONS:
-            raise ValueError(
-                f"preprocessing.split: unknown convention {self.split!r}; expected one of {sorted(SPLIT_CONVENTIONS)}"
-            )
-        if len(self.split_fractions) != 3 or abs(sum(self.split_fractions) - 1) > 1e-9:
-            raise ValueError(f"preprocessing.split_fractions must be 3 numbers summing to 1, got {self.split_fractions}")
-        if min(self.split_fractions) <= 0:
-            raise ValueError(f"preprocessing.split_fractions: every split (train, val, test) needs a share > 0, got "
-                             f"{list(self.split_fractions)}")
-        for name in ("t_h", "t_f", "d_s", "lat_window", "lon_future", "lon_past"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-                raise ValueError(f"preprocessing.{name}: expected a number of frames >= 1, got {value!r}")
-        for name in ("braking_ratio", "accelerating_ratio"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"preprocessing.{name}: expected a ratio > 0, got {getattr(self, name)!r}")
-        if not isinstance(self.detection_area, DetectionArea):
-            object.__setattr__(self, "detection_area", DetectionArea.from_config(self.detection_area))
-        if self.t_h % self.d_s or self.t_f % self.d_s:
-            raise ValueError("preprocessing.t_h and t_f must be multiples of d_s")
-
-    @property
-    def hist_steps(self) -> int:
-        return self.t_h // self.d_s + 1
-
-    @property
-    def fut_steps(self) -> int:
-        return self.t_f // self.d_s
-
-    def to_dict(self) -> dict:
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
 
 
 def matlab_round(x: np.ndarray) -> np.ndarray:
@@ -275,18 +218,10 @@ def _split_by_rows(store: SampleStore, fractions: tuple[float, float, float]) ->
     )
 
 
-def build_store(tracks: pd.DataFrame, settings: PreprocessSettings | None = None, progress: bool = True) -> SampleStore:
-    """Extract samples, labels, grids and splits from a sorted SI track table."""
-    s = settings or PreprocessSettings()
-    missing = [c for c in TRACK_COLUMNS if c not in tracks.columns]
-    if missing:
-        raise ValueError(f"track table lacks columns {missing}")
-    if len(tracks) == 0:
-        raise ValueError("track table is empty: nothing to preprocess")
-    _check_sorted(tracks)
-    bar = tqdm(total=4, desc="preprocess", unit="stage", disable=not progress)
-
-    v = _vehicle_table(tracks)
+def _dense_tracks(tracks: pd.DataFrame, v: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Per track piece of ``v`` (:func:`_vehicle_table`): ``first_frame``, ``last_frame``,
+    ``num_frames`` and ``offset`` (first dense row); and the R dense rows, ``pos`` (R, 2) float64,
+    ``feat`` (R, len(FEAT_COLUMNS)) float32 and ``valid`` (R,) bool."""
     start, count, row_vehicle, frame = v["start"], v["count"], v["row_vehicle"], v["frame"]
     first_frame = frame[start]
     last_frame = frame[start + count - 1]
@@ -302,13 +237,49 @@ def build_store(tracks: pd.DataFrame, settings: PreprocessSettings | None = None
         feat[dense_row, j] = tracks[name].to_numpy()
     valid = np.zeros(n_dense, dtype=bool)
     valid[dense_row] = True
+    return {"first_frame": first_frame, "last_frame": last_frame, "num_frames": num_frames, "offset": offset,
+            "pos": pos, "feat": feat, "valid": valid}
+
+
+def _store_meta(s: PreprocessSettings, raw_rows: int, v: dict[str, np.ndarray], store: SampleStore) -> dict:
+    """``meta`` of a built store: settings, units, split convention and counts."""
+    start = v["start"]
+    return {
+        "settings": s.to_dict(),
+        "units": "metres, seconds; frames at 10 Hz",
+        "detection_area": s.detection_area.to_dict(),
+        "split": {
+            "convention": s.split,
+            "description": SPLIT_CONVENTIONS[s.split],
+            "restrict_neighbours_to_split": s.split == "vehicle_id",
+        },
+        "raw_rows": raw_rows,
+        "track_gaps_split": int(start.size - np.unique(np.stack([v["rec"][start], v["vid"][start]]), axis=1).shape[1]),
+        "summary": summarize(store),
+    }
+
+
+def build_store(tracks: pd.DataFrame, settings: PreprocessSettings | None = None, progress: bool = True) -> SampleStore:
+    """Extract samples, labels, grids and splits from a sorted SI track table."""
+    s = settings or PreprocessSettings()
+    missing = [c for c in TRACK_COLUMNS if c not in tracks.columns]
+    if missing:
+        raise ValueError(f"track table lacks columns {missing}")
+    if len(tracks) == 0:
+        raise ValueError("track table is empty: nothing to preprocess")
+    _check_sorted(tracks)
+    bar = tqdm(total=4, desc="preprocess", unit="stage", disable=not progress)
+
+    v = _vehicle_table(tracks)
+    start, count, row_vehicle, frame = v["start"], v["count"], v["row_vehicle"], v["frame"]
+    dense = _dense_tracks(tracks, v)
     bar.update()
 
     y = tracks["y"].to_numpy()
     lane = tracks["lane"].to_numpy().astype(np.int64)
     pos_in_vehicle = np.arange(len(tracks)) - start[row_vehicle]
     lat, lon, lon3 = _labels(y, lane, pos_in_vehicle, count[row_vehicle], s)
-    is_sample = (pos_in_vehicle >= s.t_h) & (last_frame[row_vehicle] > frame + s.d_s - 1)
+    is_sample = (pos_in_vehicle >= s.t_h) & (dense["last_frame"][row_vehicle] > frame + s.d_s - 1)
     samples = np.flatnonzero(is_sample)
     bar.update()
 
@@ -323,15 +294,15 @@ def build_store(tracks: pd.DataFrame, settings: PreprocessSettings | None = None
     store = SampleStore(
         veh_recording=veh_rec,
         veh_id=veh_id,
-        veh_offset=offset,
-        veh_first_frame=first_frame.astype(np.int64),
-        veh_num_frames=num_frames.astype(np.int64),
+        veh_offset=dense["offset"],
+        veh_first_frame=dense["first_frame"].astype(np.int64),
+        veh_num_frames=dense["num_frames"].astype(np.int64),
         veh_split=veh_split,
         veh_class=tracks["vehicle_class"].to_numpy()[start].astype(np.int8),
         veh_automation=tracks["automation"].to_numpy()[start].astype(np.int8),
-        pos=pos,
-        feat=feat,
-        valid=valid,
+        pos=dense["pos"],
+        feat=dense["feat"],
+        valid=dense["valid"],
         sample_vehicle=row_vehicle[samples].astype(np.int32),
         sample_frame=frame[samples].astype(np.int64),
         sample_lat=lat[samples],
@@ -343,51 +314,5 @@ def build_store(tracks: pd.DataFrame, settings: PreprocessSettings | None = None
         store = _split_by_rows(store, s.split_fractions)
     bar.update()
     bar.close()
-    store.meta = {
-        "settings": s.to_dict(),
-        "units": "metres, seconds; frames at 10 Hz",
-        "detection_area": s.detection_area.to_dict(),
-        "split": {
-            "convention": s.split,
-            "description": SPLIT_CONVENTIONS[s.split],
-            "restrict_neighbours_to_split": s.split == "vehicle_id",
-        },
-        "raw_rows": int(len(tracks)),
-        "track_gaps_split": int(start.size - np.unique(np.stack([v["rec"][start], v["vid"][start]]), axis=1).shape[1]),
-        "summary": summarize(store),
-    }
+    store.meta = _store_meta(s, int(len(tracks)), v, store)
     return store
-
-
-def summarize(store: SampleStore) -> dict:
-    """Counts a newcomer wants to see: vehicles, samples per split, maneuver classes, AV share."""
-    split = store.sample_split()
-    out: dict = {"vehicles": store.num_vehicles, "recordings": int(np.unique(store.veh_recording).size)}
-    out["samples"] = {name: int((split == k).sum()) for k, name in enumerate(SPLITS)}
-    out["lateral"] = {n: int((store.sample_lat == k).sum()) for k, n in enumerate(("keep", "left", "right"))}
-    out["longitudinal"] = {n: int((store.sample_lon == k).sum()) for k, n in enumerate(("normal", "braking"))}
-    out["longitudinal_3class_accelerating"] = int((store.sample_lon3 == 2).sum())
-    auto = np.asarray(store.veh_automation)
-    out["vehicles_by_automation"] = {n: int((auto == k).sum()) for k, n in enumerate(("human", "ACC", "CACC"))}
-    out["av_share_vehicles"] = float((auto > 0).mean()) if auto.size else 0.0
-    out["av_share_samples"] = float((auto[store.sample_vehicle] > 0).mean()) if store.num_samples else 0.0
-    return out
-
-
-def format_summary(summary: dict) -> str:
-    s = summary
-
-    def counts(group: dict, order: tuple[str, ...]) -> str:
-        return "   ".join(f"{k} {group.get(k, 0):,}" for k in order)
-
-    return "\n".join(
-        [
-            f"recordings: {s['recordings']}   vehicles: {s['vehicles']:,}",
-            "samples:    " + counts(s["samples"], SPLITS),
-            "lateral:    " + counts(s["lateral"], ("keep", "left", "right")),
-            "longitud.:  " + counts(s["longitudinal"], ("normal", "braking"))
-            + f"   (3-class accelerating {s['longitudinal_3class_accelerating']:,})",
-            "automation: " + counts(s["vehicles_by_automation"], ("human", "ACC", "CACC"))
-            + f"   AV share {100 * s['av_share_vehicles']:.1f}% of vehicles, {100 * s['av_share_samples']:.1f}% of samples",
-        ]
-    )

@@ -1,16 +1,31 @@
-"""Fast kinematic NGSIM-format traffic for tests and benchmarks (not a traffic model: the
-default dataset comes from SUMO, :mod:`gava_lab.data.sumo`).
+"""Test data for tests and benchmarks: fast kinematic NGSIM-format traffic (not a traffic model:
+the default dataset comes from SUMO, :mod:`gava_lab.data.sumo`) and writers of the NGSIM text
+and highD CSV layouts.
 
-Vehicles enter a straight road at random times, keep a lane-dependent speed with small
-fluctuations, brake now and then, and some change lane once, smoothly over 4 s.
+In :func:`synthetic_ngsim`, vehicles enter a straight road at random times, keep a
+lane-dependent speed with small fluctuations, brake now and then, and some change lane once,
+smoothly over 4 s. :func:`write_highd_recording` writes given highD tracks as the three files
+of a recording, read back by :mod:`gava_lab.data.readers.highd`.
 """
 
 from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 import pandas as pd
 
 from gava_lab.data.ngsim_format import AUTOMATION_COLUMN, FEET_PER_METRE, NGSIM_COLUMNS
+from gava_lab.data.readers.highd import (
+    LEFTWARDS,
+    RECORDING_META_COLUMNS,
+    RIGHTWARDS,
+    TRACKS_COLUMNS,
+    TRACKS_META_COLUMNS,
+    HighDFiles,
+)
 
 
 def synthetic_ngsim(
@@ -84,3 +99,100 @@ def write_ngsim_txt(frame: pd.DataFrame, path) -> None:
             "Following", AUTOMATION_COLUMN}
     fmt = ["%d" if c in ints else "%.3f" for c in frame.columns]
     np.savetxt(path, frame.to_numpy(dtype=np.float64), fmt=fmt, delimiter=" ")
+
+
+def _highd_tracks_meta(t: pd.DataFrame, classes: dict[int, str] | pd.Series) -> pd.DataFrame:
+    """tracksMeta of tracks ``t`` (sorted by id and frame): one row per vehicle, statistics
+    computed from ``t``; the headway and TTC minima are -1."""
+    g = t.groupby("id", sort=True)
+    classes = pd.Series(classes)
+    lane_changes = g["laneId"].agg(lambda s: int((s.to_numpy()[1:] != s.to_numpy()[:-1]).sum()))
+    step = np.hypot(t["x"].diff(), t["y"].diff()).where(t["id"].eq(t["id"].shift()), 0.0)
+    return pd.DataFrame(
+        {
+            "id": g.size().index.astype(np.int64),
+            "width": g["width"].first().to_numpy(),
+            "height": g["height"].first().to_numpy(),
+            "initialFrame": g["frame"].min().to_numpy(),
+            "finalFrame": g["frame"].max().to_numpy(),
+            "numFrames": g.size().to_numpy(),
+            "class": classes.reindex(g.size().index).to_numpy(),
+            "drivingDirection": np.where(g["xVelocity"].mean().to_numpy() < 0, LEFTWARDS, RIGHTWARDS),
+            "traveledDistance": step.groupby(t["id"]).sum().to_numpy(),
+            "minXVelocity": g["xVelocity"].min().abs().to_numpy(),
+            "maxXVelocity": g["xVelocity"].max().abs().to_numpy(),
+            "meanXVelocity": g["xVelocity"].mean().abs().to_numpy(),
+            "minDHW": -1.0,
+            "minTHW": -1.0,
+            "minTTC": -1.0,
+            "numLaneChanges": lane_changes.to_numpy(),
+        }
+    )[list(TRACKS_META_COLUMNS)]
+
+
+def _highd_recording_meta(
+    file_id: int, frame_rate: int, t: pd.DataFrame, meta: pd.DataFrame,
+    upper_markings: Sequence[float], lower_markings: Sequence[float],
+) -> pd.DataFrame:
+    """The one-row recordingMeta of tracks ``t`` and their tracksMeta ``meta``."""
+    n_cars = int((meta["class"].str.lower() == "car").sum())
+    return pd.DataFrame(
+        [
+            {
+                "id": int(file_id),
+                "frameRate": int(frame_rate),
+                "locationId": 1,
+                "speedLimit": -1.0,
+                "month": "01.2000",
+                "weekDay": "Mon",
+                "startTime": "00:00",
+                "duration": float((t["frame"].max() - t["frame"].min() + 1) / frame_rate),
+                "totalDrivenDistance": float(meta["traveledDistance"].sum()),
+                "totalDrivenTime": float(meta["numFrames"].sum() / frame_rate),
+                "numVehicles": len(meta),
+                "numCars": n_cars,
+                "numTrucks": len(meta) - n_cars,
+                "upperLaneMarkings": ";".join(f"{m:.2f}" for m in upper_markings),
+                "lowerLaneMarkings": ";".join(f"{m:.2f}" for m in lower_markings),
+            }
+        ]
+    )[list(RECORDING_META_COLUMNS)]
+
+
+def write_highd_recording(
+    directory: str | os.PathLike,
+    file_id: int,
+    tracks: pd.DataFrame,
+    classes: dict[int, str] | pd.Series,
+    upper_markings: Sequence[float],
+    lower_markings: Sequence[float],
+    frame_rate: int = 25,
+) -> HighDFiles:
+    """Write one recording in the exact highD layout (all columns of the three files).
+
+    ``tracks`` holds the columns ``frame, id, x, y, width, height, xVelocity, yVelocity,
+    xAcceleration, yAcceleration, laneId`` in highD's conventions; the neighbour ids, headways and
+    sight distances that the reader ignores are written as 0, the per-vehicle statistics of
+    tracksMeta are computed from ``tracks``. ``classes`` maps vehicle id to ``Car``/``Truck``.
+    """
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    prefix = f"{int(file_id):02d}"
+    t = tracks.sort_values(["id", "frame"], kind="stable").reset_index(drop=True)
+    full = pd.DataFrame({c: (t[c] if c in t else 0.0) for c in TRACKS_COLUMNS})
+    for c in ("frame", "id", "laneId", "precedingId", "followingId", "leftPrecedingId", "leftAlongsideId",
+              "leftFollowingId", "rightPrecedingId", "rightAlongsideId", "rightFollowingId"):
+        full[c] = full[c].astype(np.int64)
+    meta = _highd_tracks_meta(t, classes)
+    recording = _highd_recording_meta(file_id, frame_rate, t, meta, upper_markings, lower_markings)
+    files = HighDFiles(
+        int(file_id),
+        directory / f"{prefix}_recordingMeta.csv",
+        directory / f"{prefix}_tracksMeta.csv",
+        directory / f"{prefix}_tracks.csv",
+    )
+    for table, path in ((recording, files.recording_meta), (meta, files.tracks_meta), (full, files.tracks)):
+        tmp = path.with_name(path.name + ".tmp")
+        table.to_csv(tmp, index=False)
+        os.replace(tmp, path)
+    return files

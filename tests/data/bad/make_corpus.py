@@ -29,10 +29,9 @@ sys.path.insert(0, str(HERE.parents[2] / "src"))
 from gava_lab.data.mat_export import export_mat  # noqa: E402
 from gava_lab.data.ngsim_format import NGSIM_COLUMNS, NGSIM_CSV_EXTRA_COLUMNS  # noqa: E402
 from gava_lab.data.preprocess import build_store  # noqa: E402
-from gava_lab.data.readers.highd import write_highd_recording  # noqa: E402
 from gava_lab.data.readers.mat import SPLIT_FILE_NAMES  # noqa: E402
 from gava_lab.data.readers.ngsim import ngsim_to_tracks  # noqa: E402
-from gava_lab.data.synthetic import synthetic_ngsim, write_ngsim_txt  # noqa: E402
+from gava_lab.data.synthetic import synthetic_ngsim, write_highd_recording, write_ngsim_txt  # noqa: E402
 
 CASES: list[dict] = []
 

@@ -2,7 +2,8 @@
 
 A recording ``XX`` is ``XX_recordingMeta.csv`` (one row), ``XX_tracksMeta.csv`` (one row per
 vehicle) and ``XX_tracks.csv`` (one row per vehicle and frame), with these columns (the highD
-format; :func:`write_highd_recording` writes the same layout for fixtures and benchmarks):
+format; :func:`gava_lab.data.synthetic.write_highd_recording` writes the same layout for
+fixtures and benchmarks):
 
 - recordingMeta: :data:`RECORDING_META_COLUMNS`; ``upperLaneMarkings`` / ``lowerLaneMarkings`` are
   ``;``-separated image y coordinates (metres, increasing downwards) of the lane markings of the
@@ -377,22 +378,21 @@ def _check_positions(path: Path, raw: pd.DataFrame, rate: float, upper: np.ndarr
                           lambda i: int(order[i]) + 2, name, "m", step_rate, margin)
 
 
-def read_highd_recording(files: HighDFiles, max_lane_mismatch: float = 0.01) -> pd.DataFrame:
-    """One highD recording as the 10 Hz SI track table (both carriageways, see the module doc)."""
-    rate, upper, lower = read_recording_meta(files)
-    meta = read_tracks_meta(files)
+def _read_tracks(
+    files: HighDFiles, meta: pd.DataFrame, rate: float, upper: np.ndarray, lower: np.ndarray
+) -> tuple[pd.DataFrame, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The checked tracks file: its used columns, (n,) vehicle ids, frames and laneIds, the order
+    by (id, frame), and each sorted row's row of ``meta`` (:func:`read_tracks_meta`)."""
     path = files.tracks
     raw = _read_csv(path, USED_TRACKS, USED_TRACKS)
     vid = _integer_column(path, raw, "id", 0)
     frame = _integer_column(path, raw, "frame", 0)
     lane_id = _integer_column(path, raw, "laneId", 0, 2 * MAX_LANE_ID)
     _check_positions(path, raw, rate, upper, lower)
-
     order = np.lexsort((frame, vid))
     sv, sf = vid[order], frame[order]
-    same = sv[1:] == sv[:-1]
     step = np.diff(sf)
-    bad = np.flatnonzero(same & (step != 1))
+    bad = np.flatnonzero((sv[1:] == sv[:-1]) & (step != 1))
     if bad.size:
         i = int(order[bad[0] + 1])
         what = "duplicate" if step[bad[0]] == 0 else f"gap before (previous frame {sf[bad[0]]})"
@@ -411,23 +411,35 @@ def read_highd_recording(files: HighDFiles, max_lane_mismatch: float = 0.01) -> 
         i = int(small[0])
         raise DataFormatError(path, f"expected a positive box size, found width {raw['width'].iloc[i]}, "
                               f"height {raw['height'].iloc[i]}", row=i + 2, field="width")
-    cols = {name: raw[name].to_numpy()[order] for name in INTERPOLATED}
-    direction_rows = meta["direction"].to_numpy()[meta_row]
-    wrong_way = ((direction_rows == LEFTWARDS) & (cols["xVelocity"] > 0.5)) | (
-        (direction_rows == RIGHTWARDS) & (cols["xVelocity"] < -0.5)
+    return raw, vid, frame, lane_id, order, meta_row
+
+
+def _check_directions(
+    files: HighDFiles, raw: pd.DataFrame, vid: np.ndarray, order: np.ndarray, direction_rows: np.ndarray
+) -> None:
+    """At most 1 % of the rows (sorted by ``order``; ``direction_rows`` their vehicles'
+    drivingDirection) may move against their direction."""
+    x_velocity = raw["xVelocity"].to_numpy()[order]
+    wrong_way = ((direction_rows == LEFTWARDS) & (x_velocity > 0.5)) | (
+        (direction_rows == RIGHTWARDS) & (x_velocity < -0.5)
     )
     if wrong_way.mean() > 0.01:
         i = int(order[np.flatnonzero(wrong_way)[0]])
         raise DataFormatError(
-            path,
+            files.tracks,
             f"{wrong_way.sum()} rows move against their vehicle's drivingDirection in {files.tracks_meta.name} "
             f"(e.g. vehicle {vid[i]}, xVelocity {raw['xVelocity'].iloc[i]}); are the files of one recording?",
             row=i + 2, field="xVelocity",
         )
-    x_ref = float(np.max(cols["x"] + cols["width"]))
 
-    # Tracks: first row, first and last frame.
-    starts = np.flatnonzero(np.r_[True, ~same])
+
+def _resample_10hz(
+    sv: np.ndarray, sf: np.ndarray, rate: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The 10 Hz instants inside each track (rows with ids ``sv`` and consecutive frames ``sf``,
+    sorted by id then frame): per output row its 10 Hz frame ``k``, the sorted rows ``lo`` and
+    ``hi`` it lies between and the weight of ``hi``, each (N,)."""
+    starts = np.flatnonzero(np.r_[True, sv[1:] != sv[:-1]])
     ends = np.r_[starts[1:], sv.size] - 1
     first, last = sf[starts], sf[ends]
     r = int(rate)
@@ -441,38 +453,66 @@ def read_highd_recording(files: HighDFiles, max_lane_mismatch: float = 0.01) -> 
     weight = rem / OUTPUT_RATE_HZ
     lo = starts[track] + (lo_frame - first[track])
     hi = np.where(rem > 0, lo + 1, lo)
+    return k, lo, hi, weight
 
-    def interpolate(values: np.ndarray) -> np.ndarray:
-        return values[lo] * (1.0 - weight) + values[hi] * weight
 
-    v = {name: interpolate(values) for name, values in cols.items()}
-    direction = direction_rows[lo]
-    rightwards = direction == RIGHTWARDS
-    centre = v["y"] + 0.5 * v["height"]
-    lane, on_road = _lane_from_centre(centre, direction, upper, lower)
-
-    theirs_lo = _highd_lane_to_ours(lane_id[order][lo], direction, upper)
-    theirs_hi = _highd_lane_to_ours(lane_id[order][hi], direction, upper)
+def _check_lane_ids(
+    files: HighDFiles, lane: np.ndarray, on_road: np.ndarray, theirs: tuple[np.ndarray, np.ndarray],
+    raw_row: np.ndarray, ids: tuple[np.ndarray, np.ndarray], max_lane_mismatch: float,
+) -> None:
+    """Our lanes (N,) against highD's laneId of the two rows each is interpolated from (``theirs``,
+    in our numbering; compared where both agree): more than ``max_lane_mismatch`` disagreeing rows
+    raise, naming the first (``raw_row``: its tracks row; ``ids``: the rows' vehicle ids and frames)."""
+    theirs_lo, theirs_hi = theirs
+    vid, frame = ids
     comparable = theirs_lo == theirs_hi
     mismatch = comparable & (theirs_lo != lane)
     if comparable.any():
         share = mismatch.sum() / comparable.sum()
         if share > max_lane_mismatch:
-            i = int(order[lo[np.flatnonzero(mismatch)[0]]])
+            i = int(raw_row[np.flatnonzero(mismatch)[0]])
             raise DataFormatError(
-                path,
+                files.tracks,
                 f"lane ids computed from {files.recording_meta.name}'s lane markings disagree with laneId on "
                 f"{share:.1%} of rows (more than {max_lane_mismatch:.1%}; e.g. vehicle {vid[i]} at frame {frame[i]})",
                 row=i + 2, field="laneId",
             )
         log.info("%s: lane from markings disagrees with laneId on %d of %d rows; %d rows off the carriageway",
-                 path.name, int(mismatch.sum()), int(comparable.sum()), int((~on_road).sum()))
+                 files.tracks.name, int(mismatch.sum()), int(comparable.sum()), int((~on_road).sum()))
 
+
+def _speed_and_accel(v: dict[str, np.ndarray], rightwards: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Speed |v| and acceleration along the velocity (the direction-signed xAcceleration when
+    standing), each (N,)."""
     speed = np.hypot(v["xVelocity"], v["yVelocity"])
     sign = np.where(rightwards, 1.0, -1.0)
     moving = speed > 1e-3
     along = (v["xVelocity"] * v["xAcceleration"] + v["yVelocity"] * v["yAcceleration"]) / np.where(moving, speed, 1.0)
-    accel = np.where(moving, along, sign * v["xAcceleration"])
+    return speed, np.where(moving, along, sign * v["xAcceleration"])
+
+
+def read_highd_recording(files: HighDFiles, max_lane_mismatch: float = 0.01) -> pd.DataFrame:
+    """One highD recording as the 10 Hz SI track table (both carriageways, see the module doc)."""
+    rate, upper, lower = read_recording_meta(files)
+    meta = read_tracks_meta(files)
+    raw, vid, frame, lane_id, order, meta_row = _read_tracks(files, meta, rate, upper, lower)
+    direction_rows = meta["direction"].to_numpy()[meta_row]
+    _check_directions(files, raw, vid, order, direction_rows)
+    cols = {name: raw[name].to_numpy()[order] for name in INTERPOLATED}
+    x_ref = float(np.max(cols["x"] + cols["width"]))
+
+    sv = vid[order]
+    k, lo, hi, weight = _resample_10hz(sv, frame[order], rate)
+    v = {name: values[lo] * (1.0 - weight) + values[hi] * weight for name, values in cols.items()}
+    direction = direction_rows[lo]
+    rightwards = direction == RIGHTWARDS
+    centre = v["y"] + 0.5 * v["height"]
+    lane, on_road = _lane_from_centre(centre, direction, upper, lower)
+    theirs = (_highd_lane_to_ours(lane_id[order][lo], direction, upper),
+              _highd_lane_to_ours(lane_id[order][hi], direction, upper))
+    _check_lane_ids(files, lane, on_road, theirs, order[lo], (vid, frame), max_lane_mismatch)
+
+    speed, accel = _speed_and_accel(v, rightwards)
     out = pd.DataFrame(
         {
             "recording": 2 * files.file_id - 2 + direction,  # highd_recording, per row
@@ -514,86 +554,3 @@ class HighDSource:
     def read(self) -> pd.DataFrame:
         tables = [read_highd_recording(rec, self.max_lane_mismatch) for rec in self.recordings()]
         return as_track_table(pd.concat(tables, ignore_index=True))
-
-
-def write_highd_recording(
-    directory: str | os.PathLike,
-    file_id: int,
-    tracks: pd.DataFrame,
-    classes: dict[int, str] | pd.Series,
-    upper_markings: Sequence[float],
-    lower_markings: Sequence[float],
-    frame_rate: int = 25,
-) -> HighDFiles:
-    """Write one recording in the exact highD layout (all columns of the three files).
-
-    ``tracks`` holds the columns ``frame, id, x, y, width, height, xVelocity, yVelocity,
-    xAcceleration, yAcceleration, laneId`` in highD's conventions; the neighbour ids, headways and
-    sight distances that the reader ignores are written as 0, the per-vehicle statistics of
-    tracksMeta are computed from ``tracks``. ``classes`` maps vehicle id to ``Car``/``Truck``.
-    """
-    directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
-    prefix = f"{int(file_id):02d}"
-    t = tracks.sort_values(["id", "frame"], kind="stable").reset_index(drop=True)
-    full = pd.DataFrame({c: (t[c] if c in t else 0.0) for c in TRACKS_COLUMNS})
-    for c in ("frame", "id", "laneId", "precedingId", "followingId", "leftPrecedingId", "leftAlongsideId",
-              "leftFollowingId", "rightPrecedingId", "rightAlongsideId", "rightFollowingId"):
-        full[c] = full[c].astype(np.int64)
-    g = t.groupby("id", sort=True)
-    classes = pd.Series(classes)
-    lane_changes = g["laneId"].agg(lambda s: int((s.to_numpy()[1:] != s.to_numpy()[:-1]).sum()))
-    step = np.hypot(t["x"].diff(), t["y"].diff()).where(t["id"].eq(t["id"].shift()), 0.0)
-    meta = pd.DataFrame(
-        {
-            "id": g.size().index.astype(np.int64),
-            "width": g["width"].first().to_numpy(),
-            "height": g["height"].first().to_numpy(),
-            "initialFrame": g["frame"].min().to_numpy(),
-            "finalFrame": g["frame"].max().to_numpy(),
-            "numFrames": g.size().to_numpy(),
-            "class": classes.reindex(g.size().index).to_numpy(),
-            "drivingDirection": np.where(g["xVelocity"].mean().to_numpy() < 0, LEFTWARDS, RIGHTWARDS),
-            "traveledDistance": step.groupby(t["id"]).sum().to_numpy(),
-            "minXVelocity": g["xVelocity"].min().abs().to_numpy(),
-            "maxXVelocity": g["xVelocity"].max().abs().to_numpy(),
-            "meanXVelocity": g["xVelocity"].mean().abs().to_numpy(),
-            "minDHW": -1.0,
-            "minTHW": -1.0,
-            "minTTC": -1.0,
-            "numLaneChanges": lane_changes.to_numpy(),
-        }
-    )[list(TRACKS_META_COLUMNS)]
-    n_cars = int((meta["class"].str.lower() == "car").sum())
-    recording = pd.DataFrame(
-        [
-            {
-                "id": int(file_id),
-                "frameRate": int(frame_rate),
-                "locationId": 1,
-                "speedLimit": -1.0,
-                "month": "01.2000",
-                "weekDay": "Mon",
-                "startTime": "00:00",
-                "duration": float((t["frame"].max() - t["frame"].min() + 1) / frame_rate),
-                "totalDrivenDistance": float(meta["traveledDistance"].sum()),
-                "totalDrivenTime": float(meta["numFrames"].sum() / frame_rate),
-                "numVehicles": len(meta),
-                "numCars": n_cars,
-                "numTrucks": len(meta) - n_cars,
-                "upperLaneMarkings": ";".join(f"{m:.2f}" for m in upper_markings),
-                "lowerLaneMarkings": ";".join(f"{m:.2f}" for m in lower_markings),
-            }
-        ]
-    )[list(RECORDING_META_COLUMNS)]
-    files = HighDFiles(
-        int(file_id),
-        directory / f"{prefix}_recordingMeta.csv",
-        directory / f"{prefix}_tracksMeta.csv",
-        directory / f"{prefix}_tracks.csv",
-    )
-    for table, path in ((recording, files.recording_meta), (meta, files.tracks_meta), (full, files.tracks)):
-        tmp = path.with_name(path.name + ".tmp")
-        table.to_csv(tmp, index=False)
-        os.replace(tmp, path)
-    return files

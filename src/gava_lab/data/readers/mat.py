@@ -54,8 +54,9 @@ import numpy as np
 from gava_lab.data.checks import MAX_ID, MAX_LANE_ID, first_frame_jump, first_position_outlier, frame_span
 from gava_lab.data.errors import DataFormatError
 from gava_lab.data.ngsim_format import METRES_PER_FOOT
-from gava_lab.data.preprocess import PreprocessSettings, summarize
+from gava_lab.data.settings import PreprocessSettings
 from gava_lab.data.store import FEAT_COLUMNS, SPLITS, SampleStore
+from gava_lab.data.summary import summarize
 
 GRID_CELLS = 39
 SPLIT_FILE_NAMES = {"train": "TrainSet", "val": "ValSet", "test": "TestSet"}
@@ -398,16 +399,9 @@ def split_files(paths: str | os.PathLike | Sequence | Mapping) -> dict[str, Path
     return {s: out[s] for s in SPLITS if s in out}
 
 
-def import_mat(
-    files: Mapping[str, str | os.PathLike], layout: str = "auto", units: str = "feet", dataset: str = "mat"
-) -> SampleStore:
-    """Read peer ``.mat`` split files into one sample store (see the module doc)."""
-    if units not in UNIT_SCALE:
-        raise ValueError(f"dataset.units must be one of {list(UNIT_SCALE)}, got {units!r}")
-    scale = UNIT_SCALE[units]
-    splits = [s for s in SPLITS if s in files]
-    contents = {s: read_mat_file(files[s]) for s in splits}
-    layouts = {s: detect_layout(c, layout) for s, c in contents.items()}
+def _common_layout(files: Mapping[str, str | os.PathLike], layouts: dict[str, Layout]) -> Layout:
+    """The one layout of all split files (``layouts``: split -> detected layout, in split order)."""
+    splits = list(layouts)
     if len({l.name for l in layouts.values()}) > 1:
         # the odd one out: unlike the layout most files share (train's when none is shared)
         names = [layouts[sp].name for sp in splits]
@@ -416,67 +410,105 @@ def import_mat(
         raise DataFormatError(files[odd], f"is in the {layouts[odd].name} layout, unlike the other split files ("
                               + ", ".join(f"{Path(files[sp]).name} {l.name}" for sp, l in layouts.items())
                               + "); expected one layout for every split")
-    lay = layouts[splits[0]]
-    for c in contents.values():
-        _check_traj(c, lay)
-        _check_tracks(c, scale)
+    return layouts[splits[0]]
 
-    # Vehicle instances (split index, dataset id, vehicle id) of every referenced track, encoded
-    # as one sortable int64 key: ((dataset id * id_span) + vehicle id) * 3 + split index.
+
+@dataclass(frozen=True)
+class _TrackIndex:
+    """Vehicle instances (split index, dataset id, vehicle id) as one sortable int64 key,
+    ``((dataset id * id_span) + vehicle id) * 3 + split index``; ``held``: per split index, the
+    sorted keys (split digit 0) of the tracks its file holds."""
+
+    id_span: int
+    held: dict[int, np.ndarray]
+
+
+def _track_index(contents: dict[str, MatContents], lay: Layout) -> _TrackIndex:
+    """The key coding of the files' vehicle instances and each file's track keys."""
     id_span = 1 + max([int(c.traj[:, [1] + list(range(lay.grid, lay.grid + GRID_CELLS))].max(initial=0))
                        for c in contents.values()] + [v for c in contents.values() for _, v in c.tracks])
+    held = {SPLITS.index(s): np.array(sorted(_encode(id_span, d, v, 0) for d, v in c.tracks), dtype=np.int64)
+            for s, c in contents.items()}
+    return _TrackIndex(id_span, held)
 
-    def encode(ds, vid, k):
-        return (np.asarray(ds, dtype=np.int64) * id_span + np.asarray(vid, dtype=np.int64)) * len(SPLITS) + k
 
-    held = {SPLITS.index(s): np.array(sorted(encode(d, v, 0) for d, v in contents[s].tracks), dtype=np.int64)
-            for s in splits}  # per split file: its tracks' keys (split digit 0)
+def _encode(id_span: int, ds, vid, k) -> np.ndarray:
+    """Keys (:class:`_TrackIndex`) of dataset ids ``ds``, vehicle ids ``vid`` and split index ``k`` (broadcast)."""
+    return (np.asarray(ds, dtype=np.int64) * id_span + np.asarray(vid, dtype=np.int64)) * len(SPLITS) + k
 
-    def has_track(k: int, pair_keys: np.ndarray) -> np.ndarray:
-        keys = held[k]
-        at = np.minimum(np.searchsorted(keys, pair_keys), max(keys.size - 1, 0))
-        return (keys[at] == pair_keys) if keys.size else np.zeros(pair_keys.shape, dtype=bool)
 
-    def neighbours(s: str, rows: slice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Keys (split digit 0), holding split index (-1: no track anywhere) and occupancy of the
-        grid cells of some traj rows; ids resolve in the sample's own file first, then train,
-        val, test."""
-        traj = contents[s].traj[rows]
-        grid_ids = traj[:, lay.grid:lay.grid + GRID_CELLS].astype(np.int64)
-        pair = encode(traj[:, :1], grid_ids, 0)
-        owner = np.full(grid_ids.shape, -1, dtype=np.int64)
-        for o in [SPLITS.index(s)] + [SPLITS.index(x) for x in splits if x != s]:
-            open_ = (owner < 0) & (grid_ids > 0)
-            owner[open_] = np.where(has_track(o, pair[open_]), o, -1)
-        return pair, owner, grid_ids > 0
+def _has_track(index: _TrackIndex, k: int, pair_keys: np.ndarray) -> np.ndarray:
+    """Whether the file of split index ``k`` holds the track of each key (split digit 0)."""
+    keys = index.held[k]
+    at = np.minimum(np.searchsorted(keys, pair_keys), max(keys.size - 1, 0))
+    return (keys[at] == pair_keys) if keys.size else np.zeros(pair_keys.shape, dtype=bool)
 
-    def chunks(s: str):
-        n_rows = contents[s].traj.shape[0]
-        return [slice(i, i + CHUNK_ROWS) for i in range(0, n_rows, CHUNK_ROWS)]
 
+def _search_order(s: str, splits: Sequence[str]) -> list[int]:
+    """Split indices whose tracks resolve the grid ids of split ``s``'s file: its own first,
+    then the other files' (train, val, test)."""
+    return [SPLITS.index(s)] + [SPLITS.index(x) for x in splits if x != s]
+
+
+def _neighbours(
+    index: _TrackIndex, traj: np.ndarray, lay: Layout, search: list[int]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Keys (split digit 0), holding split index (-1: no track anywhere) and occupancy, each
+    (n, 39), of the grid cells of the ``traj`` rows (n, traj_columns); ids resolve in the split
+    files in ``search`` order."""
+    grid_ids = traj[:, lay.grid:lay.grid + GRID_CELLS].astype(np.int64)
+    pair = _encode(index.id_span, traj[:, :1], grid_ids, 0)
+    owner = np.full(grid_ids.shape, -1, dtype=np.int64)
+    for o in search:
+        open_ = (owner < 0) & (grid_ids > 0)
+        owner[open_] = np.where(_has_track(index, o, pair[open_]), o, -1)
+    return pair, owner, grid_ids > 0
+
+
+def _chunks(contents: MatContents) -> list[slice]:
+    """Slices of at most :data:`CHUNK_ROWS` traj rows covering the file's traj."""
+    n_rows = contents.traj.shape[0]
+    return [slice(i, i + CHUNK_ROWS) for i in range(0, n_rows, CHUNK_ROWS)]
+
+
+def _referenced_keys(
+    contents: dict[str, MatContents], index: _TrackIndex, lay: Layout
+) -> tuple[np.ndarray, int]:
+    """Sorted keys of the vehicle instances the samples refer to (targets and resolved grid
+    neighbours), and the number of grid ids found in no file's tracks."""
+    splits = list(contents)
     wanted: list[np.ndarray] = []
     unresolved = 0
-    for s in splits:
-        c, k = contents[s], SPLITS.index(s)
+    for s, c in contents.items():
+        k = SPLITS.index(s)
         ds = c.traj[:, 0].astype(np.int64)
         vid = c.traj[:, 1].astype(np.int64)
-        target = encode(ds, vid, 0)
-        missing = ~has_track(k, target)
+        target = _encode(index.id_span, ds, vid, 0)
+        missing = ~_has_track(index, k, target)
         if missing.any():
             r = int(np.flatnonzero(missing)[0])
             raise DataFormatError(c.path, f"sample of vehicle {vid[r]} (dataset {ds[r]}) has no track in "
                                   f"tracks{{{ds[r]},{vid[r]}}}", row=r + 1, field="traj")
         wanted.append(np.unique(target + k))
-        for rows in chunks(s):
-            pair, owner, occupied = neighbours(s, rows)
+        for rows in _chunks(c):
+            pair, owner, occupied = _neighbours(index, c.traj[rows], lay, _search_order(s, splits))
             unresolved += int((occupied & (owner < 0)).sum())
             wanted.append(np.unique((pair + owner)[owner >= 0]))
-
     keys = np.unique(np.concatenate(wanted)) if wanted else np.zeros(0, np.int64)
+    return keys, unresolved
+
+
+def _vehicle_tracks(
+    contents: dict[str, MatContents], keys: np.ndarray, index: _TrackIndex, lay: Layout, scale: float
+) -> dict[str, np.ndarray]:
+    """The store's vehicles (one per key, V of them) and dense rows (R) from the tracks cells:
+    ``veh_split``, ``veh_rec``, ``veh_id``, ``first``, ``num``, ``offset``, ``veh_class`` (V,);
+    ``pos`` (R, 2) metres, ``feat`` (R, len(FEAT_COLUMNS)) (NaN where the tracks lack a feature),
+    ``valid`` (R,)."""
     n = keys.size
     veh_split = (keys % len(SPLITS)).astype(np.int8)
-    veh_rec = (keys // len(SPLITS) // id_span).astype(np.int16)
-    veh_id = (keys // len(SPLITS) % id_span).astype(np.int64)
+    veh_rec = (keys // len(SPLITS) // index.id_span).astype(np.int16)
+    veh_id = (keys // len(SPLITS) % index.id_span).astype(np.int64)
     arrays = [contents[SPLITS[k]].tracks[(int(d), int(v))].astype(np.float64, copy=False)
               for k, d, v in zip(veh_split, veh_rec, veh_id)]
     first = np.array([int(a[0, 0]) for a in arrays], dtype=np.int64)
@@ -496,63 +528,77 @@ def import_mat(
             feat[rows, FEAT_COLUMNS.index(name)] = a[r] * (scale if name in SCALED_FEATURES else 1.0)
         if "vehicle_class" in lay.track_features:
             veh_class[i] = int(a[lay.track_features["vehicle_class"], 0])
+    return {"veh_split": veh_split, "veh_rec": veh_rec, "veh_id": veh_id, "first": first, "num": num,
+            "offset": offset, "pos": pos, "feat": feat, "valid": valid, "veh_class": veh_class}
 
-    parts: dict[str, list[np.ndarray]] = {name: [] for name in ("vehicle", "frame", "lat", "lon", "lon3", "grid")}
-    for s in splits:
-        c, k = contents[s], SPLITS.index(s)
-        ds, vid, frame = (c.traj[:, i].astype(np.int64) for i in range(3))
-        v = np.searchsorted(keys, encode(ds, vid, k))
-        rel = frame - first[v]
-        inside = (rel >= 0) & (rel < num[v])
-        ok = inside & valid[offset[v] + np.where(inside, rel, 0)]
-        if not ok.all():
-            r = int(np.flatnonzero(~ok)[0])
-            raise DataFormatError(c.path, f"vehicle {vid[r]}'s track in tracks{{{ds[r]},{vid[r]}}} has no frame "
-                                  f"{frame[r]}", row=r + 1, field="traj")
-        rows = offset[v] + rel
-        # Per-frame features the tracks lack, from the traj rows (each row tells its own frame).
-        for name, col in lay.traj_features.items():
-            if name not in lay.track_features:
-                feat[rows, FEAT_COLUMNS.index(name)] = c.traj[:, col] * (scale if name in SCALED_FEATURES else 1.0)
-        if "vehicle_class" not in lay.track_features and "vehicle_class" in lay.traj_features:
-            veh_class[v] = c.traj[:, lay.traj_features["vehicle_class"]].astype(np.int8)
-        grid = np.full((ds.size, GRID_CELLS), -1, dtype=np.int32)
-        for rows in chunks(s):
-            pair, owner, _ = neighbours(s, rows)
-            grid[rows] = np.where(owner >= 0, np.searchsorted(keys, pair + np.maximum(owner, 0)), -1)
-        lat = c.traj[:, lay.lat].astype(np.int8) - 1
-        lon_raw = c.traj[:, lay.lon].astype(np.int8) - 1
-        if lay.lon_classes == 3:
-            lon3, lon = lon_raw, (lon_raw == 1).astype(np.int8)
-        else:
-            lon3, lon = np.full(lon_raw.shape, -1, dtype=np.int8), lon_raw
-        for key, value in zip(parts, (v, frame, lat, lon, lon3, grid)):
-            parts[key].append(value)
 
-    def cat(key: str, dtype, shape=(0,)) -> np.ndarray:
-        return np.concatenate(parts[key]).astype(dtype) if parts[key] else np.zeros(shape, dtype)
+def _sample_rows(
+    c: MatContents, k: int, index: _TrackIndex, keys: np.ndarray, veh: dict[str, np.ndarray]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Vehicle index, frame and dense row, each (S,), of the samples of file ``c`` (split index
+    ``k``); every sample's frame must be in its track."""
+    first, num, offset, valid = veh["first"], veh["num"], veh["offset"], veh["valid"]
+    ds, vid, frame = (c.traj[:, i].astype(np.int64) for i in range(3))
+    v = np.searchsorted(keys, _encode(index.id_span, ds, vid, k))
+    rel = frame - first[v]
+    inside = (rel >= 0) & (rel < num[v])
+    ok = inside & valid[offset[v] + np.where(inside, rel, 0)]
+    if not ok.all():
+        r = int(np.flatnonzero(~ok)[0])
+        raise DataFormatError(c.path, f"vehicle {vid[r]}'s track in tracks{{{ds[r]},{vid[r]}}} has no frame "
+                              f"{frame[r]}", row=r + 1, field="traj")
+    return v, frame, offset[v] + rel
 
-    store = SampleStore(
-        veh_recording=veh_rec,
-        veh_id=veh_id,
-        veh_offset=offset,
-        veh_first_frame=first,
-        veh_num_frames=num,
-        veh_split=veh_split,
-        veh_class=veh_class,
-        veh_automation=np.zeros(n, dtype=np.int8),
-        pos=pos,
-        feat=feat,
-        valid=valid,
-        sample_vehicle=cat("vehicle", np.int32),
-        sample_frame=cat("frame", np.int64),
-        sample_lat=cat("lat", np.int8),
-        sample_lon=cat("lon", np.int8),
-        sample_lon3=cat("lon3", np.int8),
-        sample_grid=cat("grid", np.int32, (0, GRID_CELLS)),
-    )
+
+def _fill_from_traj(
+    c: MatContents, lay: Layout, scale: float, v: np.ndarray, rows: np.ndarray, veh: dict[str, np.ndarray]
+) -> None:
+    """Write into ``veh``'s ``feat`` (at dense ``rows``) and ``veh_class`` (of vehicles ``v``) the
+    per-frame features the tracks lack, from the traj rows (each row tells its own frame)."""
+    feat, veh_class = veh["feat"], veh["veh_class"]
+    for name, col in lay.traj_features.items():
+        if name not in lay.track_features:
+            feat[rows, FEAT_COLUMNS.index(name)] = c.traj[:, col] * (scale if name in SCALED_FEATURES else 1.0)
+    if "vehicle_class" not in lay.track_features and "vehicle_class" in lay.traj_features:
+        veh_class[v] = c.traj[:, lay.traj_features["vehicle_class"]].astype(np.int8)
+
+
+def _sample_grid(
+    c: MatContents, index: _TrackIndex, keys: np.ndarray, lay: Layout, search: list[int]
+) -> np.ndarray:
+    """(S, 39) int32 store vehicle index of each grid cell's neighbour, -1 if empty or unresolved."""
+    grid = np.full((c.traj.shape[0], GRID_CELLS), -1, dtype=np.int32)
+    for rows in _chunks(c):
+        pair, owner, _ = _neighbours(index, c.traj[rows], lay, search)
+        grid[rows] = np.where(owner >= 0, np.searchsorted(keys, pair + np.maximum(owner, 0)), -1)
+    return grid
+
+
+def _maneuvers(c: MatContents, lay: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(S,) int8 lateral, 2-class and 3-class longitudinal labels (0-based; lon3 -1 when the layout
+    has 2 longitudinal classes)."""
+    lat = c.traj[:, lay.lat].astype(np.int8) - 1
+    lon_raw = c.traj[:, lay.lon].astype(np.int8) - 1
+    if lay.lon_classes == 3:
+        lon3, lon = lon_raw, (lon_raw == 1).astype(np.int8)
+    else:
+        lon3, lon = np.full(lon_raw.shape, -1, dtype=np.int8), lon_raw
+    return lat, lon, lon3
+
+
+def _concat(parts: dict[str, list[np.ndarray]], key: str, dtype, shape=(0,)) -> np.ndarray:
+    """The per-file arrays of ``parts[key]`` joined, or an empty array of ``shape``."""
+    return np.concatenate(parts[key]).astype(dtype) if parts[key] else np.zeros(shape, dtype)
+
+
+def _import_meta(
+    files: Mapping[str, str | os.PathLike], contents: dict[str, MatContents], lay: Layout, units: str,
+    dataset: str, unresolved: int,
+) -> dict:
+    """``meta`` of an imported store (its ``summary`` is added once the store exists)."""
+    splits = list(contents)
     missing = [name for name in ("speed", "accel", "lane", "vehicle_class") if name not in lay.track_features]
-    store.meta = {
+    return {
         "source": "mat",
         "dataset": dataset,
         "layout": lay.name,
@@ -575,6 +621,54 @@ def import_mat(
         else "unknown (-1): the layout has 2 longitudinal classes",
         "neighbours_without_track": unresolved,
     }
+
+
+def import_mat(
+    files: Mapping[str, str | os.PathLike], layout: str = "auto", units: str = "feet", dataset: str = "mat"
+) -> SampleStore:
+    """Read peer ``.mat`` split files into one sample store (see the module doc)."""
+    if units not in UNIT_SCALE:
+        raise ValueError(f"dataset.units must be one of {list(UNIT_SCALE)}, got {units!r}")
+    scale = UNIT_SCALE[units]
+    splits = [s for s in SPLITS if s in files]
+    contents = {s: read_mat_file(files[s]) for s in splits}
+    lay = _common_layout(files, {s: detect_layout(c, layout) for s, c in contents.items()})
+    for c in contents.values():
+        _check_traj(c, lay)
+        _check_tracks(c, scale)
+
+    index = _track_index(contents, lay)
+    keys, unresolved = _referenced_keys(contents, index, lay)
+    veh = _vehicle_tracks(contents, keys, index, lay, scale)
+    parts: dict[str, list[np.ndarray]] = {name: [] for name in ("vehicle", "frame", "lat", "lon", "lon3", "grid")}
+    for s, c in contents.items():
+        v, frame, rows = _sample_rows(c, SPLITS.index(s), index, keys, veh)
+        _fill_from_traj(c, lay, scale, v, rows, veh)
+        grid = _sample_grid(c, index, keys, lay, _search_order(s, splits))
+        lat, lon, lon3 = _maneuvers(c, lay)
+        for key, value in zip(parts, (v, frame, lat, lon, lon3, grid)):
+            parts[key].append(value)
+
+    store = SampleStore(
+        veh_recording=veh["veh_rec"],
+        veh_id=veh["veh_id"],
+        veh_offset=veh["offset"],
+        veh_first_frame=veh["first"],
+        veh_num_frames=veh["num"],
+        veh_split=veh["veh_split"],
+        veh_class=veh["veh_class"],
+        veh_automation=np.zeros(keys.size, dtype=np.int8),
+        pos=veh["pos"],
+        feat=veh["feat"],
+        valid=veh["valid"],
+        sample_vehicle=_concat(parts, "vehicle", np.int32),
+        sample_frame=_concat(parts, "frame", np.int64),
+        sample_lat=_concat(parts, "lat", np.int8),
+        sample_lon=_concat(parts, "lon", np.int8),
+        sample_lon3=_concat(parts, "lon3", np.int8),
+        sample_grid=_concat(parts, "grid", np.int32, (0, GRID_CELLS)),
+    )
+    store.meta = _import_meta(files, contents, lay, units, dataset, unresolved)
     store.meta["summary"] = summarize(store)
     return store
 

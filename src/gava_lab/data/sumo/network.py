@@ -18,6 +18,7 @@ from gava_lab.data.sumo.scenario import (
     AUTOMATION_OF_KIND,
     NGSIM_CLASS_OF_KIND,
     VEHICLE_KINDS,
+    Road,
     Scenario,
 )
 
@@ -57,89 +58,122 @@ def _write_xml(root: ET.Element, path: Path, schema: str) -> None:
     ET.ElementTree(root).write(path, encoding="utf-8", xml_declaration=True)
 
 
-def write_plain_network(sc: Scenario, directory: Path) -> tuple[Path, Path, Path, Layout]:
-    """Write ``*.nod.xml``, ``*.edg.xml``, ``*.con.xml`` for netconvert."""
+def _aux_lane_ends_inside(road: Road) -> bool:
+    """Whether the on-ramp's auxiliary lane ends inside the study area (at node ``aux_end``)."""
+    return road.onramp.enabled and road.onramp.auxiliary_lane_m < road.study_length_m - 1e-6
+
+
+def _lane_drop_at_study_end(road: Road) -> bool:
+    """Whether the dropped lanes end at the study area's end (no ``lane_drop`` node)."""
+    return road.lane_drop.enabled and road.lane_drop.distance_after_study_m <= 1e-6
+
+
+def _kept_lanes(road: Road) -> int:
+    """Lanes left after the lane drop (all of them without one)."""
+    return road.lanes - road.lane_drop.lanes_dropped if road.lane_drop.enabled else road.lanes
+
+
+def _mainline_nodes(sc: Scenario) -> dict[str, float]:
+    """Node id -> x of the mainline nodes, upstream first (all at y = 0)."""
     road = sc.road
-    n, width = road.lanes, road.lane_width_m
-    x_study, x_end = sc.x_study_start, sc.x_study_end
-    ramp, drop = road.onramp, road.lane_drop
-    aux_inside = ramp.enabled and ramp.auxiliary_lane_m < road.study_length_m - 1e-6
-    drop_at_end = drop.enabled and drop.distance_after_study_m <= 1e-6
+    drop = road.lane_drop
+    nodes = {"start": 0.0, "study_start": sc.x_study_start}
+    if _aux_lane_ends_inside(road):
+        nodes["aux_end"] = sc.x_study_start + road.onramp.auxiliary_lane_m
+    nodes["study_end"] = sc.x_study_end
+    if drop.enabled and not _lane_drop_at_study_end(road):
+        nodes["lane_drop"] = sc.x_study_end + drop.distance_after_study_m
+    nodes["end"] = sc.x_study_end + road.runout_length_m
+    return nodes
 
-    nodes = {"start": 0.0, "study_start": x_study}
-    if aux_inside:
-        nodes["aux_end"] = x_study + ramp.auxiliary_lane_m
-    nodes["study_end"] = x_end
-    if drop.enabled and not drop_at_end:
-        nodes["lane_drop"] = x_end + drop.distance_after_study_m
-    nodes["end"] = x_end + road.runout_length_m
 
-    # (edge id, from, to, lanes); the study edge carries the auxiliary lane when there is a ramp
-    study_lanes = road.study_lanes
+def _mainline_edges(road: Road) -> list[tuple[str, str, str, int]]:
+    """(edge id, from, to, lanes) of the mainline, upstream first; the study edge carries the
+    auxiliary lane when there is a ramp."""
+    n, kept = road.lanes, _kept_lanes(road)
     edges: list[tuple[str, str, str, int]] = [("warmup", "start", "study_start", n)]
-    if aux_inside:
+    if _aux_lane_ends_inside(road):
         edges += [
-            ("study", "study_start", "aux_end", study_lanes),
+            ("study", "study_start", "aux_end", road.study_lanes),
             ("study_merged", "aux_end", "study_end", n),
         ]
     else:
-        edges += [("study", "study_start", "study_end", study_lanes)]
-    kept = n - drop.lanes_dropped if drop.enabled else n
-    if drop.enabled and not drop_at_end:
+        edges += [("study", "study_start", "study_end", road.study_lanes)]
+    if road.lane_drop.enabled and not _lane_drop_at_study_end(road):
         edges += [("runout", "study_end", "lane_drop", n), ("runout_dropped", "lane_drop", "end", kept)]
     else:
         edges += [("runout", "study_end", "end", kept)]
-    mainline = tuple(e[0] for e in edges)
+    return edges
 
+
+def _connect(con_root: ET.Element, src: str, dst: str, pairs: list[tuple[int, int]]) -> None:
+    """Add a ``connection`` from lane ``from_lane`` of ``src`` to lane ``to_lane`` of ``dst`` per pair."""
+    for from_lane, to_lane in pairs:
+        ET.SubElement(
+            con_root, "connection", attrib={"from": src, "to": dst},
+            fromLane=str(from_lane), toLane=str(to_lane),
+        )
+
+
+def _connect_mainline(con_root: ET.Element, road: Road) -> None:
+    """Lane connections along the mainline edges of :func:`_mainline_edges`."""
+    n, kept, drop = road.lanes, _kept_lanes(road), road.lane_drop
+    aux_inside, drop_at_end = _aux_lane_ends_inside(road), _lane_drop_at_study_end(road)
+    shift = 1 if road.onramp.enabled else 0  # with a ramp, mainline lane i continues as study lane i + 1
+    _connect(con_root, "warmup", "study", [(i, i + shift) for i in range(n)])
+    last_study = "study"
+    if aux_inside:
+        _connect(con_root, "study", "study_merged", [(i + 1, i) for i in range(n)])
+        last_study = "study_merged"
+    last_lanes = n if aux_inside or not road.onramp.enabled else road.study_lanes
+    first_runout_lanes = kept if drop_at_end else n
+    offset = last_lanes - first_runout_lanes  # rightmost lanes of the study edge end there
+    _connect(con_root, last_study, "runout", [(i + offset, i) for i in range(first_runout_lanes)])
+    if drop.enabled and not drop_at_end:
+        _connect(con_root, "runout", "runout_dropped", [(i + drop.lanes_dropped, i) for i in range(kept)])
+
+
+def _add_onramp(sc: Scenario, node_root: ET.Element, edge_root: ET.Element, con_root: ET.Element) -> None:
+    """The ramp's start node, its edge (joining at ``study_start``) and its connection."""
+    road = sc.road
+    ramp, x_study = road.onramp, sc.x_study_start
+    y_right = -road.lanes * road.lane_width_m  # right border of the mainline = left border of the ramp at the gore
+    length = ramp.length_m
+    lateral = min(40.0, 0.2 * length)
+    start = (x_study - length, y_right - lateral)
+    ET.SubElement(node_root, "node", id="ramp_start", x=_fmt(start[0]), y=_fmt(start[1]), type="priority")
+    # a diagonal approach, then parallel to the mainline for the last 30 % before the gore
+    points = (start, (x_study - 0.3 * length, y_right), (x_study, y_right))
+    shape = " ".join(f"{_fmt(px)},{_fmt(py)}" for px, py in points)
+    ET.SubElement(
+        edge_root, "edge", id="ramp", attrib={"from": "ramp_start", "to": "study_start"},
+        numLanes="1", speed=_fmt(ramp.speed_limit_mps), width=_fmt(road.lane_width_m), priority="1", shape=shape,
+    )
+    _connect(con_root, "ramp", "study", [(0, 0)])
+
+
+def write_plain_network(sc: Scenario, directory: Path) -> tuple[Path, Path, Path, Layout]:
+    """Write ``*.nod.xml``, ``*.edg.xml``, ``*.con.xml`` for netconvert."""
+    road = sc.road
+    edges = _mainline_edges(road)
+    mainline = tuple(e[0] for e in edges)
     node_root = ET.Element("nodes")
-    for node_id, x in nodes.items():
+    for node_id, x in _mainline_nodes(sc).items():
         ET.SubElement(node_root, "node", id=node_id, x=_fmt(x), y="0.000", type="priority")
     edge_root = ET.Element("edges")
     for edge_id, src, dst, lanes in edges:
         ET.SubElement(
             edge_root, "edge", id=edge_id, attrib={"from": src, "to": dst},
-            numLanes=str(lanes), speed=_fmt(road.speed_limit_mps), width=_fmt(width), priority="2",
+            numLanes=str(lanes), speed=_fmt(road.speed_limit_mps), width=_fmt(road.lane_width_m), priority="2",
         )
-
     con_root = ET.Element("connections")
-
-    def connect(src: str, dst: str, pairs: list[tuple[int, int]]) -> None:
-        for from_lane, to_lane in pairs:
-            ET.SubElement(
-                con_root, "connection", attrib={"from": src, "to": dst},
-                fromLane=str(from_lane), toLane=str(to_lane),
-            )
-
-    shift = 1 if ramp.enabled else 0  # with a ramp, mainline lane i continues as study lane i + 1
-    connect("warmup", "study", [(i, i + shift) for i in range(n)])
-    last_study = "study"
-    if aux_inside:
-        connect("study", "study_merged", [(i + 1, i) for i in range(n)])
-        last_study = "study_merged"
-    last_lanes = n if aux_inside or not ramp.enabled else study_lanes
-    first_runout_lanes = kept if drop_at_end else n
-    offset = last_lanes - first_runout_lanes  # rightmost lanes of the study edge end there
-    connect(last_study, "runout", [(i + offset, i) for i in range(first_runout_lanes)])
-    if drop.enabled and not drop_at_end:
-        connect("runout", "runout_dropped", [(i + drop.lanes_dropped, i) for i in range(kept)])
-
+    _connect_mainline(con_root, road)
     onramp: tuple[str, ...] = ()
-    if ramp.enabled:
-        y_right = -n * width  # right border of the mainline = left border of the ramp at the gore
-        length = ramp.length_m
-        lateral = min(40.0, 0.2 * length)
-        start = (x_study - length, y_right - lateral)
-        ET.SubElement(node_root, "node", id="ramp_start", x=_fmt(start[0]), y=_fmt(start[1]), type="priority")
-        # a diagonal approach, then parallel to the mainline for the last 30 % before the gore
-        points = (start, (x_study - 0.3 * length, y_right), (x_study, y_right))
-        shape = " ".join(f"{_fmt(px)},{_fmt(py)}" for px, py in points)
-        ET.SubElement(
-            edge_root, "edge", id="ramp", attrib={"from": "ramp_start", "to": "study_start"},
-            numLanes="1", speed=_fmt(ramp.speed_limit_mps), width=_fmt(width), priority="1", shape=shape,
-        )
-        connect("ramp", "study", [(0, 0)])
+    if road.onramp.enabled:
+        _add_onramp(sc, node_root, edge_root, con_root)
         onramp = ("ramp",) + mainline[1:]
 
+    aux_inside = _aux_lane_ends_inside(road)
     study = ("study", "study_merged") if aux_inside else ("study",)
     junctions = ("study_start", "aux_end", "study_end") if aux_inside else ("study_start", "study_end")
     layout = Layout(

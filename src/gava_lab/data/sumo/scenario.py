@@ -276,7 +276,17 @@ def load_scenario(cfg: DictConfig | Mapping[str, Any]) -> Scenario:
 
 
 def _validate(sc: Scenario) -> None:
+    """Check every field's range, section by section (the first failure raises)."""
     s = "simulation"
+    _validate_run(sc, s)
+    _validate_road(sc.road, f"{s}.road")
+    _validate_demand(sc.demand, sc.road, f"{s}.demand")
+    _validate_vehicles(sc.vehicles, f"{s}.vehicles")
+    _validate_lane_change(sc.lane_change, sc.road, f"{s}.lane_change")
+
+
+def _validate_run(sc: Scenario, s: str) -> None:
+    """Name, seed and the timing fields of the run."""
     if not isinstance(sc.name, str) or not sc.name.replace("_", "").replace("-", "").isalnum():
         raise SimulationConfigError(
             f"{s}.name: expected a short name of letters, digits, '-' or '_', got {sc.name!r}"
@@ -296,7 +306,9 @@ def _validate(sc: Scenario) -> None:
     _integer(sc.global_time_origin_ms, f"{s}.global_time_origin_ms", 0)
     _number(sc.time_to_teleport_s, f"{s}.time_to_teleport_s")
 
-    r, w = sc.road, f"{s}.road"
+
+def _validate_road(r: Road, w: str) -> None:
+    """Lanes, lengths, and the on-ramp and lane drop when enabled."""
     _integer(r.lanes, f"{w}.lanes", 1)
     _number(r.lane_width_m, f"{w}.lane_width_m", 2.0, 6.0)
     _number(r.speed_limit_mps, f"{w}.speed_limit_mps", 0.0, 70.0, strict_low=True)
@@ -321,7 +333,9 @@ def _validate(sc: Scenario) -> None:
                 f"({r.runout_length_m - 10.0})"
             )
 
-    d, w = sc.demand, f"{s}.demand"
+
+def _validate_demand(d: Demand, r: Road, w: str) -> None:
+    """Phases (on-ramp flow only with an on-ramp), arrivals and depart lanes of ``r``."""
     for i, p in enumerate(d.phases):
         _number(p.duration_s, f"{w}.phases[{i}].duration_s", 0.0, strict_low=True)
         _number(p.mainline_vph_per_lane, f"{w}.phases[{i}].mainline_vph_per_lane", 0.0, 3600.0)
@@ -344,7 +358,9 @@ def _validate(sc: Scenario) -> None:
     if not isinstance(d.depart_speed, str):
         raise SimulationConfigError(f"{w}.depart_speed: expected a SUMO departSpeed value such as 'max'")
 
-    v, w = sc.vehicles, f"{s}.vehicles"
+
+def _validate_vehicles(v: Vehicles, w: str) -> None:
+    """Shares of the mix and each vehicle type's model, sizes and attributes."""
     _number(v.av_penetration, f"{w}.av_penetration", 0.0, 1.0)
     _number(v.cacc_share, f"{w}.cacc_share", 0.0, 1.0)
     _number(v.truck_share, f"{w}.truck_share", 0.0, 1.0)
@@ -370,7 +386,9 @@ def _validate(sc: Scenario) -> None:
         if reserved:
             raise SimulationConfigError(f"{tw}.attributes: {reserved} are set from typed fields; remove them")
 
-    lc, w = sc.lane_change, f"{s}.lane_change"
+
+def _validate_lane_change(lc: LaneChange, r: Road, w: str) -> None:
+    """Lane-change duration and the sublane resolution (at most ``r``'s lane width)."""
     _number(lc.duration_s, f"{w}.duration_s", 0.0)
     if lc.lateral_resolution_m is not None:
         _number(lc.lateral_resolution_m, f"{w}.lateral_resolution_m", 0.0, r.lane_width_m, strict_low=True)
