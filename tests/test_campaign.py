@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from gava_lab.campaign import LOCK_FILE, campaign_runs, load_campaign, run_state, status_table
+from gava_lab.campaign import LOCK_FILE, campaign_runs, load_campaign, run_state
 from gava_lab.data.synthetic import synthetic_ngsim, write_ngsim_txt
 from gava_lab.runs import LAST_CHECKPOINT
 from gava_lab.train import resolve_ckpt_path

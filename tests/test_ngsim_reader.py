@@ -1,7 +1,6 @@
 """NGSIM reader: both layouts, unit conversion, and a clear error for each kind of bad input."""
 
 import numpy as np
-import pandas as pd
 import pytest
 
 from gava_lab.data.errors import DataFormatError

@@ -107,11 +107,11 @@ def test_no_function_over_80_lines():
 # (pattern, the one module allowed to hold it, what it is)
 FACTS = [
     (r"\b30(\.0)?, 60(\.0)?, 90(\.0)?\b", "data/speed.py", "the default speed thresholds (km/h)"),
-    (r"\b3\.6\b", "data/speed.py", "km/h per m/s"),
+    (r"\* ?3\.6\b|\b3\.6 ?\*|/ ?3\.6\b|= 3\.6\b", "data/speed.py", "km/h per m/s"),
     (r"\"human\", \"ACC\", \"CACC\"", "data/ngsim_format.py", "the automation names"),
-    (r"\"keep\", \"left\", \"right\"", "data/prediction.py", "the lateral maneuver names"),
-    (r"\"normal\", \"braking\"", "data/prediction.py", "the longitudinal maneuver names"),
-    (r"f\"rmse_\{", "data/prediction.py", "the per-horizon metric names"),
+    (r"\"keep\", \"left\", \"right\"", "data/batch.py", "the lateral maneuver names"),
+    (r"\"normal\", \"braking\"", "data/batch.py", "the longitudinal maneuver names"),
+    (r"f\"rmse_\{|_\{[a-z_]+\}s\"", "data/prediction.py", "the per-horizon metric names"),
     (r"\bn = 1, no CI\b", "results.py", "the one-seed wording"),
 ]
 

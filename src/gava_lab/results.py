@@ -34,7 +34,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from gava_lab.data.prediction import HORIZONS_S, RMSE_COLUMNS, column_horizon, horizon_label
+from gava_lab.data.prediction import HORIZONS_S, RMSE_COLUMNS, column_horizon, horizon_column, horizon_label
 from gava_lab.runs import EVAL, TRIAL, RunDir, below_campaign_budget, describe_budget, describe_campaign
 
 ID_COLUMNS = ("run_dir", "kind", "run_kind", "model", "variant", "experiment", "dataset", "seed", "av_penetration")
@@ -274,12 +274,18 @@ def format_table2(summary: pd.DataFrame, metrics: Sequence[str] = RMSE_COLUMNS) 
     return _render(lines, ci_title(summary))
 
 
+
+
+def _per_horizon(prefix: str) -> dict[str, str]:
+    """``{'1 s': '<prefix>_1s', ...}``: a table block's column headers and metric names."""
+    return {horizon_label(horizon_column(h, prefix)): horizon_column(h, prefix) for h in HORIZONS_S}
+
+
 CALIBRATION_BLOCKS = {
-    "inside the 1-sigma ellipse of the evaluated mode (calibrated: 0.393)":
-        {f"{h} s": f"calibration/coverage_1sigma_{h}s" for h in HORIZONS_S},
-    "inside the 2-sigma ellipse (calibrated: 0.865)": {f"{h} s": f"calibration/coverage_2sigma_{h}s" for h in HORIZONS_S},
-    "NLL of the evaluated mode (nats)": {f"{h} s": f"nll_best_{h}s" for h in HORIZONS_S},
-    "NLL of the mixture (nats)": {f"{h} s": f"nll_mixture_{h}s" for h in HORIZONS_S},
+    "inside the 1-sigma ellipse of the evaluated mode (calibrated: 0.393)": _per_horizon("calibration/coverage_1sigma"),
+    "inside the 2-sigma ellipse (calibrated: 0.865)": _per_horizon("calibration/coverage_2sigma"),
+    "NLL of the evaluated mode (nats)": _per_horizon("nll_best"),
+    "NLL of the mixture (nats)": _per_horizon("nll_mixture"),
     "maneuver heads: accuracy, majority-class base rate, expected calibration error": {
         f"{head} {name}": f"calibration/{head}/{key}" for head in ("lat", "lon")
         for name, key in (("acc", "accuracy"), ("base", "base_rate"), ("ECE", "ece"))},

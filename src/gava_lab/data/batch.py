@@ -47,6 +47,9 @@ STATE_FEATURES = ("x", "y", "speed", "accel", "lane", "vehicle_class", "automati
 DEFAULT_FEATURES = ("x", "y", "speed", "accel")
 LAT_CLASSES = 3
 LON_CLASSES = 2
+# label codes -> names (a third longitudinal class, accelerating, for the models that use it)
+LAT_NAMES = ("keep", "left", "right")
+LON_NAMES = ("normal", "braking", "accelerating")
 
 
 def check_features(features) -> tuple[str, ...]:

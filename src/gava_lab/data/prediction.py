@@ -19,10 +19,8 @@ from collections.abc import Callable
 import torch
 import torch.nn.functional as F
 
-from gava_lab.data.batch import LAT_CLASSES
+from gava_lab.data.batch import LAT_CLASSES, LAT_NAMES, LON_NAMES  # noqa: F401 (the names of the modes)
 
-LAT_NAMES = ("keep", "left", "right")
-LON_NAMES = ("normal", "braking", "accelerating")
 STEPS_PER_SECOND = 5
 HORIZONS_S = (1, 2, 3, 4, 5)
 
@@ -126,6 +124,10 @@ def oracle_mode(traj: torch.Tensor, fut: torch.Tensor, fut_mask: torch.Tensor) -
     traj (B,M,T,5), fut (B,T,2), fut_mask (B,T) bool."""
     err = ((traj[..., :2] - torch.where(fut_mask[..., None], fut, 0)[:, None]) ** 2).sum(-1)
     return torch.where(fut_mask[:, None], err, 0).sum(-1).argmin(1)
+
+
+# the metric-name prefix of each reading of :func:`evaluated_modes` (``val/rmse_true_5s``)
+READING_PREFIXES = {"predicted": "rmse", "true": "rmse_true", "oracle": "rmse_oracle"}
 
 
 def evaluated_modes(output: dict[str, torch.Tensor], batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:

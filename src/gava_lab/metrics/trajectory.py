@@ -19,6 +19,7 @@ from gava_lab.data.batch import FUT_STEPS
 from gava_lab.data.batch import LAT_CLASSES
 from gava_lab.data.prediction import (
     HORIZONS_S,
+    READING_PREFIXES,
     LON_NAMES,
     horizon_column,
     horizon_index,
@@ -202,7 +203,7 @@ class ManeuverScores(Metric):
         }
 
 
-READINGS = ("predicted", "true", "oracle")
+READINGS = tuple(READING_PREFIXES)
 
 
 class ModeReadings(nn.Module):

@@ -30,7 +30,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from torch import nn
 
-from gava_lab.data.prediction import RMSE_COLUMNS, best_mode_xy
+from gava_lab.data.prediction import READING_PREFIXES, RMSE_COLUMNS, best_mode_xy
 from gava_lab.losses import TrajectoryLoss, masked_mse, mixture_step_nll
 from gava_lab.metrics import ManeuverHeads, ModeReadings, TrajectoryMetrics, horizon_values
 from gava_lab.models.constant_velocity import ConstantVelocity
@@ -142,8 +142,8 @@ class TrajectoryPredictor(L.LightningModule):
     def on_validation_epoch_end(self) -> None:
         values = {}
         for reading, rmse in self.val_readings.compute().items():
-            prefix = "rmse" if reading == "predicted" else f"rmse_{reading}"
-            values.update({f"val/{k}": v for k, v in horizon_values(rmse, prefix).items() if v is not None})
+            values.update({f"val/{k}": v for k, v in horizon_values(rmse, READING_PREFIXES[reading]).items()
+                           if v is not None})
         for head, scores in self.val_maneuver.compute().items():
             for key, name in VAL_MANEUVER_KEYS.items():
                 if scores[key] is not None:

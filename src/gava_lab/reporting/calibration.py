@@ -9,7 +9,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from gava_lab.data.prediction import HORIZONS_S
+from gava_lab.data.prediction import HORIZONS_S, horizon_column
 from gava_lab.metrics.calibration import SIGMA_LEVELS, expected_coverage
 from gava_lab.reporting.palette import colour
 from gava_lab.reporting.plots import ci_phrase, legend_outside
@@ -19,7 +19,7 @@ HEADS = {"lat": "lateral", "lon": "longitudinal"}
 
 
 def coverage_columns(level: int) -> list[str]:
-    return [f"calibration/coverage_{level}sigma_{h}s" for h in HORIZONS_S]
+    return [horizon_column(h, f"calibration/coverage_{level}sigma") for h in HORIZONS_S]
 
 
 def coverage_figure(summary: pd.DataFrame, title: str = ""):

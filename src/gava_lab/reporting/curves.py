@@ -23,7 +23,10 @@ import matplotlib.pyplot as plt
 import pandas as pd
 import yaml
 
-READINGS = {"rmse": "predicted mode", "rmse_true": "true maneuver's mode", "rmse_oracle": "best of the modes"}
+from gava_lab.data.prediction import READING_PREFIXES, horizon_column
+
+READINGS = {READING_PREFIXES[reading]: label for reading, label in
+            (("predicted", "predicted mode"), ("true", "true maneuver's mode"), ("oracle", "best of the modes"))}
 HEADS = {"lat": "lateral", "lon": "longitudinal"}
 
 
@@ -72,7 +75,7 @@ def run_figure(run_dir: str | Path, title: str | None = None):
     fig, axes = plt.subplots(2, 3, figsize=(15, 8), constrained_layout=True)
     for ax, horizon in zip(axes[0, :2], (5, 1)):
         for (prefix, label), colour in zip(READINGS.items(), ("C0", "C1", "C2")):
-            _plot(ax, curves, f"val/{prefix}_{horizon}s", color=colour, marker="o", ms=3, label=label)
+            _plot(ax, curves, "val/" + horizon_column(horizon, prefix), color=colour, marker="o", ms=3, label=label)
         ax.set(title=f"validation RMSE at {horizon} s", xlabel="step", ylabel="m")
         ax.legend(fontsize=8)
     ax = axes[0, 2]

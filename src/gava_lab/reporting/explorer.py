@@ -33,7 +33,7 @@ from matplotlib.patches import Ellipse, Patch, Rectangle, Wedge
 from matplotlib.ticker import MaxNLocator
 
 from gava_lab.data.grid import LANE_WIDTH_M, DetectionArea
-from gava_lab.data.prediction import HORIZONS_S, LAT_NAMES, LON_NAMES, STEPS_PER_SECOND, horizon_index, mode_name
+from gava_lab.data.prediction import HORIZONS_S, LAT_NAMES, horizon_column, LON_NAMES, STEPS_PER_SECOND, horizon_index, mode_name
 from gava_lab.data.prediction import most_probable_mode, select_mode
 from gava_lab.data.ngsim_format import AUTOMATION_NAMES
 from gava_lab.data.speed import DEFAULT_SPEED_THRESHOLDS_KMH, KMH_PER_MS, speed_bin, speed_bin_labels
@@ -43,7 +43,7 @@ from gava_lab.reporting import palette
 from gava_lab.reporting.scenes import load_split, neighbour_counts
 from gava_lab.reporting.sector import VEHICLE_LENGTH_M, VEHICLE_WIDTH_M, draw_road
 
-ERROR_COLUMNS = tuple(f"error_{s}s" for s in HORIZONS_S)
+ERROR_COLUMNS = tuple(horizon_column(s, "error") for s in HORIZONS_S)
 ANY = "any"
 RANKS = ("split order", "worst first", "largest difference")
 

@@ -1,7 +1,7 @@
 """Plots over summaries (``results.summarize`` frames: ``<metric>``, ``<metric>_ci95``, ``n``).
 
 Measured values are solid with 95% CI error bars, and without any bar where there is one seed
-(labels then say ``n = 1, no CI``); reported values from the paper are dashed with hollow
+(labels then say :data:`gava_lab.results.NO_CI`); reported values from the paper are dashed with hollow
 markers, so the two are never mistaken for each other. Colours come from
 :mod:`gava_lab.reporting.palette` (fixed per model and variant); legends sit outside the axes.
 """

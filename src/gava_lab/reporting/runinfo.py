@@ -49,7 +49,7 @@ def with_av_penetration(frame: pd.DataFrame) -> pd.DataFrame:
 
 
 def thresholds_label(thresholds) -> str | None:
-    """``[30.0, 60.0, 90.0]`` -> ``'30/60/90 km/h'``; None for a run without an adaptive matrix."""
+    """``[20.0, 50.0, 80.0]`` -> ``'20/50/80 km/h'``; None for a run without an adaptive matrix."""
     if thresholds is None:
         return None
     return "/".join(f"{float(t):g}" for t in thresholds) + " km/h"
