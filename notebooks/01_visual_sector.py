@@ -37,7 +37,7 @@ DETECTION_AREA = "wide"  # the detection area of the store to use when STORE_DIR
 RUN_DIR = None  # a run with visual_matrix=learned; None: the newest such run under RESULTS_ROOT or ../results
 SPLITS = ["test", "val", "train"]  # searched in this order for a scene with MIN_NEIGHBOURS neighbours
 MIN_NEIGHBOURS = 8
-LANE_WIDTH_M = 3.66  # lane width for drawing (12 ft lanes)
+LANE_WIDTH_M = None  # lane width for drawing; None: gava_lab.data.grid.LANE_WIDTH_M
 STATS_SAMPLES = 20000  # samples of the test split for the field shares (seeded random subset)
 
 # %%
@@ -47,11 +47,14 @@ from pathlib import Path
 from hydra.utils import instantiate
 from IPython.display import display
 
+from gava_lab.data import grid
 from gava_lab.data.datamodule import store_detection_area
 from gava_lab.data.store import SampleStore, incomplete_reason
 from gava_lab.models.gava import compose_net_config
 from gava_lab.reporting import experiments, scenes, sector
 from gava_lab.reporting.outputs import NotebookOutputs
+
+LANE_WIDTH_M = LANE_WIDTH_M or grid.LANE_WIDTH_M
 
 out = NotebookOutputs("01_visual_sector", Path(OUT_DIR), dpi=80 if QUICK else 150)
 resolution, search = (90, 1024) if QUICK else (240, 8192)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import torch
 
 from gava_lab.data.batch import DEFAULT_FEATURES, FUT_STEPS, HIST_STEPS, LAT_CLASSES, LON_CLASSES
-from gava_lab.data.grid import DetectionArea
+from gava_lab.data.grid import CSLSTM_AREA, DetectionArea
 
 
 def synthetic_batch(
@@ -18,7 +18,7 @@ def synthetic_batch(
 ) -> dict[str, torch.Tensor]:
     """A random batch that satisfies the contract, for unit tests of models and losses
     (``area``: the detection area, CS-LSTM's 13 x 3 grid by default)."""
-    area = area or DetectionArea()
+    area = area or CSLSTM_AREA
     g = torch.Generator().manual_seed(seed)
     b, th, tf, gc = batch_size, HIST_STEPS, FUT_STEPS, area.n_cells
     t = torch.arange(-th + 1, 1, dtype=torch.float32) * 0.2

@@ -9,9 +9,9 @@ from torch.utils.data import DataLoader, Dataset
 from gava_lab.config import compose
 from gava_lab.data.batch import (
     FUT_STEPS,
-    GRID_ROWS,
     LAT_CLASSES,
 )
+from gava_lab.data.grid import CSLSTM_AREA
 from gava_lab.data.prediction import mode_index
 from helpers import synthetic_batch
 from gava_lab.metrics import TrajectoryMetrics
@@ -149,7 +149,7 @@ def test_neighbour_encodings_land_in_the_cs_lstm_grid_order(tmp_path):
     net.pooling.register_forward_hook(lambda module, args, out: seen.update(grid=args[0]))
     batch = synthetic_batch(batch_size=2, seed=4)
     cells = torch.zeros_like(batch["nbrs_cell_mask"])
-    cell = 2 * GRID_ROWS + 4  # right lane, row 4 (behind the target's row 6)
+    cell = 2 * CSLSTM_AREA.n_rows + 4  # right lane, row 4 (behind the target's row 6)
     cells[1, cell] = True
     batch["nbrs_cell_mask"] = cells
     batch["nbrs_mask"] = cells[..., None].expand_as(batch["nbrs_mask"]).clone()
@@ -157,7 +157,7 @@ def test_neighbour_encodings_land_in_the_cs_lstm_grid_order(tmp_path):
     grid = seen["grid"]  # (B, lanes, rows, C)
     occupied = grid.abs().sum(-1) > 0
     expected = torch.zeros_like(occupied)
-    expected[1, cell // GRID_ROWS, cell % GRID_ROWS] = True
+    expected[1, cell // CSLSTM_AREA.n_rows, cell % CSLSTM_AREA.n_rows] = True
     assert torch.equal(occupied, expected)
     # the convolutions see where the neighbour is: the same neighbour one row ahead differs
     moved = dict(batch, nbrs=torch.roll(batch["nbrs"], 1, dims=1), nbrs_cell_mask=torch.roll(cells, 1, dims=1),

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 import torch
 
-from gava_lab.data.batch import FUT_STEPS, GRID_CELLS, HIST_STEPS
+from gava_lab.data.batch import FUT_STEPS, HIST_STEPS
+from gava_lab.data.grid import DEFAULT_AREA
 from gava_lab.data.datamodule import StoreBatches, TrajectoryDataModule
 from gava_lab.data.preprocess import build_store
 from gava_lab.data.readers.ngsim import ngsim_to_tracks
@@ -28,9 +29,10 @@ def test_batch_contract(store_dir):
     dm = TrajectoryDataModule(store_dir, batch_size=16, features=FEATURES)
     batch = next(iter(dm.train_dataloader()))
     b, f = 16, len(FEATURES)
+    G = DEFAULT_AREA.n_cells  # the store was built with the default settings
     shapes = {
-        "hist": (b, HIST_STEPS, f), "hist_mask": (b, HIST_STEPS), "nbrs": (b, GRID_CELLS, HIST_STEPS, f),
-        "nbrs_mask": (b, GRID_CELLS, HIST_STEPS), "nbrs_cell_mask": (b, GRID_CELLS), "nbrs_automation": (b, GRID_CELLS),
+        "hist": (b, HIST_STEPS, f), "hist_mask": (b, HIST_STEPS), "nbrs": (b, G, HIST_STEPS, f),
+        "nbrs_mask": (b, G, HIST_STEPS), "nbrs_cell_mask": (b, G), "nbrs_automation": (b, G),
         "fut": (b, FUT_STEPS, 2), "fut_mask": (b, FUT_STEPS), "lat_label": (b,), "lon_label": (b,), "speed": (b,),
         "automation": (b,), "vehicle_class": (b,), "index": (b,),
     }

@@ -27,7 +27,13 @@ def test_presets() -> None:
     centres = wide.cell_centres()
     assert tuple(centres[wide.ego_cell]) == (0.0, 0.0)
     with pytest.raises(ValueError, match="cell_m"):
-        DetectionArea(cell_m=0)
+        DetectionArea(lanes_each_side=1, cells_behind=6, cells_ahead=6, cell_m=0)
+    # the code's default is the configs' default (conf/preprocessing/default.yaml)
+    from gava_lab.config import compose
+    from gava_lab.data.grid import DEFAULT_AREA
+
+    assert DetectionArea.from_config(None) == DEFAULT_AREA
+    assert DetectionArea.from_config(compose("train").preprocessing.detection_area) == DEFAULT_AREA
 
 
 def layout_index(nodes: SceneNodes, area: DetectionArea, adjacency: str) -> tuple[torch.Tensor, int]:

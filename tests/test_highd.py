@@ -15,6 +15,7 @@ from omegaconf import OmegaConf
 
 from gava_lab.data.errors import DataFormatError
 from gava_lab.data.ngsim_format import METRES_PER_FOOT
+from gava_lab.data.grid import CSLSTM_AREA
 from gava_lab.data.preprocess import PreprocessSettings, build_store
 from gava_lab.data.readers.highd import (
     RECORDING_META_COLUMNS,
@@ -193,7 +194,7 @@ def test_lanes_count_from_the_median_in_both_directions(scenario):
 
 def test_lane_changes_in_both_directions_through_build_store(scenario):
     tracks = HighDSource([str(scenario.tracks)]).read()
-    store = build_store(tracks, PreprocessSettings(), progress=False)
+    store = build_store(tracks, PreprocessSettings.default(detection_area=CSLSTM_AREA), progress=False)
     rec = np.asarray(store.veh_recording)[store.sample_vehicle]
     vid = np.asarray(store.veh_id)[store.sample_vehicle]
     ids = np.asarray(store.veh_id)

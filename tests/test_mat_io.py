@@ -14,6 +14,7 @@ from gava_lab.data.errors import DataFormatError
 from gava_lab.data.mat_export import export_mat
 from gava_lab.data.readers.mat import LAYOUTS, MatSource, MoCADSource, import_mat, read_mat_file, split_files
 from gava_lab.data.ngsim_format import METRES_PER_FOOT
+from gava_lab.data.grid import CSLSTM_AREA
 from gava_lab.data.preprocess import PreprocessSettings, build_store
 from gava_lab.data.readers.ngsim import NGSIMSource
 from gava_lab.data.store import SPLITS, SampleStore
@@ -77,7 +78,7 @@ def hand_store(seed: int = 0) -> SampleStore:
         sample_lon3=lon3,
         sample_grid=grid,
     )
-    store.meta = {"settings": PreprocessSettings().to_dict(), "split": {"restrict_neighbours_to_split": True}}
+    store.meta = {"settings": PreprocessSettings.default(detection_area=CSLSTM_AREA).to_dict(), "split": {"restrict_neighbours_to_split": True}}
     return store
 
 
@@ -86,7 +87,7 @@ def ngsim_store(tmp_path_factory):
     """SUMO/NGSIM-style data through the NGSIM reader and build_store."""
     path = tmp_path_factory.mktemp("ngsim") / "trajectories-synthetic.txt"
     write_ngsim_txt(synthetic_ngsim(n_vehicles=70, track_frames=180, seed=5, lane_change_share=0.5), path)
-    return build_store(NGSIMSource([str(path)]).read(), PreprocessSettings(), progress=False)
+    return build_store(NGSIMSource([str(path)]).read(), PreprocessSettings.default(detection_area=CSLSTM_AREA), progress=False)
 
 
 def split_rows(store: SampleStore, k: int) -> np.ndarray:

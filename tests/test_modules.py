@@ -9,7 +9,7 @@ import torch
 import torch.nn.functional as F
 
 from gava_lab.data.batch import DEFAULT_FEATURES
-from gava_lab.data.grid import DetectionArea
+from gava_lab.data.grid import CSLSTM_AREA
 from helpers import synthetic_batch
 from gava_lab.layers import GLU, DenseGATLayer, MaskedMultiHeadAttention
 from gava_lab.modules.context import ContextAwareModule
@@ -128,7 +128,7 @@ def test_dense_gat_matches_reference_and_respects_adjacency() -> None:
 
 
 def test_scene_nodes_pack_the_present_vehicles_with_their_slots() -> None:
-    area = DetectionArea()
+    area = CSLSTM_AREA
     batch = synthetic_batch(3)
     nodes = SceneNodes.from_batch(batch, area)
     counts = batch["nbrs_cell_mask"].sum(1)
@@ -302,7 +302,7 @@ def test_interaction_matrices() -> None:
 
 
 def node_inputs(batch_size: int = 4, seed: int = 0) -> SceneNodes:
-    return SceneNodes.from_batch(synthetic_batch(batch_size, seed=seed), DetectionArea())
+    return SceneNodes.from_batch(synthetic_batch(batch_size, seed=seed), CSLSTM_AREA)
 
 
 @pytest.mark.parametrize("cls", [InteractionAwareModule, OwnHistoryNodeEncoder])

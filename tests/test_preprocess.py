@@ -5,10 +5,13 @@ import pandas as pd
 import pytest
 
 from gava_lab.data.ngsim_format import METRES_PER_FOOT
+from gava_lab.data.grid import CSLSTM_AREA
 from gava_lab.data.preprocess import PreprocessSettings, build_store, matlab_round
 from gava_lab.data.readers.ngsim import ngsim_to_tracks
 from gava_lab.data.synthetic import synthetic_ngsim
 from gava_lab.data.tracks import as_track_table
+
+CSLSTM_SETTINGS = PreprocessSettings.default(detection_area=CSLSTM_AREA)  # the MATLAB reference's 13 x 3 grid
 
 
 def reference(tracks: pd.DataFrame):
@@ -59,7 +62,7 @@ def tracks():
 
 
 def test_matches_matlab_transcription(tracks):
-    store = build_store(tracks, progress=False)
+    store = build_store(tracks, CSLSTM_SETTINGS, progress=False)
     ref = reference(tracks)
     got_keys = {
         (int(store.veh_recording[v]), int(store.veh_id[v]), int(f))
@@ -88,7 +91,7 @@ def test_hand_built_lane_change_and_braking():
     ahead = dict(ego, vehicle_id=2, y=y + 10.0, lane=3, x=9.25, automation=2)  # 10 m ahead, lane 3
     beside = dict(ego, vehicle_id=3, y=y + 0.5, lane=1, x=1.85, automation=1)  # alongside, lane 1
     tracks = as_track_table(pd.concat([pd.DataFrame(d) for d in (ego, ahead, beside)], ignore_index=True))
-    store = build_store(tracks, progress=False)
+    store = build_store(tracks, CSLSTM_SETTINGS, progress=False)
     ego_rows = np.flatnonzero(np.asarray(store.sample_vehicle) == 0)
     at = dict(zip(np.asarray(store.sample_frame)[ego_rows].tolist(), ego_rows))
     assert min(at) == 31 and max(at) == 118  # 30 rows of history; a frame beyond t + 1
@@ -106,7 +109,7 @@ def test_hand_built_lane_change_and_braking():
 
 
 def test_split_by_vehicle_id_and_restriction(tracks):
-    store = build_store(tracks, progress=False)
+    store = build_store(tracks, CSLSTM_SETTINGS, progress=False)
     top = int(np.asarray(store.veh_id).max())
     ul1, ul2 = matlab_round(np.array(0.7 * top)), matlab_round(np.array(0.8 * top))
     expected = np.where(store.veh_id <= ul1, 0, np.where(store.veh_id <= ul2, 1, 2))
@@ -116,15 +119,15 @@ def test_split_by_vehicle_id_and_restriction(tracks):
 
 def test_settings_validation():
     with pytest.raises(ValueError, match="split"):
-        PreprocessSettings(split="random")
+        PreprocessSettings.default(split="random")
     with pytest.raises(ValueError, match="sum"):
-        PreprocessSettings(split_fractions=(0.5, 0.1, 0.1))
+        PreprocessSettings.default(split_fractions=(0.5, 0.1, 0.1))
     with pytest.raises(ValueError, match=r"split_fractions: every split \(train, val, test\) needs a share > 0"):
-        PreprocessSettings(split_fractions=(0.7, 0.3, 0.0))
+        PreprocessSettings.default(split_fractions=(0.7, 0.3, 0.0))
     with pytest.raises(ValueError, match=r"preprocessing.t_h: expected a number of frames >= 1, got -6"):
-        PreprocessSettings(t_h=-6)
+        PreprocessSettings.default(t_h=-6)
     with pytest.raises(ValueError, match=r"preprocessing.d_s: expected a number of frames >= 1, got 0"):
-        PreprocessSettings(d_s=0)
+        PreprocessSettings.default(d_s=0)
 
 
 def test_track_with_a_gap_is_split_there():
@@ -137,7 +140,7 @@ def test_track_with_a_gap_is_split_there():
                vehicle_class=2, automation=0, length=4.5, width=1.8)
     other = dict(ego, vehicle_id=2, y=frames * 2.0 + 20.0)
     tracks = as_track_table(pd.concat([pd.DataFrame(d) for d in (ego, other)], ignore_index=True))
-    store = build_store(tracks, PreprocessSettings(split_fractions=(0.5, 0.25, 0.25)), progress=False)
+    store = build_store(tracks, PreprocessSettings.default(detection_area=CSLSTM_AREA, split_fractions=(0.5, 0.25, 0.25)), progress=False)
     assert np.asarray(store.veh_id).tolist() == [1, 1, 2, 2]
     assert np.asarray(store.veh_first_frame).tolist() == [1, 101, 1, 101]
     assert np.asarray(store.veh_num_frames).tolist() == [90, 140, 90, 140]
@@ -153,8 +156,8 @@ def test_track_with_a_gap_is_split_there():
 def test_rows_split_convention_of_stdan(tracks):
     first = tracks.index[tracks["vehicle_id"] == tracks["vehicle_id"].min()][:7]
     tracks = tracks.drop(index=first).reset_index(drop=True)  # unequal tracks: boundaries fall inside one
-    by_vehicle = build_store(tracks, progress=False)
-    by_rows = build_store(tracks, PreprocessSettings(split="rows"), progress=False)
+    by_vehicle = build_store(tracks, CSLSTM_SETTINGS, progress=False)
+    by_rows = build_store(tracks, PreprocessSettings.default(detection_area=CSLSTM_AREA, split="rows"), progress=False)
     assert by_rows.meta["split"]["restrict_neighbours_to_split"] is False
     n = by_rows.num_samples
     assert n == by_vehicle.num_samples
@@ -208,7 +211,7 @@ def test_wide_detection_area_finds_every_neighbour_in_reach(tracks):
     from gava_lab.data.grid import DETECTION_AREAS
 
     area = DETECTION_AREAS["wide"]
-    store = build_store(tracks, PreprocessSettings(detection_area=area), progress=False)
+    store = build_store(tracks, PreprocessSettings.default(detection_area=area), progress=False)
     grid = np.asarray(store.sample_grid)
     assert grid.shape == (store.num_samples, area.n_cells)
     pick = np.random.default_rng(0).choice(store.num_samples, size=min(300, store.num_samples), replace=False)
@@ -218,5 +221,5 @@ def test_wide_detection_area_finds_every_neighbour_in_reach(tracks):
     sub.num_samples = pick.size
     expected = brute_force_grid(tracks, sub, area)
     assert np.array_equal(grid[pick], expected)
-    assert (expected >= 0).sum(1).max() > (np.asarray(build_store(tracks, progress=False).sample_grid) >= 0).sum(1).max()
+    assert (expected >= 0).sum(1).max() > (np.asarray(build_store(tracks, CSLSTM_SETTINGS, progress=False).sample_grid) >= 0).sum(1).max()
     assert store.meta["detection_area"]["name"] == "wide"

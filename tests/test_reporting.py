@@ -18,8 +18,7 @@ import torch  # noqa: E402
 import yaml  # noqa: E402
 
 from gava_lab.data import prediction  # noqa: E402
-from gava_lab.data.batch import EGO_CELL, GRID_ROWS  # noqa: E402
-from gava_lab.data.grid import DetectionArea  # noqa: E402
+from gava_lab.data.grid import CSLSTM_AREA  # noqa: E402
 from helpers import synthetic_batch  # noqa: E402
 from gava_lab.modules.vision import AdaptiveVisualMatrix  # noqa: E402
 from gava_lab.reporting import compare, groups, notebooks, outputs, paper, runinfo, scenes, sector  # noqa: E402
@@ -180,16 +179,16 @@ def test_visual_matrix_on_grid_is_the_modules_output():
     vm = AdaptiveVisualMatrix()
     speeds = sector.bin_speeds_kmh(vm)
     assert [int(vm.speed_bin(torch.tensor([s / 3.6]))[0]) for s in speeds] == [0, 1, 2, 3]
-    grid = sector.visual_matrix_on_grid(vm, speeds)
-    assert len(grid) == 4 * 39 and grid["speed_bin"].nunique() == 4
-    centres = torch.as_tensor(DetectionArea().cell_centres(sector.LANE_WIDTH_M), dtype=torch.float32)
+    grid = sector.visual_matrix_on_grid(vm, speeds, area=CSLSTM_AREA)
+    assert len(grid) == 4 * CSLSTM_AREA.n_cells and grid["speed_bin"].nunique() == 4
+    centres = torch.as_tensor(CSLSTM_AREA.cell_centres(sector.LANE_WIDTH_M), dtype=torch.float32)
     for speed in speeds:
         expected = vm(torch.cat([torch.zeros(1, 2), centres])[None], torch.tensor([speed / 3.6]))[0, 1:]
-        expected[EGO_CELL] = 1.0
+        expected[CSLSTM_AREA.ego_cell] = 1.0
         got = grid.loc[grid["speed_kmh"] == speed, "V"].to_numpy()
         assert np.allclose(got, expected.numpy())
     low, high = grid[grid["speed_kmh"] == speeds[0]], grid[grid["speed_kmh"] == speeds[-1]]
-    beside = GRID_ROWS // 2  # left lane (cells 0-12), level with the target
+    beside = CSLSTM_AREA.n_rows // 2  # left lane (cells 0-12), level with the target
     assert low.loc[low["cell"] == beside, "V"].item() == 1.0  # central at low speed (90 deg)
     assert high.loc[high["cell"] == beside, "V"].item() == pytest.approx(0.3)  # peripheral at high speed (45 + 30 deg)
     params = sector.sector_parameters(vm)
@@ -202,8 +201,8 @@ def test_sector_figure_draws_over_a_scene():
     i = sector.busiest_scene(batch)
     scene = sector.scene_from_batch(batch, i)
     assert len(scene.positions) == int(scenes.neighbour_counts(batch)[i]) > 0
-    fig, grid = sector.sector_figure(AdaptiveVisualMatrix(), scene, resolution=40)
-    assert len(fig.axes) == 9 and len(grid) == 156  # 2 x 4 panels + the colour bar
+    fig, grid = sector.sector_figure(AdaptiveVisualMatrix(), scene, resolution=40, area=CSLSTM_AREA)
+    assert len(fig.axes) == 9 and len(grid) == 4 * CSLSTM_AREA.n_cells  # 2 x 4 panels + the colour bar
 
 
 def test_pick_scenes_uses_labels_to_choose_and_mode_probabilities():

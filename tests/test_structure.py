@@ -113,6 +113,10 @@ FACTS = [
     (r"\"normal\", \"braking\"", "data/batch.py", "the longitudinal maneuver names"),
     (r"f\"rmse_\{|_\{[a-z_]+\}s\"", "data/prediction.py", "the per-horizon metric names"),
     (r"\bn = 1, no CI\b", "results.py", "the one-seed wording"),
+    (r"4\.572|15 \* METRES_PER_FOOT", None, "the grid cell length (conf/preprocessing/detection_area/)"),
+    (r"= 39\b|\b39 \*|\(13, 3\)|\b13 \* 3\b", None, "CS-LSTM's grid size (gava_lab.data.grid.CSLSTM_AREA)"),
+    (r"\b3\.66\b|\b3\.7\b", "data/grid.py", "the lane width of drawings"),
+    (r"nbrs_mask\"\]\[:, :, -1\]", "data/batch.py", "the neighbours present at the present step"),
 ]
 
 
@@ -120,4 +124,4 @@ FACTS = [
 def test_each_fact_has_one_home(pattern, home, what):
     holders = sorted(str(p.relative_to(PACKAGE)) for p in PACKAGE.rglob("*.py")
                      if re.search(pattern, "\n".join(line.split("#")[0] for line in p.read_text().splitlines())))
-    assert holders == [home], f"{what} written in {holders}, expected only in {home}"
+    assert holders == ([home] if home else []), f"{what} written in {holders}, expected only in {home or 'conf/'}"

@@ -10,5 +10,5 @@ input_embedding: 32
 encoder_size: 64
 dyn_embedding: 32
 decoder_size: 128
-social_embedding: 80    # Linear(39 * 64 -> 80) over the grid
+social_embedding: 80    # Linear(G * 64 -> 80) over the G cells of the grid
 leaky_slope: 0.1

@@ -2,9 +2,9 @@
 
 A batch is a ``dict[str, torch.Tensor]``; with B samples, ``T_h = 16`` history steps (3 s at
 5 Hz, the present included, oldest first), ``T_f = 25`` future steps (5 s at 5 Hz),
-``G`` grid cells of the store's detection area (:mod:`gava_lab.data.grid`: lane-major from
-the leftmost lane, each lane from behind to ahead; ``cslstm``, CS-LSTM's 13 x 3 grid, has
-G = 39 with the target's own cell 19, ``wide`` has 38 x 5, G = 190, ego cell 83) and ``F``
+``G`` grid cells of the store's detection area (:mod:`gava_lab.data.grid`, the one home of its
+geometry: lane-major from the leftmost lane, each lane from behind to ahead;
+``DetectionArea.n_cells`` and ``ego_cell``) and ``F``
 state features (``feature_names``; ``x`` and ``y`` always first):
 
 ==================  ================  =====================================================
@@ -39,10 +39,6 @@ from __future__ import annotations
 
 HIST_STEPS = 16
 FUT_STEPS = 25
-# CS-LSTM's 13 x 3 grid, the layout of the peers' .mat files (gava_lab.data.grid has every area)
-GRID_CELLS = 39
-GRID_ROWS = 13
-EGO_CELL = 19
 STATE_FEATURES = ("x", "y", "speed", "accel", "lane", "vehicle_class", "automation")
 DEFAULT_FEATURES = ("x", "y", "speed", "accel")
 LAT_CLASSES = 3
@@ -50,6 +46,12 @@ LON_CLASSES = 2
 # label codes -> names (a third longitudinal class, accelerating, for the models that use it)
 LAT_NAMES = ("keep", "left", "right")
 LON_NAMES = ("normal", "braking", "accelerating")
+
+
+def neighbours_present(batch: dict):
+    """(B, G) bool: the cells whose neighbour is there at the present step (with its full
+    history): the vehicles a model sees and the figures draw."""
+    return batch["nbrs_cell_mask"] & batch["nbrs_mask"][:, :, -1]
 
 
 def check_features(features) -> tuple[str, ...]:

@@ -24,7 +24,8 @@ import torch
 from torch.utils.data import BatchSampler, DataLoader, Dataset, Sampler, SequentialSampler
 
 from gava_lab.data.batch import DEFAULT_FEATURES, check_features
-from gava_lab.data.grid import DetectionArea
+from gava_lab.data.grid import CSLSTM_AREA, DetectionArea
+from gava_lab.data.settings import PreprocessSettings
 from gava_lab.data.store import FEAT_COLUMNS, SPLITS, SampleStore
 
 
@@ -62,7 +63,7 @@ def fill_kinematics(store: SampleStore) -> np.ndarray:
 
 def store_detection_area(store: SampleStore) -> DetectionArea:
     """The store's detection area (stores from before it was a setting hold CS-LSTM's grid)."""
-    area = DetectionArea.from_config(store.meta.get("settings", {}).get("detection_area"))
+    area = DetectionArea.from_config(store.meta.get("settings", {}).get("detection_area") or CSLSTM_AREA)
     cells = int(np.asarray(store.sample_grid).shape[1])
     if cells != area.n_cells:
         raise ValueError(
@@ -102,8 +103,8 @@ class StoreBatches(Dataset):
         self.feat_cols = np.array([FEAT_COLUMNS.index(f) for f in features[2:]], dtype=np.int64)
         self.lon = store.sample_lon3 if lon_classes == 3 else store.sample_lon
         self.indices = np.flatnonzero(np.asarray(store.sample_split()) == self.split)
-        s = store.meta.get("settings", {})
-        t_h, t_f, d_s = s.get("t_h", 30), s.get("t_f", 50), s.get("d_s", 2)
+        s = {**PreprocessSettings.default().to_dict(), **store.meta.get("settings", {})}
+        t_h, t_f, d_s = s["t_h"], s["t_f"], s["d_s"]
         self.hist_offsets = np.arange(-t_h, 1, d_s, dtype=np.int64)
         self.fut_offsets = np.arange(d_s, t_f + 1, d_s, dtype=np.int64)
         self.target_offsets = np.concatenate([self.hist_offsets, self.fut_offsets])

@@ -8,7 +8,8 @@ at longitudinal offset ``dy`` in lane offset ``k`` occupies row
 ``cells_behind + round(dy / cell_m)`` (MATLAB rounding) when ``-cells_behind * cell_m < dy <
 cells_ahead * cell_m``.
 
-Presets (:data:`DETECTION_AREAS`, ``conf/preprocessing/detection_area/``):
+Presets (:data:`DETECTION_AREAS`, read from ``conf/preprocessing/detection_area/``, the one home
+of their numbers; :data:`DEFAULT_AREA` is the one ``conf/preprocessing/default.yaml`` selects):
 
 - ``cslstm``: CS-LSTM's 13 x 3 grid of 15 ft cells over +-90 ft and one lane either side
   (Deo & Trivedi 2018), the layout of the peers' ``.mat`` files;
@@ -23,10 +24,10 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
+from omegaconf import OmegaConf
 
-from gava_lab.data.ngsim_format import METRES_PER_FOOT
+from gava_lab.config import conf_dir
 
-CSLSTM_CELL_M = 15 * METRES_PER_FOOT
 LANE_WIDTH_M = 3.7  # drawing and synthetic scenes only; lanes come from the data
 
 
@@ -34,11 +35,11 @@ LANE_WIDTH_M = 3.7  # drawing and synthetic scenes only; lanes come from the dat
 class DetectionArea:
     """Grid geometry of the neighbours of a sample (see the module docstring)."""
 
-    lanes_each_side: int = 1
-    cells_behind: int = 6
-    cells_ahead: int = 6
-    cell_m: float = CSLSTM_CELL_M
-    name: str = "cslstm"
+    lanes_each_side: int
+    cells_behind: int
+    cells_ahead: int
+    cell_m: float
+    name: str = "custom"
 
     def __post_init__(self) -> None:
         if self.lanes_each_side < 0 or self.cells_behind < 0 or self.cells_ahead < 0:
@@ -48,8 +49,9 @@ class DetectionArea:
 
     @classmethod
     def from_config(cls, node: Mapping[str, Any] | "DetectionArea" | None) -> "DetectionArea":
+        """A preset's or a config's area; None: :data:`DEFAULT_AREA`."""
         if node is None:
-            return cls()
+            return DEFAULT_AREA
         if isinstance(node, DetectionArea):
             return node
         return cls(**{k: v for k, v in dict(node).items() if not str(k).startswith("_")})
@@ -90,7 +92,15 @@ class DetectionArea:
         return asdict(self)
 
 
-DETECTION_AREAS = {
-    "cslstm": DetectionArea(),
-    "wide": DetectionArea(lanes_each_side=2, cells_behind=7, cells_ahead=30, name="wide"),
-}
+def _presets() -> tuple[dict[str, DetectionArea], str]:
+    conf = conf_dir() / "preprocessing"
+    areas = {path.stem: DetectionArea.from_config(OmegaConf.to_container(OmegaConf.load(path)))
+             for path in sorted((conf / "detection_area").glob("*.yaml"))}
+    defaults = OmegaConf.to_container(OmegaConf.load(conf / "default.yaml")).get("defaults", [])
+    chosen = next(entry["detection_area"] for entry in defaults if isinstance(entry, dict) and "detection_area" in entry)
+    return areas, chosen
+
+
+DETECTION_AREAS, _DEFAULT_NAME = _presets()
+DEFAULT_AREA = DETECTION_AREAS[_DEFAULT_NAME]  # the configs' default (wide)
+CSLSTM_AREA = DETECTION_AREAS["cslstm"]  # the layout of the peers' .mat files and of CS-LSTM's social pooling

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gava_lab.data.batch import GRID_CELLS
+from gava_lab.data.grid import CSLSTM_AREA
 from gava_lab.data.ngsim_format import METRES_PER_FOOT
 from gava_lab.data.readers.mat import LAYOUTS, MAT_V5_LIMIT, SPLIT_FILE_NAMES, Layout
 from gava_lab.data.store import FEAT_COLUMNS, SPLITS, SampleStore
@@ -41,11 +41,11 @@ def _checked_layout(store: SampleStore, layout: str) -> Layout:
     if layout not in ("cslstm", "stdan"):
         raise ValueError(f"layout must be 'cslstm' or 'stdan', got {layout!r}")
     grid_cells = np.asarray(store.sample_grid).shape[1]
-    if grid_cells != GRID_CELLS:
+    if grid_cells != CSLSTM_AREA.n_cells:
         area = store.meta.get("settings", {}).get("detection_area", {}).get("name", "?")
         raise ValueError(
             f"the store's detection area {area!r} has {grid_cells} cells per sample; the peers' .mat layouts "
-            f"hold CS-LSTM's 13 x 3 grid ({GRID_CELLS}): preprocess with preprocessing/detection_area=cslstm"
+            f"hold CS-LSTM's 13 x 3 grid ({CSLSTM_AREA.n_cells}): preprocess with preprocessing/detection_area=cslstm"
         )
     return LAYOUTS[layout]
 

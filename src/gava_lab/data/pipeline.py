@@ -46,7 +46,7 @@ def settings_from_config(node: Any) -> PreprocessSettings:
     values = OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else dict(node or {})
     if "split_fractions" in values:
         values["split_fractions"] = tuple(values["split_fractions"])
-    return PreprocessSettings(**values)
+    return PreprocessSettings.default(**values)
 
 
 def cache_key(files: list[Path], reader_settings: dict, settings: PreprocessSettings) -> str:

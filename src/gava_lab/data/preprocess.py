@@ -261,7 +261,7 @@ def _store_meta(s: PreprocessSettings, raw_rows: int, v: dict[str, np.ndarray], 
 
 def build_store(tracks: pd.DataFrame, settings: PreprocessSettings | None = None, progress: bool = True) -> SampleStore:
     """Extract samples, labels, grids and splits from a sorted SI track table."""
-    s = settings or PreprocessSettings()
+    s = settings or PreprocessSettings.default()
     missing = [c for c in TRACK_COLUMNS if c not in tracks.columns]
     if missing:
         raise ValueError(f"track table lacks columns {missing}")

@@ -5,8 +5,12 @@ directly, such as :mod:`gava_lab.data.readers.mat`)."""
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from functools import lru_cache
 
-from gava_lab.data.grid import DetectionArea
+from omegaconf import OmegaConf
+
+from gava_lab.config import conf_dir
+from gava_lab.data.grid import DEFAULT_AREA, DetectionArea
 
 PREPROCESS_VERSION = 3  # 3: tracks split at missing frames
 SPLIT_CONVENTIONS = {
@@ -19,20 +23,27 @@ SPLIT_CONVENTIONS = {
 
 @dataclass(frozen=True)
 class PreprocessSettings:
-    """Sample extraction settings (frames at 10 Hz, lengths in metres)."""
+    """Sample extraction settings (frames at 10 Hz, lengths in metres). The defaults live in
+    ``conf/preprocessing/default.yaml`` only: :meth:`default`."""
 
-    t_h: int = 30
-    t_f: int = 50
-    d_s: int = 2
-    lat_window: int = 40
-    lon_future: int = 50
-    lon_past: int = 30
-    braking_ratio: float = 0.8
-    accelerating_ratio: float = 1.25
-    detection_area: DetectionArea = field(default_factory=DetectionArea)
-    split: str = "vehicle_id"
-    split_fractions: tuple[float, float, float] = (0.7, 0.1, 0.2)
+    t_h: int
+    t_f: int
+    d_s: int
+    lat_window: int
+    lon_future: int
+    lon_past: int
+    braking_ratio: float
+    accelerating_ratio: float
+    detection_area: DetectionArea
+    split: str
+    split_fractions: tuple[float, float, float]
     version: int = field(default=PREPROCESS_VERSION)
+
+    @classmethod
+    def default(cls, **changes) -> "PreprocessSettings":
+        """The settings of ``conf/preprocessing/default.yaml`` (its detection area: the default
+        one), with ``changes``."""
+        return cls(**{**_default_values(), **changes})
 
     def __post_init__(self) -> None:
         if self.split not in SPLIT_CONVENTIONS:
@@ -66,3 +77,10 @@ class PreprocessSettings:
 
     def to_dict(self) -> dict:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+
+@lru_cache(maxsize=1)
+def _default_values() -> dict:
+    values = OmegaConf.to_container(OmegaConf.load(conf_dir() / "preprocessing" / "default.yaml"))
+    values.pop("defaults", None)
+    return {**values, "split_fractions": tuple(values["split_fractions"]), "detection_area": DEFAULT_AREA}

@@ -17,6 +17,7 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
+from gava_lab.data.grid import LANE_WIDTH_M
 from gava_lab.data.ngsim_format import AUTOMATION_COLUMN, FEET_PER_METRE, NGSIM_COLUMNS
 from gava_lab.data.readers.highd import (
     LEFTWARDS,
@@ -39,7 +40,7 @@ def synthetic_ngsim(
 ) -> pd.DataFrame:
     """NGSIM columns (plus ``Automation_Type``) in NGSIM units, sorted by vehicle and frame."""
     rng = np.random.default_rng(seed)
-    lane_width = 3.7
+    lane_width = LANE_WIDTH_M
     v = np.arange(n_vehicles)
     start = np.sort(rng.integers(1, max(2, n_vehicles * 4), n_vehicles))
     lane0 = rng.integers(1, n_lanes + 1, n_vehicles)

@@ -50,7 +50,7 @@ class ConvSocialPooling(nn.Module):
         self.conv_3x1 = nn.Conv2d(conv_channels, conv_3x1_channels, kernel_size=(3, 1))
         self.pool = nn.MaxPool2d((2, 1), padding=(1, 0))
         self.leaky_slope = leaky_slope
-        area = area or DetectionArea()
+        area = DetectionArea.from_config(area)
         if area.n_rows < 5 or area.n_lanes < 3:
             raise ValueError(f"convolutional social pooling needs >= 5 rows and >= 3 lanes, got {area}")
         rows_after_convs = area.n_rows - 4
@@ -96,7 +96,7 @@ class SocialPoolingLSTM(nn.Module):
         if in_features < 2:
             raise ValueError(f"in_features must be >= 2 (x, y first), got {in_features}")
         self.in_features = in_features
-        self.area = area or DetectionArea()
+        self.area = DetectionArea.from_config(area)
         self.encoder_features = 2 if position_only else in_features
         self.n_lat, self.n_lon, self.fut_steps = n_lat, n_lon, fut_steps
         self.use_maneuvers = use_maneuvers

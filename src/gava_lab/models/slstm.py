@@ -1,9 +1,10 @@
 """S-LSTM-style social pooling (Alahi et al., "Social LSTM: Human Trajectory Prediction in
 Crowded Spaces", CVPR 2016) in the vehicle form Deo & Trivedi (CVPR-W 2018) compared against:
-the neighbours' LSTM encodings on the 13 x 3 grid pooled by one fully connected layer instead
-of convolutions, with CS-LSTM's encoder and decoder (:class:`SocialPoolingLSTM`).
+the neighbours' LSTM encodings on the detection area's grid pooled by one fully connected layer
+instead of convolutions, with CS-LSTM's encoder and decoder (:class:`SocialPoolingLSTM`).
 
-The fully connected pooling is Linear(39 * 64 -> 80) + LeakyReLU(0.1), the layer left commented
+The fully connected pooling is Linear(G * 64 -> 80) + LeakyReLU(0.1) (39 cells on CS-LSTM's 13 x 3
+grid), the layer left commented
 out for comparison in the public conv-social-pooling ``model.py``; its 80 outputs match the size
 of CS-LSTM's convolutional social embedding. All other hyper-parameters are CS-LSTM's.
 """
@@ -22,7 +23,7 @@ class FCSocialPooling(nn.Module):
     """Fully connected social pooling: grid (B, lanes, rows, C) -> (B, out_features)."""
 
     def __init__(
-        self, encoder_size: int = 64, out_features: int = 80, leaky_slope: float = 0.1, n_cells: int = 39
+        self, n_cells: int, encoder_size: int = 64, out_features: int = 80, leaky_slope: float = 0.1
     ) -> None:
         super().__init__()
         self.linear = nn.Linear(n_cells * encoder_size, out_features)
@@ -52,7 +53,7 @@ class SLSTM(SocialPoolingLSTM):
     ) -> None:
         area = DetectionArea.from_config(detection_area)
         super().__init__(
-            FCSocialPooling(encoder_size, social_embedding, leaky_slope, area.n_cells),
+            FCSocialPooling(area.n_cells, encoder_size, social_embedding, leaky_slope),
             in_features=in_features,
             area=area,
             n_lon=n_lon,

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import torch
 
+from gava_lab.data.batch import neighbours_present
 from gava_lab.data.grid import DetectionArea
 
 
@@ -58,7 +59,7 @@ class SceneNodes:
                 f"batch['nbrs'] has {nbrs.shape[1]} grid cells; the model's detection area "
                 f"{area.name!r} has {area.n_cells} (the store and the model must use the same area)"
             )
-        present = batch["nbrs_cell_mask"] & batch["nbrs_mask"][:, :, -1]  # (B, G)
+        present = neighbours_present(batch)  # (B, G)
         width = int(present.sum(1).max()) if b else 0
         cells = torch.sort((~present).to(torch.int8), dim=1, stable=True).indices[:, :width]  # (B, P - 1)
         valid = torch.gather(present, 1, cells)

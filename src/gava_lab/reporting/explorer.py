@@ -12,7 +12,7 @@ scene at road scale, one column per run. :class:`SceneExplorer` ties them to ipy
 methods work without widgets too (e.g. from a script: :meth:`SceneExplorer.save_scenes`).
 
 Frame: metres relative to the target at the present step, x lateral (right +), y ahead; ahead
-is up in the drawings, whose lateral axis is stretched (lanes drawn 3.7 m wide).
+is up in the drawings, whose lateral axis is stretched (lanes drawn ``LANE_WIDTH_M`` wide).
 """
 
 from __future__ import annotations
@@ -32,8 +32,9 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Ellipse, Patch, Rectangle, Wedge
 from matplotlib.ticker import MaxNLocator
 
+from gava_lab.data.batch import neighbours_present
 from gava_lab.data.grid import LANE_WIDTH_M, DetectionArea
-from gava_lab.data.prediction import HORIZONS_S, LAT_NAMES, horizon_column, LON_NAMES, STEPS_PER_SECOND, horizon_index, mode_name
+from gava_lab.data.prediction import HORIZONS_S, LAT_NAMES, LON_NAMES, STEPS_PER_SECOND, horizon_column, horizon_index, mode_name
 from gava_lab.data.prediction import most_probable_mode, select_mode
 from gava_lab.data.ngsim_format import AUTOMATION_NAMES
 from gava_lab.data.speed import DEFAULT_SPEED_THRESHOLDS_KMH, KMH_PER_MS, speed_bin, speed_bin_labels
@@ -291,7 +292,7 @@ def view_scene(run: ExplorerRun, scene: dict[str, torch.Tensor]) -> SceneView:
 
     area = getattr(run.net, "area", None)
     vision = getattr(run.net, "vision", None)
-    present = (batch["nbrs_cell_mask"] & batch["nbrs_mask"][:, :, -1])[0]
+    present = neighbours_present(batch)[0]
     cells = torch.nonzero(present).flatten()
     positions = batch["nbrs"][0, cells, -1, :2]
     automation = batch["nbrs_automation"][0, cells] if "nbrs_automation" in batch else torch.full_like(cells, -1)

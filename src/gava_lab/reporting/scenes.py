@@ -18,7 +18,7 @@ import pandas as pd
 import torch
 from matplotlib.patches import Ellipse, Rectangle
 
-from gava_lab.data.batch import DEFAULT_FEATURES
+from gava_lab.data.batch import DEFAULT_FEATURES, neighbours_present
 from gava_lab.data.datamodule import StoreBatches, TrajectoryDataModule
 from gava_lab.data.speed import KMH_PER_MS
 from gava_lab.data.prediction import HORIZONS_S, LAT_NAMES, LON_NAMES, STEPS_PER_SECOND, mode_name, mode_probabilities
@@ -47,7 +47,7 @@ def subset(batch: dict[str, torch.Tensor], indices: Sequence[int]) -> dict[str, 
 
 def neighbour_counts(batch: dict[str, torch.Tensor]) -> torch.Tensor:
     """(B,) neighbours present at the present step (the model's node mask minus the target)."""
-    return (batch["nbrs_cell_mask"] & batch["nbrs_mask"][:, :, -1]).sum(1)
+    return neighbours_present(batch).sum(1)
 
 
 def sample_vehicles(dataset: StoreBatches, positions: Sequence[int] | torch.Tensor) -> torch.Tensor:

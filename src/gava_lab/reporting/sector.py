@@ -18,6 +18,7 @@ import pandas as pd
 import torch
 from matplotlib.patches import Rectangle, Wedge
 
+from gava_lab.data.batch import neighbours_present
 from gava_lab.data.grid import LANE_WIDTH_M, DetectionArea
 from gava_lab.data.speed import DEFAULT_SPEED_THRESHOLDS_KMH, KMH_PER_MS, speed_bin, speed_bin_labels
 
@@ -47,7 +48,7 @@ def scene_from_batch(batch: dict[str, torch.Tensor], i: int) -> Scene:
 
 def busiest_scene(batch: dict[str, torch.Tensor]) -> int:
     """Index in the batch of the sample with the most neighbours present (first on ties)."""
-    present = (batch["nbrs_cell_mask"] & batch["nbrs_mask"][:, :, -1]).sum(1)
+    present = neighbours_present(batch).sum(1)
     return int(torch.argmax(present))
 
 
@@ -93,7 +94,7 @@ def visual_matrix_on_grid(vm, speeds_kmh, lane_width_m: float = LANE_WIDTH_M,
                           area: DetectionArea | None = None) -> pd.DataFrame:
     """V at every cell centre of the detection area for each speed: columns speed_kmh, speed_bin,
     cell, lane (0 leftmost), row (0 behind), x, y, V. The target's own cell is V=1 as node 0."""
-    area = area or DetectionArea()
+    area = DetectionArea.from_config(area)
     thresholds = _thresholds(vm)
     labels = speed_bin_labels(thresholds)
     centres = area.cell_centres(lane_width_m)
@@ -132,7 +133,7 @@ def draw_sectors(ax, vm, scene: Scene, speed_kmh: float, extent_m: float, resolu
     at ``speed_kmh``, the central and fringe sector outlines, the lanes and the extent of the
     detection area, and the scene's vehicles (coloured by their V). ``extent_m``: the largest
     distance ahead to show. Returns the raster image."""
-    area = area or DetectionArea()
+    area = DetectionArea.from_config(area)
     half_x = max(area.n_lanes * lane_width_m / 2 + 6.0, 0.25 * extent_m)
     y_lo, y_hi = -max(area.reach_behind_m + 8.0, 0.2 * extent_m), extent_m
     xs = np.linspace(-half_x, half_x, max(resolution // 3, 20))
@@ -170,7 +171,7 @@ def draw_grid_heatmap(ax, grid: pd.DataFrame, scene: Scene | None, vm=None, lane
     """V on the detection area's grid (one speed's rows of :func:`visual_matrix_on_grid`), ahead
     up, leftmost lane left; the scene's neighbours as dots at their true positions, coloured by
     their own V. Cells are annotated with their value when the grid is small."""
-    area = area or DetectionArea()
+    area = DetectionArea.from_config(area)
     values = np.full((area.n_rows, area.n_lanes), np.nan)
     for _, r in grid.iterrows():
         values[int(r["row"]), int(r["lane"])] = r["V"]
@@ -203,7 +204,7 @@ def sector_figure(vm, scene: Scene, lane_width_m: float = LANE_WIDTH_M, resoluti
     """Fig. 1 for one scene: top row, the sectors per speed bin over the scene at road scale with
     the lanes and the detection area drawn; bottom row, V on the detection area's grid for the
     same speed. Returns (figure, grid frame)."""
-    area = area or DetectionArea()
+    area = DetectionArea.from_config(area)
     speeds = list(speeds_kmh) if speeds_kmh is not None else bin_speeds_kmh(vm)
     thresholds = _thresholds(vm)
     labels = speed_bin_labels(thresholds)
@@ -345,7 +346,7 @@ def sector_statistics(dataset, vm, thresholds_kmh, max_samples: int = 20000, see
     farthest = 0.0
     for start in range(0, pick.size, batch_size):
         batch = dataset[pick[start:start + batch_size].tolist()]
-        present = batch["nbrs_cell_mask"] & batch["nbrs_mask"][:, :, -1]
+        present = neighbours_present(batch)
         positions = torch.cat([torch.zeros_like(batch["nbrs"][:, :1, -1, :2]), batch["nbrs"][:, :, -1, :2]], 1)
         bins = speed_bin(batch["speed"], thresholds)
         field = vm.fields(positions, batch["speed"])[:, 1:]

@@ -53,12 +53,13 @@ import numpy as np
 
 from gava_lab.data.checks import MAX_ID, MAX_LANE_ID, first_frame_jump, first_position_outlier, frame_span
 from gava_lab.data.errors import DataFormatError
+from gava_lab.data.grid import CSLSTM_AREA
 from gava_lab.data.ngsim_format import METRES_PER_FOOT
 from gava_lab.data.settings import PreprocessSettings
 from gava_lab.data.store import FEAT_COLUMNS, SPLITS, SampleStore
 from gava_lab.data.summary import summarize
 
-GRID_CELLS = 39
+GRID_CELLS = CSLSTM_AREA.n_cells  # the files hold CS-LSTM's 13 x 3 grid
 SPLIT_FILE_NAMES = {"train": "TrainSet", "val": "ValSet", "test": "TestSet"}
 UNIT_SCALE = {"feet": METRES_PER_FOOT, "metres": 1.0}
 MAT_V5_LIMIT = 2**32 - 2**20  # bytes per variable (MAT v5 stores sizes as uint32)
@@ -606,7 +607,7 @@ def _import_meta(
         "mat_version": {s: contents[s].version for s in splits},
         "units_in_files": units,
         "units": "metres, seconds; frames at 10 Hz",
-        "settings": PreprocessSettings().to_dict(),
+        "settings": PreprocessSettings.default(detection_area=CSLSTM_AREA).to_dict(),
         "split": {
             "convention": "file",
             "description": "split of each sample from the file it came from (TrainSet/ValSet/TestSet); each "
