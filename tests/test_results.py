@@ -150,10 +150,14 @@ def test_runs_at_the_campaign_budget_get_no_note(tmp_path):
     assert budget_note(collect(tmp_path / "logs")) is None
 
 
-def test_the_campaign_budget_is_what_trainer_gpu_runs():
-    cfg = compose("train", ["trainer=gpu"])
+def test_the_campaign_budget_is_what_budget_campaign_runs():
+    cfg = compose("train", ["+budget=campaign"])
     assert not below_campaign_budget(trainer_budget(cfg.trainer, epochs=cfg.trainer.max_epochs))
-    assert below_campaign_budget(trainer_budget(compose("train").trainer, epochs=compose("train").trainer.max_epochs))
+    assert cfg.callbacks.early_stopping is None and cfg.model.loss.pretrain_epochs == 1
+    demo = compose("train").trainer  # the main job's smoke-run budget (4 x 300 steps)
+    assert below_campaign_budget(trainer_budget(demo, epochs=demo.max_epochs))
+    shorter = compose("train", ["+budget=campaign", "trainer.max_epochs=3"]).trainer
+    assert below_campaign_budget(trainer_budget(shorter, epochs=shorter.max_epochs))
 
 
 def test_a_relative_store_path_resolves_from_the_notebooks_folder(tmp_path, monkeypatch):

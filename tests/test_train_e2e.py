@@ -130,6 +130,9 @@ def test_resume_from_last_checkpoint(trained):
     second = train(resumed)
     assert second["epochs"] == summary["epochs"] + 1
     assert second["global_step"] == summary["global_step"] + TRAIN_BATCHES
+    # the resumed invocation's time is over the steps it trained, not the run's (campaign rates)
+    assert (summary["resumed_from_step"], summary["trained_steps"]) == (0, summary["global_step"])
+    assert (second["resumed_from_step"], second["trained_steps"]) == (summary["global_step"], TRAIN_BATCHES)
     # the first invocation's logs survive the resume
     first_log = (run_dir / "csv" / "version_0" / "metrics.csv").read_text().splitlines()
     assert any(line.startswith("0,") for line in first_log[1:])

@@ -176,16 +176,23 @@ def _checkpoint_step(run_dir: Path) -> int | None:
         return None
 
 
+def _never_resumed(run: CampaignRun) -> bool:
+    log = run.run_dir / LOG_FILE
+    return not (log.is_file() and "Restored all states from the checkpoint" in log.read_text())
+
+
 def seconds_per_step(runs: list[CampaignRun]) -> dict[str, float]:
     """Measured wall seconds per training step (validation included) of each experiment's done
-    runs, from their ``metrics.json``."""
+    runs, from their ``metrics.json``: the last invocation's time over the steps it trained (a
+    run recorded before ``trained_steps`` counts only when it was never resumed)."""
     rates: dict[str, list[float]] = {}
     for run in runs:
         path = run.run_dir / METRICS_FILE
         if path.is_file():
             m = json.loads(path.read_text())
-            if m.get("global_step") and m.get("train_time_s"):
-                rates.setdefault(run.experiment, []).append(m["train_time_s"] / m["global_step"])
+            steps = m.get("trained_steps", m.get("global_step") if _never_resumed(run) else None)
+            if steps and m.get("train_time_s"):
+                rates.setdefault(run.experiment, []).append(m["train_time_s"] / steps)
     return {exp: sum(v) / len(v) for exp, v in rates.items()}
 
 

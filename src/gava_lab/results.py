@@ -12,7 +12,7 @@ A run directory is any directory holding ``metrics.json`` and ``config.yaml``, r
   (or :func:`dedupe_baselines`) keeps one row of it, so it counts n = 1;
 - ``n`` counts distinct training seeds (runs repeated with one seed are averaged first); with
   n = 1 there is no confidence interval and tables say so;
-- runs below the campaign budget (:data:`gava_lab.runs.CAMPAIGN_BUDGET`) are flagged and tables
+- runs below the campaign budget (:func:`gava_lab.runs.campaign_budget`, ``conf/budget/campaign.yaml``) are flagged and tables
   carry a note with their budget;
 - runs that trained no step (:attr:`gava_lab.runs.RunDir.trained_no_step`) are left out, and
   ``gava-lab results`` says so;

@@ -35,6 +35,8 @@ import yaml
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
+from gava_lab.config import conf_dir
+
 CONFIG_FILE = "config.yaml"
 METRICS_FILE = "metrics.json"
 CHECKPOINT_DIR = "checkpoints"
@@ -42,10 +44,6 @@ BEST_CHECKPOINT = "best.ckpt"
 LAST_CHECKPOINT = "last.ckpt"
 TRAIN, EVAL, TRIAL = "train", "eval", "trial"  # TRIAL: a training run of an Optuna sweep
 
-# The budget of the results campaign (the paper-scale runs, ``trainer=gpu``): every epoch of
-# every batch, for this many epochs, tested on the whole test split. Runs below it are marked in
-# tables and figures. ``tests/test_results.py`` checks that ``conf/trainer/gpu.yaml`` meets it.
-CAMPAIGN_BUDGET = {"max_epochs": 20, "limit_train_batches": 1.0, "limit_test_batches": 1.0}
 
 
 def write_atomic(path: Path, text: str) -> Path:
@@ -205,15 +203,32 @@ def _full(limit) -> bool:
     return limit is None or (isinstance(limit, float) and limit >= 1.0)
 
 
-def below_campaign_budget(budget: dict | None, campaign: dict = CAMPAIGN_BUDGET) -> bool | None:
-    """True when a run trained fewer epochs, or on fewer batches, or was tested on less of its
-    test split than the campaign budget; None without a record."""
+def campaign_budget() -> dict:
+    """The results campaign's per-run budget, ``conf/budget/campaign.yaml`` (its one home):
+    ``{'train_steps': epochs x batches, 'limit_test_batches': ...}``. Runs below it are marked
+    in tables and figures."""
+    trainer = OmegaConf.load(conf_dir() / "budget" / "campaign.yaml").trainer
+    return {"train_steps": int(trainer.max_epochs) * int(trainer.limit_train_batches),
+            "limit_test_batches": trainer.get("limit_test_batches", 1.0)}
+
+
+def trained_steps(budget: dict) -> int | None:
+    """Epochs x training batches of a run's budget record (None when either is unknown)."""
+    epochs = budget.get("epochs") if budget.get("epochs") is not None else budget.get("max_epochs")
+    batches = budget.get("train_batches")
+    if batches is None and isinstance(budget.get("limit_train_batches"), int):
+        batches = budget["limit_train_batches"]
+    return None if epochs is None or batches is None else int(epochs) * int(batches)
+
+
+def below_campaign_budget(budget: dict | None, campaign: dict | None = None) -> bool | None:
+    """True when a run trained fewer steps, or was tested on less of its test split, than the
+    campaign budget; None without a record."""
     if not budget:
         return None
-    epochs = budget.get("epochs") if budget.get("epochs") is not None else budget.get("max_epochs")
-    if epochs is not None and epochs < campaign["max_epochs"]:
-        return True
-    if _full(campaign["limit_train_batches"]) and not _full(budget.get("limit_train_batches")):
+    campaign = campaign or campaign_budget()
+    steps = trained_steps(budget)
+    if steps is not None and steps < campaign["train_steps"]:
         return True
     return _full(campaign["limit_test_batches"]) and not _full(budget.get("limit_test_batches"))
 
@@ -242,17 +257,16 @@ def store_record(store_dir: str | os.PathLike | None, root_dir: str | os.PathLik
     return {"store_dir": str(store), "store_from_root": relative}
 
 
-def describe_campaign(campaign: dict = CAMPAIGN_BUDGET) -> str:
-    batches = "all" if _full(campaign["limit_train_batches"]) else campaign["limit_train_batches"]
+def describe_campaign(campaign: dict | None = None) -> str:
+    """``'2000 training steps, the whole test split'``."""
+    campaign = campaign or campaign_budget()
     test = "the whole test split" if _full(campaign["limit_test_batches"]) else f"{campaign['limit_test_batches']} test batches"
-    return f"{campaign['max_epochs']} epochs x {batches} batches, {test}"
+    return f"{campaign['train_steps']} training steps, {test}"
 
 
 def main_experiment() -> str | None:
     """The experiment ``gava-lab train`` / ``gava-lab demo`` run by default: the ``experiment``
     entry of ``conf/train.yaml``'s defaults list."""
-    from gava_lab.config import conf_dir
-
     for entry in (yaml.safe_load((conf_dir() / "train.yaml").read_text()) or {}).get("defaults", []):
         if isinstance(entry, dict) and "experiment" in entry:
             return entry["experiment"]

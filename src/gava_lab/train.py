@@ -88,6 +88,7 @@ def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None, kind: str =
     run_dir = Path(cfg.paths.output_dir)
     code = git_state()  # the code this invocation runs, before anyone can commit during the fit
     ckpt_path = resolve_ckpt_path(cfg.get("ckpt_path"), run_dir)
+    resumed_step = int(read_checkpoint(ckpt_path).get("global_step", 0)) if ckpt_path else 0
     model: TrajectoryPredictor = instantiate(cfg.model)
     trainable = has_trainable_parameters(model)
     if trainable:
@@ -136,7 +137,9 @@ def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None, kind: str =
                    "global_step": tested_step} if trainable and results else None,
         "epochs": trainer.current_epoch,
         "global_step": trainer.global_step,
-        "train_time_s": round(train_time, 2),
+        "train_time_s": round(train_time, 2),  # this invocation's: its trained_steps, validation included
+        "trained_steps": trainer.global_step - resumed_step,
+        "resumed_from_step": resumed_step,
         "compute": compute_record(),
         "validation": history.at_step(tested_step) if trainable else {},
         "validation_history": history.history if trainable else [],

@@ -1,0 +1,20 @@
+# @package _global_
+# The results campaign's per-run budget (issue 17; docs/training.md, "Budget"): 2,000 training
+# steps of 128 samples, in 4 epochs of 500 steps whose first pre-trains with MSE, validation after
+# each epoch on a fixed subset of 10,240 samples, no early stopping (every run trains the same
+# steps), then the whole test split. Chosen from the recipe study's confirmation: GAVA's
+# validation 5 s RMSE moved less than 2% per 1,000 steps after step 1,000, and 33 runs at 2,000
+# steps fit in about 10 hours of two single-thread workers. Tables flag runs below it
+# (gava_lab.runs.campaign_budget).
+#   gava-lab train +budget=campaign [experiment=...]   (what gava-lab campaign table1_core runs)
+trainer:
+  max_epochs: 4
+  limit_train_batches: 500
+  limit_test_batches: 1.0
+model:
+  loss:
+    pretrain_epochs: 1
+data:
+  val_subset: 10240
+callbacks:
+  early_stopping: null
