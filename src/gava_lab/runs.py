@@ -25,7 +25,6 @@ import json
 import math
 import os
 import subprocess
-import uuid
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -36,6 +35,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from gava_lab.config import conf_dir
+from gava_lab.files import write_atomic
 
 CONFIG_FILE = "config.yaml"
 METRICS_FILE = "metrics.json"
@@ -44,18 +44,6 @@ BEST_CHECKPOINT = "best.ckpt"
 LAST_CHECKPOINT = "last.ckpt"
 TRAIN, EVAL, TRIAL = "train", "eval", "trial"  # TRIAL: a training run of an Optuna sweep
 
-
-
-def write_atomic(path: Path, text: str) -> Path:
-    """Write ``text`` to a temporary sibling, then rename it onto ``path``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{uuid.uuid4().hex[:8]}")
-    try:
-        tmp.write_text(text)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
 
 
 def save_config(cfg: DictConfig, run_dir: Path) -> Path:

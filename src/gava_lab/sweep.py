@@ -43,7 +43,8 @@ from hydra.utils import instantiate
 from optuna.trial import TrialState
 
 from gava_lab.config import CONF_DIR, compose
-from gava_lab.runs import METRICS_FILE, write_atomic
+from gava_lab.files import write_atomic
+from gava_lab.runs import METRICS_FILE
 
 log = logging.getLogger(__name__)
 FINISHED = (TrialState.COMPLETE, TrialState.PRUNED)
@@ -288,8 +289,6 @@ def best_command(spec: SweepSpec, directory: Path) -> str:
 def export_best(study: optuna.Study, spec: SweepSpec, directory: Path, conf_dir: Path = CONF_DIR) -> Path:
     """Write the best trial as an experiment config of the study's directory:
     ``<directory>/conf/experiment/best/<study>.yaml``."""
-    from gava_lab.runs import write_atomic
-
     overrides = study.best_trial.user_attrs.get("overrides") or (
         spec.base_overrides + [f"{k}={v}" for k, v in study.best_trial.params.items()]
     )

@@ -21,19 +21,14 @@ from gava_lab.data.grid import CSLSTM_AREA
 from gava_lab.data.ngsim_format import METRES_PER_FOOT
 from gava_lab.data.readers.mat import LAYOUTS, MAT_V5_LIMIT, SPLIT_FILE_NAMES, Layout
 from gava_lab.data.store import FEAT_COLUMNS, SPLITS, SampleStore
+from gava_lab.files import atomic_path
 
 
 def _savemat_atomic(path: Path, variables: dict) -> None:
     import scipy.io
 
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
-        with open(tmp, "wb") as fh:
-            scipy.io.savemat(fh, variables, format="5", do_compression=False, oned_as="column")
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        scipy.io.savemat(fh, variables, format="5", do_compression=False, oned_as="column")
 
 
 def _checked_layout(store: SampleStore, layout: str) -> Layout:

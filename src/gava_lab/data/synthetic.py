@@ -27,6 +27,7 @@ from gava_lab.data.readers.highd import (
     TRACKS_META_COLUMNS,
     HighDFiles,
 )
+from gava_lab.files import atomic_path
 
 
 def synthetic_ngsim(
@@ -193,7 +194,6 @@ def write_highd_recording(
         directory / f"{prefix}_tracks.csv",
     )
     for table, path in ((recording, files.recording_meta), (meta, files.tracks_meta), (full, files.tracks)):
-        tmp = path.with_name(path.name + ".tmp")
-        table.to_csv(tmp, index=False)
-        os.replace(tmp, path)
+        with atomic_path(path) as tmp:
+            table.to_csv(tmp, index=False)
     return files

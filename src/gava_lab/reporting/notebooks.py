@@ -25,12 +25,12 @@ from __future__ import annotations
 import argparse
 import ast
 import copy
-import os
 import sys
-import uuid
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
+
+from gava_lab.files import atomic_path
 
 PARAMETERS_TAG = "parameters"
 KERNEL_NAME = "python3"
@@ -122,13 +122,8 @@ def this_python_kernel_manager():
 def _write_atomic(nb, path: Path) -> None:
     import nbformat
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{uuid.uuid4().hex[:8]}")
-    try:
+    with atomic_path(path) as tmp:
         nbformat.write(nb, str(tmp))
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def run_notebook(py_path: str | Path, parameters: Mapping[str, Any] | None = None,

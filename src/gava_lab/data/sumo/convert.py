@@ -13,7 +13,6 @@ Vectorised with numpy/pandas. The mapping:
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +29,7 @@ from gava_lab.data.ngsim_format import (
 )
 from gava_lab.data.sumo.network import TypeInfo
 from gava_lab.data.sumo.scenario import Scenario
+from gava_lab.files import atomic_path
 
 OUTPUT_COLUMNS = NGSIM_COLUMNS + (AUTOMATION_COLUMN,)
 NO_SPEED_TIME_HEADWAY = 9999.99  # what NGSIM writes when the follower stands still
@@ -170,14 +170,10 @@ def write_ngsim(table: pd.DataFrame, path: Path) -> Path:
     ``DataFrame.to_csv`` with a float format)."""
     if list(table.columns) != list(OUTPUT_COLUMNS):
         raise ValueError(f"expected columns {list(OUTPUT_COLUMNS)}, got {list(table.columns)}")
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
+    with atomic_path(path) as tmp:
         pa_csv.write_csv(
             pa.Table.from_pandas(table, preserve_index=False),
             tmp,
             pa_csv.WriteOptions(include_header=False, delimiter=" ", quoting_style="none"),
         )
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
     return path

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import logging
-import os
 import tempfile
 import time
 from collections.abc import Mapping
@@ -20,6 +19,7 @@ from gava_lab.data.sumo.convert import OUTPUT_COLUMNS, fcd_to_ngsim, read_fcd, w
 from gava_lab.data.sumo.network import study_edge_selection, write_plain_network, write_routes
 from gava_lab.data.sumo.runner import build_network, read_statistics, run_simulation, sumo_version
 from gava_lab.data.sumo.scenario import GENERATOR_VERSION, load_scenario, scenario_hash
+from gava_lab.files import write_atomic
 
 log = logging.getLogger(__name__)
 
@@ -75,7 +75,7 @@ def simulate(
             "simulation": sc.to_dict(),
             "summary": summary,
         }
-        _write_json_atomic(sidecar, path.with_suffix(".json"))  # before the .txt, the cache key
+        write_atomic(path.with_suffix(".json"), json.dumps(sidecar, indent=2, sort_keys=True))  # before the .txt, the cache key
         write_ngsim(table, path)
     finished = time.perf_counter()
     log.info(
@@ -83,15 +83,6 @@ def simulate(
         path, summary["rows"], summary["vehicles"], simulated - started, finished - simulated,
     )
     return path
-
-
-def _write_json_atomic(payload: dict[str, Any], path: Path) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        tmp.write_text(json.dumps(payload, indent=2, sort_keys=True))
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def read_ngsim_text(path: str | Path) -> pd.DataFrame:
