@@ -105,7 +105,7 @@ def test_campaign_trains_skips_and_refuses_changed_runs(tmp_path) -> None:
 
 
 def test_dirty_means_the_code_not_the_results(tmp_path) -> None:
-    from gava_lab.runs import git_state
+    from gava_lab.record import git_state
 
     def git(*args):
         subprocess.run(["git", "-C", str(tmp_path), *args], check=True, capture_output=True)

@@ -13,7 +13,8 @@ from scipy import stats
 from gava_lab.config import compose
 from gava_lab.results import (budget_note, collect, dedupe_baselines, format_table1, format_table2, mean_ci, summarize,
                               thread_warning, untrained_note)
-from gava_lab.runs import RunDir, below_campaign_budget, trainer_budget
+from gava_lab.record import below_campaign_budget, trainer_budget
+from gava_lab.runs import RunDir
 
 TINY = [
     "simulation=tiny", "trainer.max_epochs=1", "trainer.limit_train_batches=2", "trainer.limit_val_batches=2",
@@ -191,7 +192,7 @@ def test_a_moved_tree_finds_its_store_from_the_run_root(tmp_path):
     import json
     import shutil
 
-    from gava_lab.runs import store_record
+    from gava_lab.record import store_record
 
     old = tmp_path / "old"
     (old / "data" / "cache" / "s").mkdir(parents=True)

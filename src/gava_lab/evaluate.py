@@ -17,8 +17,8 @@ from typing import Any
 
 from omegaconf import DictConfig, open_dict
 
-from gava_lab.runs import (EVAL, RunDir, compute_record, find_checkpoint, git_state, load_run, save_config,
-                           save_metrics, store_record, trainer_budget)
+from gava_lab.record import git_state, run_record, trainer_budget
+from gava_lab.runs import EVAL, RunDir, find_checkpoint, load_run, save_config, save_metrics
 from gava_lab.tasks import build_datamodule, eval_trainer, report, route_lightning_logs_to_root, test_baselines
 
 DATA_KEYS = ("dataset", "preprocessing", "data")
@@ -50,24 +50,18 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
 
     out_dir = Path(cfg.paths.output_dir)
     evaluated = RunDir(run_dir) if run_dir is not None and RunDir.is_run_dir(run_dir) else None
-    summary = {
-        "kind": EVAL,
-        "task_name": cfg.get("task_name"),
-        "evaluated_run": str(Path(run_dir).resolve()) if run_dir is not None else None,
-        "experiment": evaluated.experiment if evaluated is not None else run_cfg.get("task_name"),
-        "seed": evaluated.seed if evaluated is not None else run_cfg.get("seed"),
-        "dataset": data_cfg.dataset.get("name"),
-        "checkpoint": which,
-        "checkpoint_file": str(used.resolve()) if used is not None else None,
-        "git": git_state(),
-        "compute": compute_record(),
-        "budget": {**(evaluated.budget if evaluated is not None else trainer_budget(run_cfg.get("trainer"))),
-                   "limit_test_batches": data_cfg.trainer.get("limit_test_batches"),
-                   "test_samples": (model.test_results or {}).get("num_samples")},
-        "model": model.name,
-        **store_record(getattr(datamodule, "store_dir", None), cfg.paths.get("root_dir")),
-        "models": results,
-    }
+    budget = {**(evaluated.budget if evaluated is not None else trainer_budget(run_cfg.get("trainer"))),
+              "limit_test_batches": data_cfg.trainer.get("limit_test_batches"),
+              "test_samples": (model.test_results or {}).get("num_samples")}
+    summary = run_record(
+        EVAL, cfg, experiment=evaluated.experiment if evaluated is not None else run_cfg.get("task_name"),
+        seed=evaluated.seed if evaluated is not None else run_cfg.get("seed"), git=git_state(), budget=budget,
+        model=model.name, datamodule=datamodule, results=results,
+        evaluated_run=str(Path(run_dir).resolve()) if run_dir is not None else None,
+        dataset=data_cfg.dataset.get("name"),
+        checkpoint=which,
+        checkpoint_file=str(used.resolve()) if used is not None else None,
+    )
     if trainer.is_global_zero:
         out_dir.mkdir(parents=True, exist_ok=True)
         save_config(data_cfg, out_dir)

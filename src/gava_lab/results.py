@@ -12,7 +12,7 @@ A run directory is any directory holding ``metrics.json`` and ``config.yaml``, r
   (or :func:`dedupe_baselines`) keeps one row of it, so it counts n = 1;
 - ``n`` counts distinct training seeds (runs repeated with one seed are averaged first); with
   n = 1 there is no confidence interval and tables say so;
-- runs below the campaign budget (:func:`gava_lab.runs.campaign_budget`, ``conf/budget/campaign.yaml``) are flagged and tables
+- runs below the campaign budget (:func:`gava_lab.record.campaign_budget`, ``conf/budget/campaign.yaml``) are flagged and tables
   carry a note with their budget;
 - runs that trained no step (:attr:`gava_lab.runs.RunDir.trained_no_step`) are left out, and
   ``gava-lab results`` says so;
@@ -35,7 +35,8 @@ import pandas as pd
 from scipy import stats
 
 from gava_lab.data.prediction import HORIZONS_S, RMSE_COLUMNS, column_horizon, horizon_column, horizon_label
-from gava_lab.runs import EVAL, TRIAL, RunDir, below_campaign_budget, describe_budget, describe_campaign
+from gava_lab.record import below_campaign_budget, describe_budget, describe_campaign
+from gava_lab.runs import EVAL, TRIAL, RunDir
 
 ID_COLUMNS = ("run_dir", "kind", "run_kind", "model", "variant", "experiment", "dataset", "seed", "av_penetration")
 RECORD_COLUMNS = ("store_dir", "evaluated_run", "commit", "dirty", "epochs", "train_batches", "test_samples",

@@ -22,8 +22,8 @@ from omegaconf import DictConfig, OmegaConf
 
 from gava_lab.callbacks import RunConfigInCheckpoint, ValidationHistory
 from gava_lab.models.lit import TrajectoryPredictor
-from gava_lab.runs import (TRAIN, compute_record, git_state, last_checkpoint, read_checkpoint, save_config,
-                           save_metrics, store_record, trainer_budget)
+from gava_lab.record import git_state, run_record, trainer_budget
+from gava_lab.runs import TRAIN, last_checkpoint, read_checkpoint, save_config, save_metrics
 from gava_lab.settings import check_train_settings, check_training_budget
 from gava_lab.tasks import build_datamodule, instantiate_group, report, route_lightning_logs_to_root, test_baselines
 
@@ -122,31 +122,24 @@ def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None, kind: str =
         results = {model.name: model.test_results}
         test_baselines(cfg, datamodule, results)
 
-    summary = {
-        "kind": kind,
-        "task_name": cfg.get("task_name"),
-        "experiment": cfg.get("task_name"),
-        "seed": cfg.seed,
-        "git": code,
-        "budget": trainer_budget(cfg.trainer, epochs=trainer.current_epoch,
-                                 train_batches=trainer.num_training_batches if trainable else None,
-                                 test_samples=(model.test_results or {}).get("num_samples")),
-        "model": model.name,
-        "best_checkpoint": run_relative(best, run_dir) if best else None,
-        "tested": {"checkpoint": run_relative(best, run_dir) if best else "final weights",
-                   "global_step": tested_step} if trainable and results else None,
-        "epochs": trainer.current_epoch,
-        "global_step": trainer.global_step,
-        "train_time_s": round(train_time, 2),  # this invocation's: its trained_steps, validation included
-        "trained_steps": trainer.global_step - resumed_step,
-        "resumed_from_step": resumed_step,
-        "compute": compute_record(),
-        "validation": history.at_step(tested_step) if trainable else {},
-        "validation_history": history.history if trainable else [],
-        **store_record(getattr(datamodule, "store_dir", None), cfg.paths.get("root_dir")),
-        "detection_area": datamodule.dataset("test").detection_area.to_dict() if hasattr(datamodule, "dataset") else None,
-        "models": results,
-    }
+    budget = trainer_budget(cfg.trainer, epochs=trainer.current_epoch,
+                            train_batches=trainer.num_training_batches if trainable else None,
+                            test_samples=(model.test_results or {}).get("num_samples"))
+    summary = run_record(
+        kind, cfg, experiment=cfg.get("task_name"), seed=cfg.seed, git=code, budget=budget, model=model.name,
+        datamodule=datamodule, results=results,
+        best_checkpoint=run_relative(best, run_dir) if best else None,
+        tested={"checkpoint": run_relative(best, run_dir) if best else "final weights",
+                "global_step": tested_step} if trainable and results else None,
+        epochs=trainer.current_epoch,
+        global_step=trainer.global_step,
+        train_time_s=round(train_time, 2),  # this invocation's: its trained_steps, validation included
+        trained_steps=trainer.global_step - resumed_step,
+        resumed_from_step=resumed_step,
+        validation=history.at_step(tested_step) if trainable else {},
+        validation_history=history.history if trainable else [],
+        detection_area=datamodule.dataset("test").detection_area.to_dict() if hasattr(datamodule, "dataset") else None,
+    )
     if trainer.is_global_zero:
         save_metrics(summary, run_dir)
         if results:
