@@ -51,7 +51,7 @@ from gava_lab.data import grid
 from gava_lab.data.datamodule import store_detection_area
 from gava_lab.data.store import SampleStore, incomplete_reason
 from gava_lab.models.gava import compose_net_config
-from gava_lab.reporting import experiments, scenes, sector
+from gava_lab.reporting import experiments, runinfo, scenes, sector, sector_stats
 from gava_lab.reporting.outputs import NotebookOutputs
 
 LANE_WIDTH_M = LANE_WIDTH_M or grid.LANE_WIDTH_M
@@ -142,7 +142,7 @@ import pandas as pd
 
 sensitivity = []
 for name, path in sorted(stores.items()):
-    stats = sector.sector_statistics(scenes.load_split(path, "test"), vm, [float(v) for v in vm.thresholds_kmh],
+    stats = sector_stats.sector_statistics(scenes.load_split(path, "test"), vm, [float(v) for v in vm.thresholds_kmh],
                                      max_samples=stats_samples)
     table = stats.per_bin.assign(detection_area=name)
     out.table(table, f"fig1_fields_{name}", floatfmt=".3f",
@@ -166,13 +166,13 @@ if sensitivity:
 # (`gava-lab train experiment=table2_learned_vm`).
 
 # %%
-learned_run = Path(RUN_DIR) if RUN_DIR is not None else sector.newest_learned_run([RESULTS_ROOT, "../results"])
+learned_run = Path(RUN_DIR) if RUN_DIR is not None else runinfo.newest_learned_run([RESULTS_ROOT, "../results"])
 curves = {"hand-set (paper at the ends, linear between)": vm}
 if learned_run is None:
     out.missing("a run with the learned visual sector", "gava-lab train experiment=table2_learned_vm",
                 f"No run under {RESULTS_ROOT} or ../results has visual_matrix=learned and a checkpoint.")
 else:
-    learned = sector.learned_visual_matrix(learned_run)
+    learned = runinfo.learned_visual_matrix(learned_run)
     curves[f"learned ({learned_run.name})"] = learned
     learned_table = sector.sector_parameters(learned)
     out.table(learned_table, "fig1_learned_sector", floatfmt=".1f",

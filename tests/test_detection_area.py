@@ -229,7 +229,8 @@ def test_the_sector_acts_on_real_scenes_of_the_wide_area(tiny_sumo_stores) -> No
     sector, and the wide area makes V depend on speed far more than CS-LSTM's grid does."""
     from gava_lab.data.datamodule import TrajectoryDataModule
     from gava_lab.modules.vision import UniformVisualMatrix
-    from gava_lab.reporting.sector import bin_speeds_kmh, sector_statistics
+    from gava_lab.reporting.sector import bin_speeds_kmh
+    from gava_lab.reporting.sector_stats import sector_statistics
 
     adaptive, uniform = AdaptiveVisualMatrix(), UniformVisualMatrix()
     dataset = TrajectoryDataModule(tiny_sumo_stores["wide"]).dataset("train")
@@ -279,7 +280,7 @@ def test_mat_export_refuses_a_wide_store(tiny_sumo_stores, tmp_path) -> None:
 
 
 def test_newest_learned_run_reads_the_configs(tmp_path) -> None:
-    from gava_lab.reporting.sector import newest_learned_run
+    from gava_lab.reporting.runinfo import newest_learned_run
 
     for name, target, ckpt in (("adaptive", "gava_lab.modules.vision.AdaptiveVisualMatrix", True),
                                ("learned_no_ckpt", "gava_lab.modules.vision.LearnedVisualMatrix", False),

@@ -117,7 +117,7 @@ def _sector_stats(cfg: DictConfig) -> None:
     from gava_lab.data.datamodule import TrajectoryDataModule
     from gava_lab.data.pipeline import prepare_store
     from gava_lab.data.speed import DEFAULT_SPEED_THRESHOLDS_KMH
-    from gava_lab.reporting.sector import sector_statistics
+    from gava_lab.reporting.sector_stats import sector_statistics
 
     vm_cfg = cfg.model.get("net", {}).get("visual_matrix")
     if vm_cfg is None:

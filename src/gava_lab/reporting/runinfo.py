@@ -129,3 +129,25 @@ def comparable_runs(frame: pd.DataFrame, spread: str = "experiment", ignore: tup
         return tagged, tagged.iloc[0:0]
     keep = tagged["setting"] == main
     return tagged[keep].reset_index(drop=True), tagged[~keep].reset_index(drop=True)
+
+
+LEARNED_VISUAL_MATRIX = "gava_lab.modules.vision.LearnedVisualMatrix"
+
+
+def newest_learned_run(roots) -> Path | None:
+    """The newest finished run directory under ``roots`` trained with the learned visual sector
+    (its config names :class:`~gava_lab.modules.vision.LearnedVisualMatrix`) that holds its best
+    checkpoint, or None. A run still training (no ``metrics.json`` yet) is passed over."""
+    found = [run.path for root in map(Path, roots) if root.is_dir() for run in RunDir.find(root)
+             if run.value(VISUAL_MATRIX_TARGET_KEY) == LEARNED_VISUAL_MATRIX and run.has_checkpoint]
+    return max(found, key=lambda d: d.stat().st_mtime) if found else None
+
+
+def learned_visual_matrix(run_dir):
+    """The trained visual matrix of a run (``load_run``) when it is learned, else None."""
+    from gava_lab.modules.vision import LearnedVisualMatrix
+    from gava_lab.runs import load_run
+
+    model, _ = load_run(run_dir)
+    vm = getattr(getattr(getattr(model, "net", None), "vision", None), "visual_matrix", None)
+    return vm if isinstance(vm, LearnedVisualMatrix) else None
