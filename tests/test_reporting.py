@@ -372,19 +372,25 @@ def test_the_av_penetration_command_is_the_preset():
 
 
 def test_a_toy_baseline_needs_no_edit_under_reporting(tmp_path):
+    """A Table I row from configs alone (docs/contributing.md): a net config and an experiment."""
     import shutil
 
-    from gava_lab.config import CONF_DIR
+    from hydra.utils import instantiate
+
+    from gava_lab.config import CONF_DIR, compose
 
     conf = tmp_path / "conf"
     shutil.copytree(CONF_DIR, conf)
+    shutil.copy(conf / "model" / "net" / "slstm.yaml", conf / "model" / "net" / "toy.yaml")
     (conf / "experiment" / "table1_toy.yaml").write_text(
-        "# @package _global_\ndefaults:\n  - override /model: constant_velocity\n\n"
+        "# @package _global_\ndefaults:\n  - override /model: slstm\n  - override /model/net: toy\n\n"
         "task_name: table1_toy\nmodel:\n  name: Toy\nreport:\n  tables: {1: 5}\n")
     rows = experiments.table_experiments(1, conf)
     assert list(rows)[-1] == "Toy" and rows["Toy"] == "table1_toy"
     assert "table1_toy" in experiments.table_command(1, ["Toy", "GAVA"], config_dir=conf)
     assert "Toy" not in experiments.table_experiments(1)  # the real conf/ is untouched
+    model = instantiate(compose("train", ["experiment=table1_toy"], conf).model)
+    assert model.name == "Toy" and sum(p.numel() for p in model.parameters()) > 0
 
 
 def test_colours_are_fixed_per_model_whatever_the_figure():
