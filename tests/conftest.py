@@ -1,6 +1,4 @@
 import os
-import subprocess
-import sys
 
 import pytest
 
@@ -11,6 +9,27 @@ os.environ.setdefault("GAVA_LAB_HOME", os.path.join(os.path.dirname(__file__), "
 TEST_THREADS = 1
 for _variable in ("OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_variable] = str(TEST_THREADS)
+
+from helpers import TINY, TINY_GAVA, run_cli  # noqa: E402 (after the thread settings)
+
+
+@pytest.fixture()
+def cfg_train(tmp_path):
+    """``cfg_train(*overrides)``: ``gava-lab train``'s config on the tiny run (conf/debug/tiny.yaml)
+    writing into ``tmp_path`` (lightning-hydra-template's fixture, as a factory)."""
+    from gava_lab.config import compose
+
+    return lambda *overrides: compose("train", [*TINY, f"paths.root_dir={tmp_path}",
+                                                f"paths.output_dir={tmp_path / 'run'}", *overrides])
+
+
+@pytest.fixture()
+def cfg_eval(tmp_path):
+    """``cfg_eval(*overrides)``: ``gava-lab eval``'s config on the tiny run, writing into ``tmp_path``."""
+    from gava_lab.config import compose
+
+    return lambda *overrides: compose("eval", [f"paths.root_dir={tmp_path}", f"paths.output_dir={tmp_path / 'eval'}",
+                                               *overrides])
 
 
 @pytest.fixture()
@@ -37,20 +56,11 @@ def _single_torch_thread():
     torch.set_num_threads(TEST_THREADS)
 
 
-TINY_TRAINING = [
-    "simulation=tiny", "trainer.max_epochs=1", "trainer.limit_train_batches=2", "trainer.limit_val_batches=2",
-    "trainer.limit_test_batches=2", "data.batch_size=16", "data.eval_batch_size=64",
-    "callbacks.progress_bar.refresh_rate=0", "model.net.d_model=16",
-]
-
-
 @pytest.fixture(scope="session")
 def tiny_gava_pair(tmp_path_factory):
     """``logs/`` of a tiny multirun of GAVA (table1_gava) and GAVA (-VM) (table2_no_vm), seed 1,
     on the tiny simulation (the scene explorer's tests)."""
     home = tmp_path_factory.mktemp("gava_pair")
-    result = subprocess.run([sys.executable, "-m", "gava_lab.cli", "train", "-m", "experiment=table1_gava,table2_no_vm",
-                             "seed=1", f"paths.root_dir={home}", *TINY_TRAINING], capture_output=True, text=True,
-                            timeout=600)
-    assert result.returncode == 0, result.stderr[-3000:]
+    run_cli("train", "-m", "experiment=table1_gava,table2_no_vm", "seed=1", f"paths.root_dir={home}", *TINY_GAVA,
+            check=True)
     return home / "logs"

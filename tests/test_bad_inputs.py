@@ -3,9 +3,6 @@ refused with an error that names the file and, where the defect has them, its li
 and leaves the cache as it was (no new store, no temporary directory, no lock file)."""
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -13,6 +10,7 @@ from omegaconf import OmegaConf
 
 from gava_lab.data.pipeline import prepare_store
 from gava_lab.data.synthetic import synthetic_ngsim, write_ngsim_txt
+from helpers import run_cli
 
 BAD = Path(__file__).parent / "data" / "bad"
 CASES = json.loads((BAD / "cases.json").read_text())
@@ -107,11 +105,8 @@ def test_command_line_exits_with_one_message(name, tmp_path):
     value = "{" + ",".join(f"{k}:{v}" for k, v in paths.items()) + "}" if isinstance(paths, dict) else \
         "[" + ",".join(paths) + "]"
     dataset = {"ngsim_csv": "ngsim"}.get(case["source"], case["source"])
-    result = subprocess.run(
-        [sys.executable, "-m", "gava_lab.cli", "preprocess", f"dataset={dataset}", f"dataset.paths={value}",
-         f"paths.root_dir={tmp_path}", f"hydra.run.dir={tmp_path / 'run'}"],
-        capture_output=True, text=True, timeout=300, env={**os.environ, "OMP_NUM_THREADS": "1"},
-    )
+    result = run_cli("preprocess", f"dataset={dataset}", f"dataset.paths={value}", f"paths.root_dir={tmp_path}",
+                     f"hydra.run.dir={tmp_path / 'run'}", timeout=300)
     assert result.returncode == 1
     assert "Traceback" not in result.stderr + result.stdout
     assert result.stderr.startswith("gava-lab preprocess: error: ")

@@ -6,7 +6,6 @@ from __future__ import annotations
 import fcntl
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -16,6 +15,7 @@ from gava_lab.campaign import LOCK_FILE, campaign_runs, load_campaign, run_state
 from gava_lab.data.synthetic import synthetic_ngsim, write_ngsim_txt
 from gava_lab.runs import LAST_CHECKPOINT
 from gava_lab.train import resolve_ckpt_path
+from helpers import run_cli
 
 
 def write_campaign(path: Path, root: Path, overrides: list[str], seeds=(1, 2)) -> Path:
@@ -83,8 +83,7 @@ def test_campaign_trains_skips_and_refuses_changed_runs(tmp_path) -> None:
     campaign = write_campaign(tmp_path / "c.yaml", tmp_path / "out", [*overrides, "test=false"], seeds=[1])
 
     def run(*flags: str) -> subprocess.CompletedProcess:
-        return subprocess.run([sys.executable, "-m", "gava_lab.cli", "campaign", str(campaign), *flags],
-                              capture_output=True, text=True, timeout=600)
+        return run_cli("campaign", campaign, *flags)
 
     first = run("--workers", "2")
     assert first.returncode == 0, first.stdout[-3000:] + first.stderr[-3000:]

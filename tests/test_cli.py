@@ -1,11 +1,10 @@
 """The gava-lab command line as a user runs it."""
 
-import subprocess
-import sys
 
 import pytest
 
 from gava_lab.cli import main
+from helpers import run_cli
 
 
 def test_help_lists_commands(capsys):
@@ -24,11 +23,7 @@ def test_unknown_command_fails(capsys):
 
 def test_preprocess_ngsim_file_prints_summary(tmp_path, ngsim_txt):
     home = tmp_path / "home"
-    result = subprocess.run(
-        [sys.executable, "-m", "gava_lab.cli", "preprocess", "dataset=ngsim", f"dataset.paths=[{ngsim_txt}]",
-         f"paths.root_dir={home}"],
-        capture_output=True, text=True, timeout=300,
-    )
+    result = cli("preprocess", "dataset=ngsim", f"dataset.paths=[{ngsim_txt}]", f"paths.root_dir={home}")
     assert result.returncode == 0, result.stderr
     assert "sample store:" in result.stdout and "samples:    train" in result.stdout
     assert (home / "data" / "cache").is_dir()
@@ -39,11 +34,7 @@ def test_preprocess_ngsim_file_prints_summary(tmp_path, ngsim_txt):
 def test_bad_file_gives_a_clear_error(tmp_path):
     bad = tmp_path / "bad.txt"
     bad.write_text("1 2 3\n")
-    result = subprocess.run(
-        [sys.executable, "-m", "gava_lab.cli", "preprocess", "dataset=ngsim", f"dataset.paths=[{bad}]",
-         f"paths.root_dir={tmp_path}"],
-        capture_output=True, text=True, timeout=300,
-    )
+    result = cli("preprocess", "dataset=ngsim", f"dataset.paths=[{bad}]", f"paths.root_dir={tmp_path}")
     assert result.returncode != 0
     assert "bad.txt, line 1: expected 18 columns (or 19 with Automation_Type), found 3" in result.stderr
 
@@ -55,10 +46,7 @@ def test_simulate_and_preprocess_tiny_scenario_end_to_end(tmp_path):
     from gava_lab.data.pipeline import prepare_store
 
     home = tmp_path / "home"
-    result = subprocess.run(
-        [sys.executable, "-m", "gava_lab.cli", "preprocess", "simulation=tiny", f"paths.root_dir={home}"],
-        capture_output=True, text=True, timeout=300,
-    )
+    result = cli("preprocess", "simulation=tiny", f"paths.root_dir={home}")
     assert result.returncode == 0, result.stderr
     assert "AV share" in result.stdout
     assert len(list((home / "data" / "sumo").glob("*.txt"))) == 1
@@ -70,10 +58,7 @@ def test_simulate_and_preprocess_tiny_scenario_end_to_end(tmp_path):
 
 
 def cli(*args, env=None, cwd=None):
-    import os
-
-    return subprocess.run([sys.executable, "-m", "gava_lab.cli", *args], capture_output=True, text=True, timeout=300,
-                          env={**os.environ, "OMP_NUM_THREADS": "1", **(env or {})}, cwd=cwd)
+    return run_cli(*args, timeout=300, env=env, cwd=cwd)
 
 
 def test_user_mistake_is_one_message_without_traceback_and_in_the_run_log(tmp_path):

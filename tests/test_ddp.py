@@ -1,24 +1,18 @@
 """DDP on CPU: two gloo processes train a few steps through the real command line."""
 
 import json
-import subprocess
-import sys
 
 import pytest
+from helpers import TINY_GAVA, run_cli
 
 pytestmark = pytest.mark.slow
 
 
 def test_ddp_two_cpu_processes(tmp_path):
     run_dir = tmp_path / "run"
-    result = subprocess.run(
-        [sys.executable, "-m", "gava_lab.cli", "train", "trainer=ddp", "trainer.accelerator=cpu", "trainer.devices=2",
-         "trainer.sync_batchnorm=false", "simulation=tiny",
-         "trainer.max_epochs=1", "trainer.limit_train_batches=3", "trainer.limit_val_batches=2",
-         "trainer.limit_test_batches=2", "data.batch_size=16", "data.eval_batch_size=64", "model.net.d_model=16",
-         "callbacks.progress_bar.refresh_rate=0", f"paths.root_dir={tmp_path}", f"hydra.run.dir={run_dir}"],
-        capture_output=True, text=True, timeout=600,
-    )
+    result = run_cli("train", "trainer=ddp", "trainer.accelerator=cpu", "trainer.devices=2",
+                     "trainer.sync_batchnorm=false", *TINY_GAVA, "trainer.limit_train_batches=3",
+                     f"paths.root_dir={tmp_path}", f"hydra.run.dir={run_dir}")
     assert result.returncode == 0, result.stderr[-4000:]
     assert "Initializing distributed: GLOBAL_RANK: 1, MEMBER: 2/2" in result.stderr + result.stdout
     summary = json.loads((run_dir / "metrics.json").read_text())

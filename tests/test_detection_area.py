@@ -254,14 +254,10 @@ def test_the_sector_acts_on_real_scenes_of_the_wide_area(tiny_sumo_stores) -> No
 
 def test_sector_stats_command_prints_the_sensitivity_line(tmp_path) -> None:
     import re
-    import subprocess
-    import sys
+    from helpers import run_cli
 
-    result = subprocess.run(
-        [sys.executable, "-m", "gava_lab.cli", "sector-stats", "simulation=tiny", f"paths.root_dir={tmp_path}",
-         "+samples=500", "+split=train"],
-        capture_output=True, text=True, timeout=300,
-    )
+    result = run_cli("sector-stats", "simulation=tiny", f"paths.root_dir={tmp_path}", "+samples=500", "+split=train",
+                     timeout=300)
     assert result.returncode == 0, result.stderr[-2000:]
     last = result.stdout.strip().splitlines()[-1]
     assert re.fullmatch(r"speed sensitivity: \d+\.\d% of neighbours change V between the lowest and highest speed bin",

@@ -7,7 +7,6 @@ from hydra.utils import instantiate
 from torch.utils.data import DataLoader, Dataset
 
 from gava_lab.callbacks import ValidationHistory
-from gava_lab.config import compose
 from gava_lab.data.batch import FUT_STEPS
 from helpers import synthetic_batch
 from gava_lab.models.lit import TrajectoryPredictor
@@ -36,16 +35,13 @@ def quiet_trainer(**kwargs):
     )
 
 
-def compose_train(tmp_path, *overrides):
-    # synthetic batches hold CS-LSTM's 13 x 3 grid
-    return compose("train", overrides=[f"paths.output_dir={tmp_path}", "preprocessing/detection_area=cslstm",
-                                       *overrides])
+CSLSTM_AREA = "preprocessing/detection_area=cslstm"  # the synthetic batches hold CS-LSTM's 13 x 3 grid
 
 
 @pytest.mark.parametrize("experiment", list(experiments.table_experiments(2).values()))
 @pytest.mark.parametrize("pretrain_epochs", [1, 0])  # epoch 0 in the MSE phase / the NLL + CE phase
-def test_one_training_step_per_ablation(tmp_path, experiment, pretrain_epochs):
-    cfg = compose_train(tmp_path, f"experiment={experiment}", f"model.loss.pretrain_epochs={pretrain_epochs}")
+def test_one_training_step_per_ablation(cfg_train, experiment, pretrain_epochs):
+    cfg = cfg_train(CSLSTM_AREA, f"experiment={experiment}", f"model.loss.pretrain_epochs={pretrain_epochs}")
     torch.manual_seed(0)
     model: TrajectoryPredictor = instantiate(cfg.model)
     before = {k: v.clone() for k, v in model.state_dict().items()}
@@ -63,9 +59,9 @@ def test_one_training_step_per_ablation(tmp_path, experiment, pretrain_epochs):
     assert {"val/rmse_1s", "val/rmse_5s", "val/lat_acc"} <= set(logged)
 
 
-def test_ablation_switches_reach_the_network(tmp_path):
+def test_ablation_switches_reach_the_network(cfg_train):
     names = {
-        exp: instantiate(compose_train(tmp_path, f"experiment={exp}").model.net)
+        exp: instantiate(cfg_train(CSLSTM_AREA, f"experiment={exp}").model.net)
         for exp in ("table1_gava", "table2_no_iam", "table2_no_vm", "table2_nvm")
     }
     modules = {exp: {type(m).__name__ for m in net.modules()} for exp, net in names.items()}
@@ -74,9 +70,9 @@ def test_ablation_switches_reach_the_network(tmp_path):
     assert "FilteredPlusRawNodes" in modules["table2_nvm"] - modules["table1_gava"]
 
 
-def test_without_teacher_forcing_and_with_a_scheduler(tmp_path):
-    cfg = compose_train(
-        tmp_path,
+def test_without_teacher_forcing_and_with_a_scheduler(cfg_train):
+    cfg = cfg_train(
+        CSLSTM_AREA,
         "model.loss.pretrain_epochs=0",
         "model.loss.teacher_forcing=false",
         "+model.scheduler._target_=torch.optim.lr_scheduler.ReduceLROnPlateau",
@@ -92,8 +88,8 @@ def test_without_teacher_forcing_and_with_a_scheduler(tmp_path):
     assert {"val/rmse_1s", "val/lat_acc"} <= set(history.history[0])
 
 
-def test_test_step_fills_the_full_metric_set(tmp_path):
-    cfg = compose_train(tmp_path, "model=constant_velocity")
+def test_test_step_fills_the_full_metric_set(cfg_train):
+    cfg = cfg_train(CSLSTM_AREA, "model=constant_velocity")
     model = instantiate(cfg.model)
     quiet_trainer().test(model, dataloaders=loader(2), verbose=False)
     results = model.test_results

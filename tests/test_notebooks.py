@@ -5,8 +5,6 @@ what its manifest lists; the per-notebook tests then check the numbers against
 gava_lab.results over the same runs."""
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -16,16 +14,12 @@ import pytest
 from gava_lab import results
 from gava_lab.reporting import compare, experiments
 from gava_lab.reporting.notebooks import run_notebook
+from helpers import TINY, TINY_GAVA, run_cli
 
 pytestmark = pytest.mark.slow
 
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
 SWEEP_SPEC = Path(__file__).parent / "data" / "tiny_sweep.yaml"
-TINY = [
-    "simulation=tiny", "trainer.max_epochs=1", "trainer.limit_train_batches=2", "trainer.limit_val_batches=2",
-    "trainer.limit_test_batches=2", "data.batch_size=16", "data.eval_batch_size=64",
-    "callbacks.progress_bar.refresh_rate=0",
-]
 # the tiny simulation's test split has no 5 s futures, no lane change and no braking event
 HORIZON = 4
 RMSE = list(results.RMSE_COLUMNS)
@@ -34,18 +28,14 @@ TABLE2 = list(experiments.table_experiments(2).values())
 
 
 def _cli(*args, timeout=600):
-    result = subprocess.run([sys.executable, "-m", "gava_lab.cli", *args], capture_output=True, text=True,
-                            timeout=timeout)
-    assert result.returncode == 0, f"gava-lab {' '.join(args[:3])} failed:\n{result.stderr[-3000:]}"
-    return result
+    return run_cli(*args, timeout=timeout, check=True)
 
 
 @pytest.fixture(scope="session")
 def tiny_results(tmp_path_factory):
     home = tmp_path_factory.mktemp("results")
     paths = f"paths.root_dir={home}"
-    _cli("train", "-m", "experiment=table1_gava,table2_no_vm", "seed=1,2", paths, *TINY,
-         "model.net.d_model=16")
+    _cli("train", "-m", "experiment=table1_gava,table2_no_vm", "seed=1,2", paths, *TINY_GAVA)
     _cli("train", "-m", "experiment=table1_cslstm", "seed=1,2", paths, *TINY)
     _cli("sweep", str(SWEEP_SPEC), paths, "--sweep-dir", str(home / "logs" / "sweeps" / "tiny_sweep_test"))
     return home

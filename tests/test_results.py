@@ -1,8 +1,6 @@
 """Results registry over a real Hydra multirun, and the mean / confidence-interval summaries."""
 
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -16,11 +14,7 @@ from gava_lab.results import (budget_note, collect, dedupe_baselines, format_tab
 from gava_lab.record import below_campaign_budget, trainer_budget
 from gava_lab.runs import RunDir
 
-TINY = [
-    "simulation=tiny", "trainer.max_epochs=1", "trainer.limit_train_batches=2", "trainer.limit_val_batches=2",
-    "trainer.limit_test_batches=2", "data.batch_size=16", "data.eval_batch_size=64", "model.net.d_model=16",
-    "callbacks.progress_bar.refresh_rate=0",
-]
+from helpers import TINY_GAVA, run_cli
 
 
 def test_mean_ci_is_the_student_t_interval():
@@ -40,12 +34,8 @@ def test_summarize_groups_by_model():
 
 @pytest.mark.slow
 def test_collect_over_a_multirun(tmp_path):
-    result = subprocess.run(
-        [sys.executable, "-m", "gava_lab.cli", "train", "-m", "experiment=table1_gava,table2_no_vm", "seed=1,2",
-         f"paths.root_dir={tmp_path}", *TINY],
-        capture_output=True, text=True, timeout=900,
-    )
-    assert result.returncode == 0, result.stderr[-3000:]
+    run_cli("train", "-m", "experiment=table1_gava,table2_no_vm", "seed=1,2", f"paths.root_dir={tmp_path}", *TINY_GAVA,
+            timeout=900, check=True)
     frame = collect(tmp_path / "logs")
     assert len(frame) == 4
     assert sorted(zip(frame["experiment"], frame["seed"])) == [
@@ -62,8 +52,7 @@ def test_collect_over_a_multirun(tmp_path):
     assert (sweep / "multirun.yaml").is_file()
     assert sorted(p.name for p in sweep.iterdir() if p.is_dir()) == [
         "0_table1_gava", "1_table1_gava", "2_table2_no_vm", "3_table2_no_vm"]
-    printed = subprocess.run([sys.executable, "-m", "gava_lab.cli", "results", str(sweep), "--table", "2"],
-                             capture_output=True, text=True, timeout=120)
+    printed = run_cli("results", sweep, "--table", "2", timeout=120)
     assert printed.returncode == 0 and "GAVA (-VM)" in printed.stdout
 
 
@@ -175,8 +164,7 @@ def test_a_relative_store_path_resolves_from_the_notebooks_folder(tmp_path, monk
 
 
 def test_results_on_a_missing_path_is_one_line(tmp_path):
-    result = subprocess.run([sys.executable, "-m", "gava_lab.cli", "results", str(tmp_path / "nope")],
-                            capture_output=True, text=True, timeout=120)
+    result = run_cli("results", tmp_path / "nope", timeout=120)
     assert result.returncode != 0
     assert result.stderr.strip() == f"gava-lab results: {tmp_path / 'nope'}: no such directory"
 
@@ -249,6 +237,5 @@ def test_a_table_of_mixed_thread_counts_warns(tmp_path):
     warning = thread_warning(collect(tmp_path / "logs"))
     assert warning.startswith("Warning: the runs of this table mix thread counts (2 run(s) at 1 thread(s), "
                               "1 run(s) at 2 thread(s), 1 run(s) unrecorded)")
-    printed = subprocess.run([sys.executable, "-m", "gava_lab.cli", "results", str(tmp_path / "logs")],
-                             capture_output=True, text=True, timeout=120)
+    printed = run_cli("results", tmp_path / "logs", timeout=120)
     assert printed.returncode == 0 and warning in printed.stdout

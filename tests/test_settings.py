@@ -1,10 +1,7 @@
 """Settings that cannot give a valid run are refused before any data is read or any step is
 trained, with one line naming the key; so are checkpoints that are no checkpoints."""
 
-import os
 import re
-import subprocess
-import sys
 
 import pytest
 import torch
@@ -12,6 +9,7 @@ import torch
 from gava_lab.cli import user_error_message
 from gava_lab.config import compose
 from gava_lab.train import train
+from helpers import run_cli
 
 REFUSED = [
     (["seed=abc"], r"seed: expected an integer, got 'abc'"),
@@ -72,8 +70,7 @@ def test_a_file_that_is_no_checkpoint_is_named(which, not_checkpoints):
 
 
 def cli(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "gava_lab.cli", *args], capture_output=True, text=True, timeout=300,
-                          cwd=cwd, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    return run_cli(*args, timeout=300, cwd=cwd)
 
 
 def test_command_line_one_line_errors(tmp_path, not_checkpoints):
@@ -123,7 +120,7 @@ def test_best_is_never_replaced_by_last(tmp_path):
 
 
 
-def test_a_run_without_validation_records_the_final_weights_as_tested(tmp_path):
+def test_a_run_without_validation_records_the_final_weights_as_tested(tmp_path, cfg_eval):
     from gava_lab.data.synthetic import synthetic_ngsim, write_ngsim_txt
     from gava_lab.evaluate import evaluate
 
@@ -142,5 +139,4 @@ def test_a_run_without_validation_records_the_final_weights_as_tested(tmp_path):
     assert summary["best_checkpoint"] is None and summary["validation"] == {}
     assert (run_dir / "checkpoints" / "last.ckpt").is_file() and not (run_dir / "checkpoints" / "best.ckpt").exists()
     with pytest.raises(FileNotFoundError, match="no best checkpoint"):  # eval says so, never tests last.ckpt as best
-        evaluate(compose("eval", [f"run_dir={run_dir}", f"paths.root_dir={tmp_path}",
-                                  f"paths.output_dir={tmp_path / 'eval'}"]))
+        evaluate(cfg_eval(f"run_dir={run_dir}"))

@@ -1,7 +1,12 @@
-"""Helpers shared by the tests: random batches that satisfy the
-batch contract of ``gava_lab.data.batch``."""
+"""Helpers shared by the tests: random batches that satisfy the batch contract of
+``gava_lab.data.batch``, the tiny training overrides, and one way to start the CLI
+(``pause.py``: a callback for the tests that kill a run)."""
 
 from __future__ import annotations
+
+import os
+import subprocess
+import sys
 
 import torch
 
@@ -52,3 +57,17 @@ def synthetic_batch(
         "vehicle_class": torch.full((b,), 2, dtype=torch.long),
         "index": torch.arange(b),
     }
+
+
+TINY = ["+debug=tiny"]  # conf/debug/tiny.yaml: the tiny simulation, one epoch of 2 batches
+TINY_GAVA = [*TINY, "model.net.d_model=16"]  # GAVA (and its variants) at a small width
+
+
+def run_cli(*args: str, timeout: int = 600, cwd=None, env: dict | None = None, check: bool = False):
+    """``gava-lab <args>`` in a subprocess of this interpreter at one thread; ``check``: assert it
+    succeeded (the end of stderr in the message)."""
+    result = subprocess.run([sys.executable, "-m", "gava_lab.cli", *map(str, args)], capture_output=True, text=True,
+                            timeout=timeout, cwd=cwd, env={**os.environ, "OMP_NUM_THREADS": "1", **(env or {})})
+    if check:
+        assert result.returncode == 0, f"gava-lab {' '.join(map(str, args[:3]))} failed:\n{result.stderr[-3000:]}"
+    return result
