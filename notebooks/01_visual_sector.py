@@ -41,7 +41,6 @@ LANE_WIDTH_M = None  # lane width for drawing; None: gava_lab.data.grid.LANE_WID
 STATS_SAMPLES = 20000  # samples of the test split for the field shares (seeded random subset)
 
 # %%
-import json
 from pathlib import Path
 
 from hydra.utils import instantiate
@@ -49,7 +48,7 @@ from IPython.display import display
 
 from gava_lab.data import grid
 from gava_lab.data.datamodule import store_detection_area
-from gava_lab.data.store import SampleStore, incomplete_reason
+from gava_lab.data.store import SampleStore
 from gava_lab.models.gava import compose_net_config
 from gava_lab.reporting import experiments, runinfo, scenes, sector, sector_stats
 from gava_lab.reporting.outputs import NotebookOutputs
@@ -70,19 +69,7 @@ display(parameters)
 # ## A scene from the data
 
 # %%
-def stores_by_area(data_dir: str) -> dict[str, Path]:
-    """The newest complete cached SUMO store of each detection area."""
-    found: dict[str, tuple[float, Path]] = {}
-    for meta in (Path(data_dir) / "cache").glob("sumo-*/meta.json"):
-        if incomplete_reason(meta.parent) is not None:
-            continue
-        area = json.loads(meta.read_text()).get("settings", {}).get("detection_area", {}).get("name", "cslstm")
-        if area not in found or meta.stat().st_mtime > found[area][0]:
-            found[area] = (meta.stat().st_mtime, meta.parent)
-    return {area: path for area, (_, path) in found.items()}
-
-
-stores = stores_by_area(DATA_DIR)
+stores = scenes.stores_by_area(DATA_DIR)
 store_dir = Path(STORE_DIR) if STORE_DIR is not None else stores.get(DETECTION_AREA)
 scene = area = None
 if store_dir is None or not (store_dir / "meta.json").is_file():

@@ -52,18 +52,12 @@ out = NotebookOutputs("02_main_results", Path(OUT_DIR), dpi=80 if QUICK else 150
 metric = plots.horizon_metric(HORIZON_S)
 root = Path(RESULTS_ROOT)
 kinds = ("trained", "baseline") if INCLUDE_CONSTANT_VELOCITY else ("trained",)
-if root.exists():
-    runs = compare.select_runs(results.collect(root, include_baselines=INCLUDE_CONSTANT_VELOCITY), EXPERIMENTS,
-                               kinds=kinds)
-else:
-    runs = pd.DataFrame(columns=[*results.ID_COLUMNS, *results.RMSE_COLUMNS])
-    out.missing(f"results root {root}", experiments.table_command(1), "The folder does not exist.")
+runs = compare.select_runs(runinfo.collect_runs(root, out, experiments.table_command(1),
+                                                include_baselines=INCLUDE_CONSTANT_VELOCITY), EXPERIMENTS, kinds=kinds)
 # one setting only: runs that differ from the others in more than experiment, seed and
 # model-specific overrides (the rows are different models) are left out
 runs, left_out = runinfo.comparable_runs(runs, ignore_prefixes=(*runinfo.NOT_A_SETTING_PREFIXES, "model."))
-if len(left_out):
-    print(f"left out {left_out['run_dir'].nunique()} run(s) with other overrides:",
-          left_out.groupby("setting")["run_dir"].nunique().to_dict())
+runinfo.say_left_out(left_out)
 # (the registry already keeps one row per deterministic baseline and test split, and leaves
 # gava-lab eval runs out)
 note = results.budget_note(runs)

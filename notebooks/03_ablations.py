@@ -49,17 +49,11 @@ SPEED_THRESHOLDS = experiments.preset_command("speed_thresholds")
 out = NotebookOutputs("03_ablations", Path(OUT_DIR), dpi=80 if QUICK else 150)
 metric = plots.horizon_metric(HORIZON_S)
 root = Path(RESULTS_ROOT)
-if root.exists():
-    every_run = results.collect(root)
-else:
-    every_run = pd.DataFrame(columns=[*results.ID_COLUMNS, *results.RMSE_COLUMNS])
-    out.missing(f"results root {root}", experiments.table_command(2), "The folder does not exist.")
+every_run = runinfo.collect_runs(root, out, experiments.table_command(2))
 # one setting only: runs that differ from the others in more than experiment and seed (such as
 # the threshold sweep below) are left out of Table II
 runs, left_out = runinfo.comparable_runs(compare.select_runs(every_run, EXPERIMENTS))
-if len(left_out):
-    print(f"left out of Table II: {left_out['run_dir'].nunique()} run(s) with other overrides:",
-          left_out.groupby("setting")["run_dir"].nunique().to_dict())
+runinfo.say_left_out(left_out, "of Table II, with other overrides")
 note = results.budget_note(runs)
 if note:
     display(Markdown(note))
@@ -133,9 +127,7 @@ gava_runs = runinfo.with_speed_thresholds(compare.select_runs(every_run, THRESHO
 gava_runs = gava_runs[gava_runs["speed_thresholds"].notna()]
 gava_runs, left_out = runinfo.comparable_runs(gava_runs, spread="thresholds_label",
                                               ignore=(*runinfo.NOT_A_SETTING, runinfo.THRESHOLDS_KEY))
-if len(left_out):
-    print(f"left out {left_out['run_dir'].nunique()} run(s) with other overrides besides the thresholds:",
-          left_out.groupby("setting")["run_dir"].nunique().to_dict())
+runinfo.say_left_out(left_out, "with other overrides besides the thresholds")
 settings = gava_runs["thresholds_label"].nunique()
 if settings == 0:
     out.missing("GAVA runs with an adaptive visual matrix", SPEED_THRESHOLDS,

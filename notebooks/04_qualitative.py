@@ -41,8 +41,7 @@ from pathlib import Path
 
 from IPython.display import display
 
-from gava_lab import results
-from gava_lab.reporting import compare, experiments, scenes
+from gava_lab.reporting import experiments, runinfo, scenes
 from gava_lab.reporting.outputs import NotebookOutputs
 from gava_lab.runs import RunDir, load_run
 
@@ -51,19 +50,7 @@ search = 1024 if QUICK else 8192
 extra = EXTRA_SCENES[:1] if QUICK else EXTRA_SCENES
 
 
-def choose_run() -> str | None:
-    if RUN_DIR is not None:
-        return str(RUN_DIR)
-    if not Path(RESULTS_ROOT).exists():
-        return None
-    runs = compare.select_runs(results.collect(RESULTS_ROOT), EXPERIMENTS, models=[MODEL])
-    runs = runs[[RunDir(d).has_checkpoint for d in runs["run_dir"]]] if len(runs) else runs
-    if runs.empty:
-        return None
-    return str(runs.sort_values(["rmse_5s", "ade"], na_position="last").iloc[0]["run_dir"])
-
-
-run_dir = choose_run()
+run_dir = str(RUN_DIR) if RUN_DIR is not None else runinfo.best_run_with_checkpoint(RESULTS_ROOT, EXPERIMENTS, MODEL)
 model = cfg = store_dir = None
 if run_dir is None:
     out.missing(f"a {MODEL} run with a checkpoint", experiments.MAIN_JOB + "   # or make demo",

@@ -54,27 +54,14 @@ AV_PENETRATION = experiments.preset_command("av_penetration")
 out = NotebookOutputs("06_mixed_autonomy", Path(OUT_DIR), dpi=80 if QUICK else 150)
 metric = plots.horizon_metric(HORIZON_S)
 root = Path(RESULTS_ROOT)
-every_run = results.collect(root) if root.exists() else pd.DataFrame(columns=[*results.ID_COLUMNS, *results.RMSE_COLUMNS])
-if not root.exists():
-    out.missing(f"results root {root}", VM_PAIR, "The folder does not exist.")
+every_run = runinfo.collect_runs(root, out, VM_PAIR)
 every_run = runinfo.with_av_penetration(every_run)
 ignore = (*runinfo.NOT_A_SETTING, runinfo.AV_PENETRATION_KEY)
 
 
-def one_run_per_seed(frame: pd.DataFrame) -> pd.DataFrame:
-    """The latest run (collect's path order) for each dataset, penetration, model and seed."""
-    keys = ["dataset", "av_penetration", "model", "seed"]
-    kept = frame.drop_duplicates(subset=keys, keep="last")
-    if len(kept) < len(frame):
-        print(f"{len(frame) - len(kept)} repeated run(s) of the same model, data and seed: the latest kept")
-    return kept.reset_index(drop=True)
-
-
 runs, left_out = runinfo.comparable_runs(compare.select_runs(every_run, EXPERIMENTS), ignore=ignore)
-runs = one_run_per_seed(runs)
-if len(left_out):
-    print(f"left out {left_out['run_dir'].nunique()} run(s) with other overrides:",
-          left_out.groupby("setting")["run_dir"].nunique().to_dict())
+runs = groups.one_run_per_seed(runs)
+runinfo.say_left_out(left_out)
 print(f"{len(runs)} runs of {EXPERIMENTS}; models {sorted(set(runs['model']))}")
 note = results.budget_note(runs)
 if note:
@@ -84,22 +71,6 @@ if runs.empty:
 elif not np.isfinite(runs[metric].astype(float)).any():
     print(f"note: no run has a {HORIZON_S} s test step (e.g. limit_test_batches cut the test split); "
           "set HORIZON_S lower to see the shorter horizons")
-
-
-# %%
-def per_group_figure(summary: pd.DataFrame, title: str):
-    """Bars of the metric per group, one panel per dataset and penetration; ticks with samples."""
-    panels = list(summary.groupby(["dataset", "av_penetration"], dropna=False, sort=False))
-    fig, axes = plt.subplots(1, len(panels), figsize=(6.5 * len(panels), 3.9), squeeze=False)
-    for ax, ((dataset, share), part) in zip(axes[0], panels):
-        order = list(dict.fromkeys(part["group"]))
-        plots.grouped_bars(part, x="group", hue="model", metric=metric, ax=ax, x_order=order)
-        counts = part.groupby("group", sort=False)["num_samples"].max()
-        ax.set_xticks(range(len(order)), [f"{g}\n(n={int(counts[g])})" for g in order], fontsize=7)
-        ax.set_title(f"{dataset}" + ("" if pd.isna(share) else f", AV penetration {share:g}"), fontsize=9)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    return plots.add_note(fig, note)
 
 
 # %% [markdown]
@@ -114,8 +85,8 @@ elif not speed.empty:
     out.table(speed, "speed_bins", title="RMSE (m) by the target's speed bin, " + plots.ci_phrase(speed),
               display=compare.format_summary(speed, [*by, "group", "num_samples"]))
     display(compare.format_summary(speed, [*by, "group", "num_samples"]))
-    out.figure(per_group_figure(speed, f"RMSE at {HORIZON_S} s by the target's speed ({plots.ci_phrase(speed)})"),
-               "speed_bins")
+    title = f"RMSE at {HORIZON_S} s by the target's speed ({plots.ci_phrase(speed)})"
+    out.figure(plots.add_note(plots.per_group_figure(speed, metric, title), note), "speed_bins")
 
 # %% [markdown]
 # ## Error for human-driven and automated targets
@@ -137,8 +108,8 @@ elif not automation.empty:
     if without or no_value:
         print(f"no bar (absent, not zero) for {without + no_value}: no test target of that type, "
               f"or none with a {HORIZON_S} s future")
-    out.figure(per_group_figure(automation, f"RMSE at {HORIZON_S} s by the target's automation type "
-                                            f"({plots.ci_phrase(automation)}{caption})"), "automation")
+    title = f"RMSE at {HORIZON_S} s by the target's automation type ({plots.ci_phrase(automation)}{caption})"
+    out.figure(plots.add_note(plots.per_group_figure(automation, metric, title), note), "automation")
     if set(automation["group"]) <= {"human"}:
         out.missing("automated targets (ACC/CACC)", AV_PENETRATION,
                     "Every tested target is human-driven; simulated mixed traffic has automated ones.")
@@ -153,7 +124,7 @@ elif not automation.empty:
 sumo_runs = every_run[every_run["dataset"] == "sumo"]
 pen_runs, pen_left_out = runinfo.comparable_runs(compare.select_runs(sumo_runs, PENETRATION_EXPERIMENTS),
                                                  spread="av_penetration", ignore=ignore)
-pen_runs = one_run_per_seed(pen_runs)
+pen_runs = groups.one_run_per_seed(pen_runs)
 rates = sorted(set(pen_runs["av_penetration"].dropna()))
 if len(rates) < 2:
     out.missing("SUMO runs at several AV penetration rates", AV_PENETRATION,
@@ -195,18 +166,7 @@ elif gain_tables:
     out.table(gains, "vm_gain", title=f"RMSE({REFERENCE}) - RMSE({OURS}) at {HORIZON_S} s (m), paired by seed; "
               "positive: the visual matrix helps")
     display(gains)
-    panels = [g for g in ("speed bin", "automation type") if g in set(gains["by"])]
-    fig, axes = plt.subplots(1, max(len(panels), 1), figsize=(6.5 * max(len(panels), 1), 3.8), squeeze=False)
-    for ax, name in zip(axes[0], panels):
-        part = gains[gains["by"] == name].assign(
-            data=lambda f: f["dataset"] + f["av_penetration"].map(lambda v: "" if pd.isna(v) else f", AV {v:g}"))
-        plots.grouped_bars(part.rename(columns={"gain": "value", "gain_ci95": "value_ci95"}), x="group", hue="data",
-                           metric="value", ax=ax, ylabel=f"RMSE(-VM) - RMSE(GAVA) at {HORIZON_S} s (m)", label_suffix="")
-        ax.axhline(0, color="black", linewidth=0.8)
-        pairs = int(part["pairs"].max()) if len(part) else 0
-        ax.set_title(f"visual-matrix gain by {name} (" + ("n = 1 pair, no CI" if pairs <= 1 else
-                                                          f"95% CI over {pairs} paired seeds") + ")", fontsize=9)
-    fig.tight_layout()
+    fig = plots.paired_gain_figure(gains, f"RMSE(-VM) - RMSE(GAVA) at {HORIZON_S} s (m)", what="visual-matrix gain")
     out.figure(plots.add_note(fig, note), "vm_gain")
 
 # %%

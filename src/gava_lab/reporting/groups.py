@@ -126,3 +126,13 @@ def paired_gain(
         order = out.assign(_key=out["group"].map(speed_label_key))
         out = order.sort_values([*by[:-1], "_key"], kind="stable").drop(columns="_key").reset_index(drop=True)
     return out
+
+
+def one_run_per_seed(frame: pd.DataFrame) -> pd.DataFrame:
+    """The latest run (``results.collect``'s path order) of each dataset, AV penetration, model
+    and seed; says how many repeats it dropped."""
+    keys = ["dataset", "av_penetration", "model", "seed"]
+    kept = frame.drop_duplicates(subset=keys, keep="last")
+    if len(kept) < len(frame):
+        print(f"{len(frame) - len(kept)} repeated run(s) of the same model, data and seed: the latest kept")
+    return kept.reset_index(drop=True)

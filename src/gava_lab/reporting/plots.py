@@ -194,6 +194,40 @@ def long_by_horizon(frame: pd.DataFrame, metrics: Sequence[str] = RMSE_COLUMNS) 
     return pd.concat(parts, ignore_index=True)
 
 
+def per_group_figure(summary: pd.DataFrame, metric: str, title: str):
+    """Bars of ``metric`` per group (speed bin, automation type) and model, one panel per dataset
+    and AV penetration of a ``groups.summarize_by_group`` frame; ticks name each group's samples."""
+    panels = list(summary.groupby(["dataset", "av_penetration"], dropna=False, sort=False))
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.5 * len(panels), 3.9), squeeze=False)
+    for ax, ((dataset, share), part) in zip(axes[0], panels):
+        order = list(dict.fromkeys(part["group"]))
+        grouped_bars(part, x="group", hue="model", metric=metric, ax=ax, x_order=order)
+        counts = part.groupby("group", sort=False)["num_samples"].max()
+        ax.set_xticks(range(len(order)), [f"{g}\n(n={int(counts[g])})" for g in order], fontsize=7)
+        ax.set_title(f"{dataset}" + ("" if pd.isna(share) else f", AV penetration {share:g}"), fontsize=9)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def paired_gain_figure(gains: pd.DataFrame, ylabel: str, what: str = "gain"):
+    """Bars of a paired gain (``groups.paired_gain`` rows with ``by``: ``speed bin`` / ``automation
+    type``) per group, one panel per grouping, one bar per dataset and AV penetration."""
+    panels = [g for g in ("speed bin", "automation type") if g in set(gains["by"])]
+    fig, axes = plt.subplots(1, max(len(panels), 1), figsize=(6.5 * max(len(panels), 1), 3.8), squeeze=False)
+    for ax, name in zip(axes[0], panels):
+        part = gains[gains["by"] == name].assign(
+            data=lambda f: f["dataset"] + f["av_penetration"].map(lambda v: "" if pd.isna(v) else f", AV {v:g}"))
+        grouped_bars(part.rename(columns={"gain": "value", "gain_ci95": "value_ci95"}), x="group", hue="data",
+                     metric="value", ax=ax, ylabel=ylabel, label_suffix="")
+        ax.axhline(0, color="black", linewidth=0.8)
+        pairs = int(part["pairs"].max()) if len(part) else 0
+        scope = "n = 1 pair, no CI" if pairs <= 1 else f"95% CI over {pairs} paired seeds"
+        ax.set_title(f"{what} by {name} ({scope})", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
 def _metric_label(metric: str) -> str:
     """``'rmse_5s'`` -> ``'RMSE at 5 s (m)'``; another column keeps its name (``'value (m)'``)."""
     try:

@@ -151,3 +151,38 @@ def learned_visual_matrix(run_dir):
     model, _ = load_run(run_dir)
     vm = getattr(getattr(getattr(model, "net", None), "vision", None), "visual_matrix", None)
     return vm if isinstance(vm, LearnedVisualMatrix) else None
+
+
+def best_run_with_checkpoint(root: str | Path, experiments, model: str) -> str | None:
+    """The run of ``model`` among ``experiments`` (fnmatch patterns) under ``root`` with the
+    lowest test 5 s RMSE (then ADE) that still holds its best checkpoint; None when there is none."""
+    from gava_lab import results
+    from gava_lab.reporting.compare import select_runs
+
+    if not Path(root).exists():
+        return None
+    runs = select_runs(results.collect(root), experiments, models=[model])
+    runs = runs[[RunDir(d).has_checkpoint for d in runs["run_dir"]]] if len(runs) else runs
+    if runs.empty:
+        return None
+    return str(runs.sort_values(["rmse_5s", "ade"], na_position="last").iloc[0]["run_dir"])
+
+
+def collect_runs(root: str | Path, out, command: str, **collect_kw) -> pd.DataFrame:
+    """``results.collect(root)`` for a notebook; when ``root`` does not exist, an empty frame
+    with the registry's columns, and ``out`` (``NotebookOutputs``) records the missing piece with
+    the ``command`` that makes it."""
+    from gava_lab import results
+
+    root = Path(root)
+    if root.exists():
+        return results.collect(root, **collect_kw)
+    out.missing(f"results root {root}", command, "The folder does not exist.")
+    return pd.DataFrame(columns=[*results.ID_COLUMNS, *results.RMSE_COLUMNS])
+
+
+def say_left_out(left_out: pd.DataFrame, what: str = "with other overrides") -> None:
+    """Print how many runs :func:`comparable_runs` left out, per setting."""
+    if len(left_out):
+        print(f"left out {left_out['run_dir'].nunique()} run(s) {what}:",
+              left_out.groupby("setting")["run_dir"].nunique().to_dict())

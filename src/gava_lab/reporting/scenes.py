@@ -9,6 +9,7 @@ target's left up: plot coordinates ``(u, v) = (y, -x)``.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -20,6 +21,7 @@ from matplotlib.patches import Ellipse, Rectangle
 
 from gava_lab.data.batch import DEFAULT_FEATURES, neighbours_present
 from gava_lab.data.datamodule import StoreBatches, TrajectoryDataModule
+from gava_lab.data.grid import CSLSTM_AREA
 from gava_lab.data.speed import KMH_PER_MS
 from gava_lab.data.prediction import HORIZONS_S, LAT_NAMES, LON_NAMES, STEPS_PER_SECOND, mode_name, mode_probabilities
 from gava_lab.reporting import palette
@@ -31,6 +33,22 @@ def load_split(store_dir: str | Path, split: str = "test", features: Sequence[st
                lon_classes: int = 2) -> StoreBatches:
     """The batches of one split of a sample store (as the DataModule builds them)."""
     return TrajectoryDataModule(store_dir, features=list(features), lon_classes=lon_classes).dataset(split)
+
+
+def stores_by_area(data_dir: str | Path) -> dict[str, Path]:
+    """The newest complete cached SUMO sample store of each detection area under
+    ``<data_dir>/cache``: ``{area name: store directory}``."""
+    from gava_lab.data.store import incomplete_reason
+
+    found: dict[str, tuple[float, Path]] = {}
+    for meta in (Path(data_dir) / "cache").glob("sumo-*/meta.json"):
+        if incomplete_reason(meta.parent) is not None:
+            continue
+        settings = json.loads(meta.read_text()).get("settings", {})
+        area = (settings.get("detection_area") or {}).get("name", CSLSTM_AREA.name)
+        if area not in found or meta.stat().st_mtime > found[area][0]:
+            found[area] = (meta.stat().st_mtime, meta.parent)
+    return {area: path for area, (_, path) in found.items()}
 
 
 def first_samples(dataset: StoreBatches, n: int) -> dict[str, torch.Tensor]:
