@@ -28,7 +28,7 @@
 # prints), and the sector a `visual_matrix=learned` run learned, beside the hand-set one.
 
 # %% tags=["parameters"]
-RESULTS_ROOT = "../logs"  # searched for runs (their stores; learned visual sectors)
+RESULTS_ROOT = None  # searched for runs (their stores; learned visual sectors); None: ../logs if it holds a run newer than ../results, else ../results
 QUICK = False  # coarser raster, fewer samples
 OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
 STORE_DIR = None  # a sample store to draw the scene from; None: DATA_DIR's newest store of DETECTION_AREA
@@ -52,6 +52,8 @@ from gava_lab.data.store import SampleStore
 from gava_lab.models.gava import compose_net_config
 from gava_lab.reporting import experiments, runinfo, scenes, sector, sector_stats
 from gava_lab.reporting.outputs import NotebookOutputs
+
+RESULTS_ROOT = RESULTS_ROOT or runinfo.default_results_root()
 
 LANE_WIDTH_M = LANE_WIDTH_M or grid.LANE_WIDTH_M
 

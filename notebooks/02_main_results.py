@@ -25,7 +25,7 @@
 # paper's own numbers (next to the percentages the paper's text claims).
 
 # %% tags=["parameters"]
-RESULTS_ROOT = "../logs"  # a directory holding run directories (metrics.json + config.yaml)
+RESULTS_ROOT = None  # a directory holding run directories (metrics.json + config.yaml); None: ../logs if it holds a run newer than ../results, else ../results
 QUICK = False  # smaller figures
 OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
 EXPERIMENTS = None  # fnmatch patterns on the experiment; None: Table I's (report.tables in conf/experiment/)
@@ -44,6 +44,8 @@ from IPython.display import Markdown, display
 from gava_lab import results
 from gava_lab.reporting import compare, experiments, paper, plots, runinfo
 from gava_lab.reporting.outputs import NotebookOutputs
+
+RESULTS_ROOT = RESULTS_ROOT or runinfo.default_results_root()
 
 TABLE1 = experiments.table_experiments(1)  # {row: experiment}, from conf/experiment/
 EXPERIMENTS = EXPERIMENTS or list(TABLE1.values())

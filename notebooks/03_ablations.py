@@ -24,7 +24,7 @@
 # `config.yaml`): a sensitivity analysis the paper does not report.
 
 # %% tags=["parameters"]
-RESULTS_ROOT = "../logs"  # a directory holding run directories (metrics.json + config.yaml)
+RESULTS_ROOT = None  # a directory holding run directories (metrics.json + config.yaml); None: ../logs if it holds a run newer than ../results, else ../results
 QUICK = False  # smaller figures
 OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
 EXPERIMENTS = None  # fnmatch patterns on the experiment; None: Table II's (report.tables in conf/experiment/)
@@ -41,6 +41,8 @@ from IPython.display import Markdown, display
 from gava_lab import results
 from gava_lab.reporting import compare, experiments, paper, plots, runinfo
 from gava_lab.reporting.outputs import NotebookOutputs
+
+RESULTS_ROOT = RESULTS_ROOT or runinfo.default_results_root()
 
 TABLE2 = experiments.table_experiments(2)  # {variant: experiment} in the paper's column order
 EXPERIMENTS = EXPERIMENTS or list(TABLE2.values())

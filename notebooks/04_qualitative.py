@@ -26,7 +26,7 @@
 # carry no vehicle sizes.
 
 # %% tags=["parameters"]
-RESULTS_ROOT = "../logs"  # a directory holding run directories
+RESULTS_ROOT = None  # a directory holding run directories; None: ../logs if it holds a run newer than ../results, else ../results
 QUICK = False  # fewer scenes, fewer samples searched
 OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
 RUN_DIR = None  # the run to show; None: the MODEL run of EXPERIMENTS with the lowest 5 s RMSE
@@ -43,6 +43,8 @@ from IPython.display import display
 
 from gava_lab.reporting import experiments, runinfo, scenes
 from gava_lab.reporting.outputs import NotebookOutputs
+
+RESULTS_ROOT = RESULTS_ROOT or runinfo.default_results_root()
 from gava_lab.runs import RunDir, load_run
 
 out = NotebookOutputs("04_qualitative", Path(OUT_DIR), dpi=80 if QUICK else 150)

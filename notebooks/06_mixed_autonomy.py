@@ -27,7 +27,7 @@
 #   bin and automation type (`gain = RMSE(-VM) - RMSE(GAVA)`, positive when the matrix helps).
 
 # %% tags=["parameters"]
-RESULTS_ROOT = "../logs"  # a directory holding run directories (metrics.json + config.yaml)
+RESULTS_ROOT = None  # a directory holding run directories (metrics.json + config.yaml); None: ../logs if it holds a run newer than ../results, else ../results
 QUICK = False  # smaller figures
 OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
 EXPERIMENTS = None  # runs compared per speed bin / automation type, paired for the VM gain; None: Table II's
@@ -47,6 +47,8 @@ from IPython.display import display
 from gava_lab import results
 from gava_lab.reporting import compare, experiments, groups, plots, runinfo
 from gava_lab.reporting.outputs import NotebookOutputs
+
+RESULTS_ROOT = RESULTS_ROOT or runinfo.default_results_root()
 
 VM_PAIR = experiments.table_command(2, [OURS, REFERENCE])
 EXPERIMENTS = EXPERIMENTS or list(experiments.table_experiments(2).values())

@@ -32,7 +32,7 @@
 # RMSE. The logic is `gava_lab.reporting.explorer`, usable from scripts too.
 
 # %% tags=["parameters"]
-RESULTS_ROOT = "../logs"  # a directory holding run directories
+RESULTS_ROOT = None  # a directory holding run directories; None: ../logs if it holds a run newer than ../results, else ../results
 QUICK = False  # fewer scenes in the pool, fewer PNGs
 OUT_DIR = "../outputs/notebooks"  # PNGs of the worst scenes and their table go here
 EXTRA_ROOTS = ["../results"]  # also searched for runs where they exist
@@ -50,9 +50,11 @@ from pathlib import Path
 
 from IPython.display import display
 
-from gava_lab.reporting import experiments
+from gava_lab.reporting import experiments, runinfo
 from gava_lab.reporting import explorer as ex
 from gava_lab.reporting.outputs import NotebookOutputs
+
+RESULTS_ROOT = RESULTS_ROOT or runinfo.default_results_root()
 
 out = NotebookOutputs("07_scene_explorer", Path(OUT_DIR), dpi=80 if QUICK else 120)
 candidates = ex.find_runs([RESULTS_ROOT, *EXTRA_ROOTS])

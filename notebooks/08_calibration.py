@@ -33,7 +33,7 @@
 # --calibration` prints the same numbers.
 
 # %% tags=["parameters"]
-RESULTS_ROOT = "../logs"  # a directory holding run directories (metrics.json + config.yaml)
+RESULTS_ROOT = None  # a directory holding run directories (metrics.json + config.yaml); None: ../logs if it holds a run newer than ../results, else ../results
 QUICK = False  # smaller figures
 OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
 EXPERIMENTS = None  # fnmatch patterns on the experiment; None: Table I's (report.tables in conf/experiment/)
@@ -46,8 +46,10 @@ import pandas as pd
 from IPython.display import Markdown, display
 
 from gava_lab import results
-from gava_lab.reporting import calibration, compare, experiments
+from gava_lab.reporting import calibration, compare, experiments, runinfo
 from gava_lab.reporting.outputs import NotebookOutputs
+
+RESULTS_ROOT = RESULTS_ROOT or runinfo.default_results_root()
 EXPERIMENTS = EXPERIMENTS or list(experiments.table_experiments(1).values())
 
 out = NotebookOutputs("08_calibration", Path(OUT_DIR), dpi=80 if QUICK else 150)

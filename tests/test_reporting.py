@@ -437,3 +437,21 @@ def test_scenes_show_distinct_vehicles():
     picked, _ = scenes.pick_scenes(batch, ("keep lane",), vehicles=vehicles)
     shown = [int(vehicles[i]) for _, i in picked]
     assert len(shown) == len(set(shown)) == 2  # 7 (lane change), then braking only by vehicle 7: skipped; 8 or 9
+
+
+def test_notebooks_read_the_committed_results_unless_a_newer_run_is_in_logs(tmp_path):
+    import os
+
+    logs, committed = tmp_path / "logs", tmp_path / "results"
+    assert runinfo.default_results_root(logs, committed) == str(logs)  # neither holds a run
+    (committed / "table1_core" / "gava" / "seed1").mkdir(parents=True)
+    (committed / "table1_core" / "gava" / "seed1" / "metrics.json").write_text("{}")
+    assert runinfo.default_results_root(logs, committed) == str(committed)  # a fresh clone
+    (logs / "train" / "runs" / "x").mkdir(parents=True)
+    older = logs / "train" / "runs" / "x" / "metrics.json"
+    older.write_text("{}")
+    os.utime(older, (1.0, 1.0))
+    assert runinfo.default_results_root(logs, committed) == str(committed)  # an old run in logs
+    os.utime(older, None)
+    os.utime(committed / "table1_core" / "gava" / "seed1" / "metrics.json", (1.0, 1.0))
+    assert runinfo.default_results_root(logs, committed) == str(logs)  # a run just trained here

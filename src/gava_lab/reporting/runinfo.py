@@ -186,3 +186,17 @@ def say_left_out(left_out: pd.DataFrame, what: str = "with other overrides") -> 
     if len(left_out):
         print(f"left out {left_out['run_dir'].nunique()} run(s) {what}:",
               left_out.groupby("setting")["run_dir"].nunique().to_dict())
+
+
+def default_results_root(logs: str | Path = "../logs", committed: str | Path = "../results") -> str:
+    """Where a notebook reads runs when ``RESULTS_ROOT`` is None: ``logs`` when it holds a
+    finished run newer than every committed one (a run just trained here), else ``committed``
+    (``results/``, the campaigns) when it holds runs, else ``logs``."""
+    def newest(root: Path) -> float | None:
+        found = [p.stat().st_mtime for p in root.rglob("metrics.json")] if root.is_dir() else []
+        return max(found, default=None)
+
+    here, kept = newest(Path(logs)), newest(Path(committed))
+    if kept is not None and (here is None or here <= kept):
+        return str(committed)
+    return str(logs)
