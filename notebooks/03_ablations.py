@@ -39,7 +39,7 @@ import pandas as pd
 from IPython.display import Markdown, display
 
 from gava_lab import results
-from gava_lab.reporting import compare, experiments, paper, plots, runinfo
+from gava_lab.reporting import claims, compare, experiments, paper, plots, runinfo
 from gava_lab.reporting.outputs import NotebookOutputs
 
 RESULTS_ROOT = RESULTS_ROOT or runinfo.default_results_root()
@@ -155,6 +155,20 @@ else:
         ax.set_title(f"{dataset}: GAVA against the speed thresholds ({plots.ci_phrase(thresholds)})")
     fig.tight_layout()
     out.figure(plots.add_note(fig, results.budget_note(gava_runs)), "thresholds_sweep")
+
+# %% [markdown]
+# ## The claims ledger
+#
+# Each claim of the paper's experiments (Tables I and II and their text) against the runs on the
+# default data at its default AV penetration: our effect with its 95% CI over seeds and the
+# verdict (`gava_lab.reporting.claims`; `results/README.md` holds the same table for the
+# committed runs).
+
+# %%
+ledger = claims.ledger(claims.default_runs(RESULTS_ROOT))
+out.table(ledger, "claims_ledger", title="Claims ledger (gava-lab claims): effect = (B - A) / B of the test RMSE, "
+          "mean ± 95% CI over seeds")
+display(ledger)
 
 # %%
 manifest = out.finish()

@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 
 from gava_lab import results
-from gava_lab.reporting import compare, experiments
+from gava_lab.reporting import claims, compare, experiments
 from gava_lab.reporting.notebooks import run_notebook
 from helpers import TINY, TINY_GAVA, run_cli
 
@@ -121,7 +121,10 @@ def test_02_main_results_match_the_registry(tiny_results):
 def test_03_ablations_match_the_registry(tiny_results):
     out, manifest = execute("03_ablations", tiny_results)
     expect(manifest, "table2_measured.csv", "table2_side_by_side.csv", "table2_reported.csv", "table2_ablations.png",
-           "thresholds_sweep.csv", "thresholds_sweep.png")
+           "thresholds_sweep.csv", "thresholds_sweep.png", "claims_ledger.csv")
+    ledger = pd.read_csv(out / "claims_ledger.csv")
+    assert len(ledger) == len(claims.CLAIMS) and set(ledger["verdict"]) <= {
+        claims.HOLDS, claims.FAILS, claims.INCONCLUSIVE, claims.NOT_RUN}
     table = pd.read_csv(out / "table2_measured.csv")
     _same(table, _summary(tiny_results, TABLE2), ["dataset", "model"], [*RMSE, "n"])
     assert set(table["model"]) == {"GAVA", "GAVA (-VM)"}
