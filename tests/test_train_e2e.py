@@ -179,3 +179,19 @@ def test_eval_tests_the_baselines_with_the_runs_speed_bins(tmp_path):
                                                  *TINY[-2:]]))
     for name in ("CV run", "Constant velocity"):
         assert list(result["models"][name]["rmse_by_speed"]) == bins, name
+
+
+def test_zero_shot_from_the_simulation_to_ngsim_format_files(tmp_path, cfg_train, cfg_eval):
+    """Train on the simulated data, score on other (here generated) NGSIM-format files: the path
+    docs/datasets.md gives for real NGSIM (none is shipped or scored here)."""
+    from gava_lab.data.synthetic import synthetic_ngsim, write_ngsim_txt
+
+    run_dir = tmp_path / "run"
+    summary = train(cfg_train("model.net.d_model=16"))
+    assert summary["models"]["GAVA"]["num_samples"] > 0
+    real = tmp_path / "us101-like.txt"
+    write_ngsim_txt(synthetic_ngsim(n_vehicles=80, track_frames=200, seed=5), real)
+    scored = evaluate(cfg_eval(f"run_dir={run_dir}", "use_run_data=false", "dataset=ngsim", f"dataset.paths=[{real}]",
+                               "trainer.limit_test_batches=2"))
+    assert scored["dataset"] == "ngsim" and scored["evaluated_run"] == str(run_dir.resolve())
+    assert scored["models"]["GAVA"]["num_samples"] > 0 and scored["store_dir"] != summary["store_dir"]
