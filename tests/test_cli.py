@@ -39,6 +39,7 @@ def test_bad_file_gives_a_clear_error(tmp_path):
     assert "bad.txt, line 1: expected 18 columns (or 19 with Automation_Type), found 3" in result.stderr
 
 
+@pytest.mark.slow  # runs SUMO
 def test_simulate_and_preprocess_tiny_scenario_end_to_end(tmp_path):
     """The default pipeline on the tiny SUMO scenario: simulate -> NGSIM text -> store -> batches."""
     from gava_lab.config import compose

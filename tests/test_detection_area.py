@@ -224,6 +224,7 @@ def tiny_sumo_stores(tmp_path_factory):
     }
 
 
+@pytest.mark.slow  # runs SUMO
 def test_the_sector_acts_on_real_scenes_of_the_wide_area(tiny_sumo_stores) -> None:
     """On simulated traffic: -VM (all ones) and the adaptive sector differ at every speed bin's
     sector, and the wide area makes V depend on speed far more than CS-LSTM's grid does."""
@@ -252,6 +253,7 @@ def test_the_sector_acts_on_real_scenes_of_the_wide_area(tiny_sumo_stores) -> No
     assert np.isclose(wide.per_bin[["central", "fringe", "peripheral"]].sum(1)[wide.per_bin.neighbours > 0], 1).all()
 
 
+@pytest.mark.slow  # runs SUMO
 def test_sector_stats_command_prints_the_sensitivity_line(tmp_path) -> None:
     import re
     from helpers import run_cli
@@ -264,6 +266,7 @@ def test_sector_stats_command_prints_the_sensitivity_line(tmp_path) -> None:
                         last), last
 
 
+@pytest.mark.slow  # runs SUMO
 def test_mat_export_refuses_a_wide_store(tiny_sumo_stores, tmp_path) -> None:
     from gava_lab.data.mat_export import export_mat
     from gava_lab.data.store import SampleStore

@@ -128,6 +128,7 @@ def test_tiny_neighbours_are_consistent(tiny):
     assert (free["Space_Headway"] == 0).all() and (free["Time_Headway"] == 0).all()
 
 
+@pytest.mark.slow  # runs SUMO
 def test_same_seed_is_byte_identical_and_reused(tiny, tmp_path):
     path, _ = tiny
     again = simulate(simulation_cfg("tiny"), tmp_path, progress=False)
@@ -141,6 +142,7 @@ def test_same_seed_is_byte_identical_and_reused(tiny, tmp_path):
     assert again.read_bytes() == path.read_bytes()
 
 
+@pytest.mark.slow  # runs SUMO
 def test_other_seed_gives_other_file(tiny, tmp_path):
     path, _ = tiny
     other = simulate(simulation_cfg("tiny", seed=7), tmp_path, progress=False)
@@ -148,6 +150,7 @@ def test_other_seed_gives_other_file(tiny, tmp_path):
     assert other.read_bytes() != path.read_bytes()
 
 
+@pytest.mark.slow  # runs SUMO
 @pytest.mark.parametrize("sumo_lane, lane_id", [(0, 3), (1, 2), (2, 1)])
 def test_sumo_insertion_lane_maps_to_ngsim_lane_id(tmp_path, sumo_lane, lane_id):
     """Vehicles inserted on SUMO lane k (0 = rightmost) of 3 lanes enter with Lane_ID 3 - k."""
@@ -220,6 +223,7 @@ def test_bad_config_names_the_field(changes, message):
         load_scenario(simulation_cfg("tiny", **changes))
 
 
+@pytest.mark.slow  # runs SUMO
 def test_sumo_rejects_a_misspelt_vtype_attribute_and_leaves_nothing_behind(tmp_path):
     cfg = simulation_cfg("tiny", vehicles__types__car__attributes__sigmaa=0.3)
     with pytest.raises(SumoError, match="sigmaa"):
