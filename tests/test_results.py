@@ -239,3 +239,10 @@ def test_a_table_of_mixed_thread_counts_warns(tmp_path):
                               "1 run(s) at 2 thread(s), 1 run(s) unrecorded)")
     printed = run_cli("results", tmp_path / "logs", timeout=120)
     assert printed.returncode == 0 and warning in printed.stdout
+
+
+def test_results_of_validation_only_runs_says_why_there_is_no_table(tmp_path):
+    _write_run(tmp_path / "screen" / "a" / "seed1", extra={"models": {}})  # a recipe-study run: test=false
+    result = run_cli("results", tmp_path / "screen", timeout=120)
+    assert result.returncode != 0
+    assert "hold no test metrics (trained with test=false" in result.stderr and "gava-lab curves" in result.stderr

@@ -335,6 +335,12 @@ def main(argv: list[str] | None = None) -> None:
     frame = collect(args.root, include_baselines=args.baselines, include_evals=args.evals)
     if frame.empty:
         untrained = untrained_note(args.root)
+        found = RunDir.find(args.root)
+        untested = [r for r in found if not r.metrics.get("models")]
+        if untested:
+            raise SystemExit(f"gava-lab results: the {len(untested)} run director{'y' if len(untested) == 1 else 'ies'} "
+                             f"under {args.root} hold no test metrics (trained with test=false, validation only: "
+                             "their learning curves are gava-lab curves <run>)")
         raise SystemExit(f"gava-lab results: no run directories (metrics.json + config.yaml) under {args.root}"
                          + (f"\n{untrained}" if untrained else ""))
     frame = dedupe_baselines(frame)
