@@ -219,9 +219,12 @@ def status_table(spec: dict[str, Any], runs: list[CampaignRun], workers: int) ->
             else:
                 remaining_s += rate * (planned - (step or 0))
     summary = ", ".join(f"{n} {state}" for state, n in counts.items())
+    if unknown and not remaining_s:
+        lines.append(f"{summary}; hours left unknown until a run of this campaign finishes (its seconds per step)")
+        return "\n".join(lines)
     hours = f"about {remaining_s / 3600 / max(workers, 1):.1f} h left with {workers} workers"
     if unknown:
-        hours += f" (+ {unknown} runs of unmeasured cost)" if remaining_s else f"; {unknown} runs of unmeasured cost"
+        hours += f" (+ {unknown} runs of unmeasured cost)"
     lines.append(f"{summary}; {hours} at the measured seconds per step of finished runs")
     return "\n".join(lines)
 
