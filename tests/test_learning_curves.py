@@ -17,7 +17,7 @@ from gava_lab.losses.trajectory import TrajectoryLoss, balanced_class_weights, m
 from gava_lab.metrics import ManeuverScores, ModeReadings
 from gava_lab.reporting.curves import read_curves, run_figure, study_table
 from helpers import synthetic_batch
-from test_lit import compose_train, loader, quiet_trainer
+from test_lit import CSLSTM_AREA, loader, quiet_trainer
 
 
 def test_maneuver_scores_against_hand_counts() -> None:
@@ -123,8 +123,8 @@ def test_ce_balance_weights_from_the_training_labels() -> None:
     assert float(weighted) == pytest.approx(float(expected)) and float(weighted) != pytest.approx(float(unweighted))
 
 
-def test_gradient_norms_per_module_are_logged_before_clipping(tmp_path) -> None:
-    cfg = compose_train(tmp_path, "model.loss.pretrain_epochs=0")
+def test_gradient_norms_per_module_are_logged_before_clipping(cfg_train) -> None:
+    cfg = cfg_train(CSLSTM_AREA, "model.loss.pretrain_epochs=0")
     torch.manual_seed(0)
     model = instantiate(cfg.model)
     quiet_trainer(max_steps=1, limit_val_batches=0, num_sanity_val_steps=0, gradient_clip_val=1e-6,
@@ -138,8 +138,8 @@ def test_gradient_norms_per_module_are_logged_before_clipping(tmp_path) -> None:
     assert total == pytest.approx(math.sqrt(squares), rel=1e-4)
 
 
-def test_validation_logs_the_three_readings_and_the_base_rates(tmp_path) -> None:
-    cfg = compose_train(tmp_path)
+def test_validation_logs_the_three_readings_and_the_base_rates(cfg_train) -> None:
+    cfg = cfg_train(CSLSTM_AREA)
     model = instantiate(cfg.model)
     quiet_trainer(max_steps=1, limit_val_batches=1, num_sanity_val_steps=0).fit(
         model, train_dataloaders=loader(), val_dataloaders=loader())
@@ -149,15 +149,15 @@ def test_validation_logs_the_three_readings_and_the_base_rates(tmp_path) -> None
     assert expected <= logged
 
 
-def test_lr_scales_make_parameter_groups(tmp_path) -> None:
-    cfg = compose_train(tmp_path, "experiment=table2_learned_vm")
+def test_lr_scales_make_parameter_groups(cfg_train) -> None:
+    cfg = cfg_train(CSLSTM_AREA, "experiment=table2_learned_vm")
     model = instantiate(cfg.model)
     groups = model.configure_optimizers().param_groups
     vm = {id(p) for p in model.net.vision.visual_matrix.parameters()}
     assert len(groups) == 2 and {id(p) for p in groups[0]["params"]} == vm
     assert groups[0]["lr"] == pytest.approx(10 * groups[1]["lr"])
     assert sum(len(g["params"]) for g in groups) == len(list(model.parameters()))
-    bad = instantiate(compose_train(tmp_path, "+model.lr_scales={net.nowhere: 2}").model)
+    bad = instantiate(cfg_train(CSLSTM_AREA, "+model.lr_scales={net.nowhere: 2}").model)
     with pytest.raises(ValueError, match="net.nowhere"):
         bad.configure_optimizers()
 
