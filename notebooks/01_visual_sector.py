@@ -28,7 +28,7 @@
 # prints), and the sector a `visual_matrix=learned` run learned, beside the hand-set one.
 
 # %% tags=["parameters"]
-RESULTS_ROOT = "../logs"  # searched for runs (their stores; learned visual sectors)
+RESULTS_ROOT = None  # searched for runs (their stores; learned visual sectors); None: ../logs if it holds a run newer than ../results, else ../results
 QUICK = False  # coarser raster, fewer samples
 OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
 STORE_DIR = None  # a sample store to draw the scene from; None: DATA_DIR's newest store of DETECTION_AREA
@@ -37,21 +37,25 @@ DETECTION_AREA = "wide"  # the detection area of the store to use when STORE_DIR
 RUN_DIR = None  # a run with visual_matrix=learned; None: the newest such run under RESULTS_ROOT or ../results
 SPLITS = ["test", "val", "train"]  # searched in this order for a scene with MIN_NEIGHBOURS neighbours
 MIN_NEIGHBOURS = 8
-LANE_WIDTH_M = 3.66  # lane width for drawing (12 ft lanes)
+LANE_WIDTH_M = None  # lane width for drawing; None: gava_lab.data.grid.LANE_WIDTH_M
 STATS_SAMPLES = 20000  # samples of the test split for the field shares (seeded random subset)
 
 # %%
-import json
 from pathlib import Path
 
 from hydra.utils import instantiate
 from IPython.display import display
 
+from gava_lab.data import grid
 from gava_lab.data.datamodule import store_detection_area
-from gava_lab.data.store import SampleStore, incomplete_reason
+from gava_lab.data.store import SampleStore
 from gava_lab.models.gava import compose_net_config
-from gava_lab.reporting import experiments, scenes, sector
+from gava_lab.reporting import experiments, runinfo, scenes, sector, sector_stats
 from gava_lab.reporting.outputs import NotebookOutputs
+
+RESULTS_ROOT = RESULTS_ROOT or runinfo.default_results_root()
+
+LANE_WIDTH_M = LANE_WIDTH_M or grid.LANE_WIDTH_M
 
 out = NotebookOutputs("01_visual_sector", Path(OUT_DIR), dpi=80 if QUICK else 150)
 resolution, search = (90, 1024) if QUICK else (240, 8192)
@@ -67,19 +71,7 @@ display(parameters)
 # ## A scene from the data
 
 # %%
-def stores_by_area(data_dir: str) -> dict[str, Path]:
-    """The newest complete cached SUMO store of each detection area."""
-    found: dict[str, tuple[float, Path]] = {}
-    for meta in (Path(data_dir) / "cache").glob("sumo-*/meta.json"):
-        if incomplete_reason(meta.parent) is not None:
-            continue
-        area = json.loads(meta.read_text()).get("settings", {}).get("detection_area", {}).get("name", "cslstm")
-        if area not in found or meta.stat().st_mtime > found[area][0]:
-            found[area] = (meta.stat().st_mtime, meta.parent)
-    return {area: path for area, (_, path) in found.items()}
-
-
-stores = stores_by_area(DATA_DIR)
+stores = scenes.stores_by_area(DATA_DIR)
 store_dir = Path(STORE_DIR) if STORE_DIR is not None else stores.get(DETECTION_AREA)
 scene = area = None
 if store_dir is None or not (store_dir / "meta.json").is_file():
@@ -139,7 +131,7 @@ import pandas as pd
 
 sensitivity = []
 for name, path in sorted(stores.items()):
-    stats = sector.sector_statistics(scenes.load_split(path, "test"), vm, [float(v) for v in vm.thresholds_kmh],
+    stats = sector_stats.sector_statistics(scenes.load_split(path, "test"), vm, [float(v) for v in vm.thresholds_kmh],
                                      max_samples=stats_samples)
     table = stats.per_bin.assign(detection_area=name)
     out.table(table, f"fig1_fields_{name}", floatfmt=".3f",
@@ -163,13 +155,13 @@ if sensitivity:
 # (`gava-lab train experiment=table2_learned_vm`).
 
 # %%
-learned_run = Path(RUN_DIR) if RUN_DIR is not None else sector.newest_learned_run([RESULTS_ROOT, "../results"])
+learned_run = Path(RUN_DIR) if RUN_DIR is not None else runinfo.newest_learned_run([RESULTS_ROOT, "../results"])
 curves = {"hand-set (paper at the ends, linear between)": vm}
 if learned_run is None:
     out.missing("a run with the learned visual sector", "gava-lab train experiment=table2_learned_vm",
                 f"No run under {RESULTS_ROOT} or ../results has visual_matrix=learned and a checkpoint.")
 else:
-    learned = sector.learned_visual_matrix(learned_run)
+    learned = runinfo.learned_visual_matrix(learned_run)
     curves[f"learned ({learned_run.name})"] = learned
     learned_table = sector.sector_parameters(learned)
     out.table(learned_table, "fig1_learned_sector", floatfmt=".1f",

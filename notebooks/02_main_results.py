@@ -25,10 +25,10 @@
 # paper's own numbers (next to the percentages the paper's text claims).
 
 # %% tags=["parameters"]
-RESULTS_ROOT = "../logs"  # a directory holding run directories (metrics.json + config.yaml)
+RESULTS_ROOT = None  # a directory holding run directories (metrics.json + config.yaml); None: ../logs if it holds a run newer than ../results, else ../results
 QUICK = False  # smaller figures
 OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
-EXPERIMENTS = ["table1_*"]  # the runs that make Table I (fnmatch patterns on the experiment)
+EXPERIMENTS = None  # fnmatch patterns on the experiment; None: Table I's (report.tables in conf/experiment/)
 OURS = "GAVA"  # the model whose improvement is computed
 HORIZON_S = 5  # horizon of the improvement (the paper: 5 s)
 INCLUDE_CONSTANT_VELOCITY = True  # the constant-velocity baseline tested inside every run
@@ -45,24 +45,21 @@ from gava_lab import results
 from gava_lab.reporting import compare, experiments, paper, plots, runinfo
 from gava_lab.reporting.outputs import NotebookOutputs
 
+RESULTS_ROOT = RESULTS_ROOT or runinfo.default_results_root()
+
 TABLE1 = experiments.table_experiments(1)  # {row: experiment}, from conf/experiment/
+EXPERIMENTS = EXPERIMENTS or list(TABLE1.values())
 
 out = NotebookOutputs("02_main_results", Path(OUT_DIR), dpi=80 if QUICK else 150)
 metric = plots.horizon_metric(HORIZON_S)
 root = Path(RESULTS_ROOT)
 kinds = ("trained", "baseline") if INCLUDE_CONSTANT_VELOCITY else ("trained",)
-if root.exists():
-    runs = compare.select_runs(results.collect(root, include_baselines=INCLUDE_CONSTANT_VELOCITY), EXPERIMENTS,
-                               kinds=kinds)
-else:
-    runs = pd.DataFrame(columns=[*results.ID_COLUMNS, *results.RMSE_COLUMNS])
-    out.missing(f"results root {root}", experiments.table_command(1), "The folder does not exist.")
+runs = compare.select_runs(runinfo.collect_runs(root, out, experiments.table_command(1),
+                                                include_baselines=INCLUDE_CONSTANT_VELOCITY), EXPERIMENTS, kinds=kinds)
 # one setting only: runs that differ from the others in more than experiment, seed and
 # model-specific overrides (the rows are different models) are left out
 runs, left_out = runinfo.comparable_runs(runs, ignore_prefixes=(*runinfo.NOT_A_SETTING_PREFIXES, "model."))
-if len(left_out):
-    print(f"left out {left_out['run_dir'].nunique()} run(s) with other overrides:",
-          left_out.groupby("setting")["run_dir"].nunique().to_dict())
+runinfo.say_left_out(left_out)
 # (the registry already keeps one row per deterministic baseline and test split, and leaves
 # gava-lab eval runs out)
 note = results.budget_note(runs)

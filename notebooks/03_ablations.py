@@ -24,11 +24,11 @@
 # `config.yaml`): a sensitivity analysis the paper does not report.
 
 # %% tags=["parameters"]
-RESULTS_ROOT = "../logs"  # a directory holding run directories (metrics.json + config.yaml)
+RESULTS_ROOT = None  # a directory holding run directories (metrics.json + config.yaml); None: ../logs if it holds a run newer than ../results, else ../results
 QUICK = False  # smaller figures
 OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
-EXPERIMENTS = ["table2_*"]  # the runs that make Table II (fnmatch patterns on the experiment)
-THRESHOLD_EXPERIMENTS = ["table2_gava"]  # GAVA runs compared across speed thresholds
+EXPERIMENTS = None  # fnmatch patterns on the experiment; None: Table II's (report.tables in conf/experiment/)
+THRESHOLD_EXPERIMENTS = ["table1_gava"]  # GAVA runs compared across speed thresholds
 HORIZON_S = 5  # horizon of the bar charts
 
 # %%
@@ -39,26 +39,23 @@ import pandas as pd
 from IPython.display import Markdown, display
 
 from gava_lab import results
-from gava_lab.reporting import compare, experiments, paper, plots, runinfo
+from gava_lab.reporting import claims, compare, experiments, paper, plots, runinfo
 from gava_lab.reporting.outputs import NotebookOutputs
 
+RESULTS_ROOT = RESULTS_ROOT or runinfo.default_results_root()
+
 TABLE2 = experiments.table_experiments(2)  # {variant: experiment} in the paper's column order
+EXPERIMENTS = EXPERIMENTS or list(TABLE2.values())
 SPEED_THRESHOLDS = experiments.preset_command("speed_thresholds")
 
 out = NotebookOutputs("03_ablations", Path(OUT_DIR), dpi=80 if QUICK else 150)
 metric = plots.horizon_metric(HORIZON_S)
 root = Path(RESULTS_ROOT)
-if root.exists():
-    every_run = results.collect(root)
-else:
-    every_run = pd.DataFrame(columns=[*results.ID_COLUMNS, *results.RMSE_COLUMNS])
-    out.missing(f"results root {root}", experiments.table_command(2), "The folder does not exist.")
+every_run = runinfo.collect_runs(root, out, experiments.table_command(2))
 # one setting only: runs that differ from the others in more than experiment and seed (such as
 # the threshold sweep below) are left out of Table II
 runs, left_out = runinfo.comparable_runs(compare.select_runs(every_run, EXPERIMENTS))
-if len(left_out):
-    print(f"left out of Table II: {left_out['run_dir'].nunique()} run(s) with other overrides:",
-          left_out.groupby("setting")["run_dir"].nunique().to_dict())
+runinfo.say_left_out(left_out, "of Table II, with other overrides")
 note = results.budget_note(runs)
 if note:
     display(Markdown(note))
@@ -132,9 +129,7 @@ gava_runs = runinfo.with_speed_thresholds(compare.select_runs(every_run, THRESHO
 gava_runs = gava_runs[gava_runs["speed_thresholds"].notna()]
 gava_runs, left_out = runinfo.comparable_runs(gava_runs, spread="thresholds_label",
                                               ignore=(*runinfo.NOT_A_SETTING, runinfo.THRESHOLDS_KEY))
-if len(left_out):
-    print(f"left out {left_out['run_dir'].nunique()} run(s) with other overrides besides the thresholds:",
-          left_out.groupby("setting")["run_dir"].nunique().to_dict())
+runinfo.say_left_out(left_out, "with other overrides besides the thresholds")
 settings = gava_runs["thresholds_label"].nunique()
 if settings == 0:
     out.missing("GAVA runs with an adaptive visual matrix", SPEED_THRESHOLDS,
@@ -160,6 +155,20 @@ else:
         ax.set_title(f"{dataset}: GAVA against the speed thresholds ({plots.ci_phrase(thresholds)})")
     fig.tight_layout()
     out.figure(plots.add_note(fig, results.budget_note(gava_runs)), "thresholds_sweep")
+
+# %% [markdown]
+# ## The claims ledger
+#
+# Each claim of the paper's experiments (Tables I and II and their text) against the runs on the
+# default data at its default AV penetration: our effect with its 95% CI over seeds and the
+# verdict (`gava_lab.reporting.claims`; `results/README.md` holds the same table for the
+# committed runs).
+
+# %%
+ledger = claims.ledger(claims.default_runs(RESULTS_ROOT))
+out.table(ledger, "claims_ledger", title="Claims ledger (gava-lab claims): effect = (B - A) / B of the test RMSE, "
+          "mean ± 95% CI over seeds")
+display(ledger)
 
 # %%
 manifest = out.finish()

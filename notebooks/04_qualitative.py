@@ -26,12 +26,12 @@
 # carry no vehicle sizes.
 
 # %% tags=["parameters"]
-RESULTS_ROOT = "../logs"  # a directory holding run directories
+RESULTS_ROOT = None  # a directory holding run directories; None: ../logs if it holds a run newer than ../results, else ../results
 QUICK = False  # fewer scenes, fewer samples searched
 OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
 RUN_DIR = None  # the run to show; None: the MODEL run of EXPERIMENTS with the lowest 5 s RMSE
 MODEL = "GAVA"
-EXPERIMENTS = ["table1_gava", "table2_gava", "gava_sumo"]
+EXPERIMENTS = ["table1_gava", "gava_sumo"]
 CHECKPOINT = "best"  # best | last | a checkpoint path
 SPLIT = "test"
 EXTRA_SCENES = ["busiest", "keep lane"]  # after the lane change and the braking event
@@ -41,9 +41,10 @@ from pathlib import Path
 
 from IPython.display import display
 
-from gava_lab import results
-from gava_lab.reporting import compare, experiments, scenes
+from gava_lab.reporting import experiments, runinfo, scenes
 from gava_lab.reporting.outputs import NotebookOutputs
+
+RESULTS_ROOT = RESULTS_ROOT or runinfo.default_results_root()
 from gava_lab.runs import RunDir, load_run
 
 out = NotebookOutputs("04_qualitative", Path(OUT_DIR), dpi=80 if QUICK else 150)
@@ -51,19 +52,7 @@ search = 1024 if QUICK else 8192
 extra = EXTRA_SCENES[:1] if QUICK else EXTRA_SCENES
 
 
-def choose_run() -> str | None:
-    if RUN_DIR is not None:
-        return str(RUN_DIR)
-    if not Path(RESULTS_ROOT).exists():
-        return None
-    runs = compare.select_runs(results.collect(RESULTS_ROOT), EXPERIMENTS, models=[MODEL])
-    runs = runs[[RunDir(d).has_checkpoint for d in runs["run_dir"]]] if len(runs) else runs
-    if runs.empty:
-        return None
-    return str(runs.sort_values(["rmse_5s", "ade"], na_position="last").iloc[0]["run_dir"])
-
-
-run_dir = choose_run()
+run_dir = str(RUN_DIR) if RUN_DIR is not None else runinfo.best_run_with_checkpoint(RESULTS_ROOT, EXPERIMENTS, MODEL)
 model = cfg = store_dir = None
 if run_dir is None:
     out.missing(f"a {MODEL} run with a checkpoint", experiments.MAIN_JOB + "   # or make demo",

@@ -27,7 +27,13 @@ def test_presets() -> None:
     centres = wide.cell_centres()
     assert tuple(centres[wide.ego_cell]) == (0.0, 0.0)
     with pytest.raises(ValueError, match="cell_m"):
-        DetectionArea(cell_m=0)
+        DetectionArea(lanes_each_side=1, cells_behind=6, cells_ahead=6, cell_m=0)
+    # the code's default is the configs' default (conf/preprocessing/default.yaml)
+    from gava_lab.config import compose
+    from gava_lab.data.grid import DEFAULT_AREA
+
+    assert DetectionArea.from_config(None) == DEFAULT_AREA
+    assert DetectionArea.from_config(compose("train").preprocessing.detection_area) == DEFAULT_AREA
 
 
 def layout_index(nodes: SceneNodes, area: DetectionArea, adjacency: str) -> tuple[torch.Tensor, int]:
@@ -218,12 +224,14 @@ def tiny_sumo_stores(tmp_path_factory):
     }
 
 
+@pytest.mark.slow  # runs SUMO
 def test_the_sector_acts_on_real_scenes_of_the_wide_area(tiny_sumo_stores) -> None:
     """On simulated traffic: -VM (all ones) and the adaptive sector differ at every speed bin's
     sector, and the wide area makes V depend on speed far more than CS-LSTM's grid does."""
     from gava_lab.data.datamodule import TrajectoryDataModule
     from gava_lab.modules.vision import UniformVisualMatrix
-    from gava_lab.reporting.sector import bin_speeds_kmh, sector_statistics
+    from gava_lab.reporting.sector import bin_speeds_kmh
+    from gava_lab.reporting.sector_stats import sector_statistics
 
     adaptive, uniform = AdaptiveVisualMatrix(), UniformVisualMatrix()
     dataset = TrajectoryDataModule(tiny_sumo_stores["wide"]).dataset("train")
@@ -245,22 +253,20 @@ def test_the_sector_acts_on_real_scenes_of_the_wide_area(tiny_sumo_stores) -> No
     assert np.isclose(wide.per_bin[["central", "fringe", "peripheral"]].sum(1)[wide.per_bin.neighbours > 0], 1).all()
 
 
+@pytest.mark.slow  # runs SUMO
 def test_sector_stats_command_prints_the_sensitivity_line(tmp_path) -> None:
     import re
-    import subprocess
-    import sys
+    from helpers import run_cli
 
-    result = subprocess.run(
-        [sys.executable, "-m", "gava_lab.cli", "sector-stats", "simulation=tiny", f"paths.root_dir={tmp_path}",
-         "+samples=500", "+split=train"],
-        capture_output=True, text=True, timeout=300,
-    )
+    result = run_cli("sector-stats", "simulation=tiny", f"paths.root_dir={tmp_path}", "+samples=500", "+split=train",
+                     timeout=300)
     assert result.returncode == 0, result.stderr[-2000:]
     last = result.stdout.strip().splitlines()[-1]
     assert re.fullmatch(r"speed sensitivity: \d+\.\d% of neighbours change V between the lowest and highest speed bin",
                         last), last
 
 
+@pytest.mark.slow  # runs SUMO
 def test_mat_export_refuses_a_wide_store(tiny_sumo_stores, tmp_path) -> None:
     from gava_lab.data.mat_export import export_mat
     from gava_lab.data.store import SampleStore
@@ -273,7 +279,7 @@ def test_mat_export_refuses_a_wide_store(tiny_sumo_stores, tmp_path) -> None:
 
 
 def test_newest_learned_run_reads_the_configs(tmp_path) -> None:
-    from gava_lab.reporting.sector import newest_learned_run
+    from gava_lab.reporting.runinfo import newest_learned_run
 
     for name, target, ckpt in (("adaptive", "gava_lab.modules.vision.AdaptiveVisualMatrix", True),
                                ("learned_no_ckpt", "gava_lab.modules.vision.LearnedVisualMatrix", False),

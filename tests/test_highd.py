@@ -15,6 +15,7 @@ from omegaconf import OmegaConf
 
 from gava_lab.data.errors import DataFormatError
 from gava_lab.data.ngsim_format import METRES_PER_FOOT
+from gava_lab.data.grid import CSLSTM_AREA
 from gava_lab.data.preprocess import PreprocessSettings, build_store
 from gava_lab.data.readers.highd import (
     RECORDING_META_COLUMNS,
@@ -24,8 +25,8 @@ from gava_lab.data.readers.highd import (
     find_recordings,
     highd_file_and_direction,
     highd_recording,
-    write_highd_recording,
 )
+from gava_lab.data.synthetic import write_highd_recording
 
 UPPER = [2.0, 5.75, 9.5, 13.25]  # three upper lanes (driving leftwards), median side last
 LOWER = [16.0, 19.75, 23.5, 27.25]  # three lower lanes (driving rightwards), median side first
@@ -193,7 +194,7 @@ def test_lanes_count_from_the_median_in_both_directions(scenario):
 
 def test_lane_changes_in_both_directions_through_build_store(scenario):
     tracks = HighDSource([str(scenario.tracks)]).read()
-    store = build_store(tracks, PreprocessSettings(), progress=False)
+    store = build_store(tracks, PreprocessSettings.default(detection_area=CSLSTM_AREA), progress=False)
     rec = np.asarray(store.veh_recording)[store.sample_vehicle]
     vid = np.asarray(store.veh_id)[store.sample_vehicle]
     ids = np.asarray(store.veh_id)

@@ -18,8 +18,7 @@ import torch  # noqa: E402
 import yaml  # noqa: E402
 
 from gava_lab.data import prediction  # noqa: E402
-from gava_lab.data.batch import EGO_CELL, GRID_ROWS  # noqa: E402
-from gava_lab.data.grid import DetectionArea  # noqa: E402
+from gava_lab.data.grid import CSLSTM_AREA  # noqa: E402
 from helpers import synthetic_batch  # noqa: E402
 from gava_lab.modules.vision import AdaptiveVisualMatrix  # noqa: E402
 from gava_lab.reporting import compare, groups, notebooks, outputs, paper, runinfo, scenes, sector  # noqa: E402
@@ -93,7 +92,7 @@ def test_side_by_side_maps_our_datasets_to_the_papers():
 
 
 def test_select_runs_by_experiment_pattern_model_and_kind():
-    frame = pd.DataFrame({"experiment": ["table1_gava", "table2_gava", None, "table1_cslstm"],
+    frame = pd.DataFrame({"experiment": ["table1_gava", "table2_no_vm", None, "table1_cslstm"],
                           "model": ["GAVA", "GAVA", "GAVA", "Constant velocity"],
                           "kind": ["trained", "trained", "trained", "baseline"]})
     assert len(compare.select_runs(frame, ["table1_*"])) == 1
@@ -156,13 +155,13 @@ def test_settings_keep_one_comparable_set_of_runs(tmp_path):
     adaptive = {"model": {"net": {"visual_matrix": {"_target_": "gava_lab.modules.vision.AdaptiveVisualMatrix",
                                                     "speed_thresholds_kmh": [30.0, 60.0, 90.0]}}}}
     runs = [
-        _run(tmp_path, "a1", ["experiment=table2_gava", "seed=1", "paths.root_dir=/x"], adaptive),
+        _run(tmp_path, "a1", ["experiment=table1_gava", "seed=1", "paths.root_dir=/x"], adaptive),
         _run(tmp_path, "a2", ["experiment=table2_no_vm", "seed=1"], {"model": {"net": {"visual_matrix": {
             "_target_": "gava_lab.modules.vision.UniformVisualMatrix"}}}}),
-        _run(tmp_path, "b1", ["experiment=table2_gava", "seed=1", "model.net.visual_matrix.speed_thresholds_kmh=[20,50,80]"],
+        _run(tmp_path, "b1", ["experiment=table1_gava", "seed=1", "model.net.visual_matrix.speed_thresholds_kmh=[20,50,80]"],
              adaptive),
     ]
-    frame = pd.DataFrame({"run_dir": runs, "experiment": ["table2_gava", "table2_no_vm", "table2_gava"],
+    frame = pd.DataFrame({"run_dir": runs, "experiment": ["table1_gava", "table2_no_vm", "table1_gava"],
                           "dataset": ["sumo"] * 3, "av_penetration": [0.6, None, 0.6]})
     kept, left = runinfo.comparable_runs(frame)
     assert list(kept["run_dir"]) == runs[:2] and list(left["run_dir"]) == runs[2:]
@@ -180,16 +179,16 @@ def test_visual_matrix_on_grid_is_the_modules_output():
     vm = AdaptiveVisualMatrix()
     speeds = sector.bin_speeds_kmh(vm)
     assert [int(vm.speed_bin(torch.tensor([s / 3.6]))[0]) for s in speeds] == [0, 1, 2, 3]
-    grid = sector.visual_matrix_on_grid(vm, speeds)
-    assert len(grid) == 4 * 39 and grid["speed_bin"].nunique() == 4
-    centres = torch.as_tensor(DetectionArea().cell_centres(sector.LANE_WIDTH_M), dtype=torch.float32)
+    grid = sector.visual_matrix_on_grid(vm, speeds, area=CSLSTM_AREA)
+    assert len(grid) == 4 * CSLSTM_AREA.n_cells and grid["speed_bin"].nunique() == 4
+    centres = torch.as_tensor(CSLSTM_AREA.cell_centres(sector.LANE_WIDTH_M), dtype=torch.float32)
     for speed in speeds:
         expected = vm(torch.cat([torch.zeros(1, 2), centres])[None], torch.tensor([speed / 3.6]))[0, 1:]
-        expected[EGO_CELL] = 1.0
+        expected[CSLSTM_AREA.ego_cell] = 1.0
         got = grid.loc[grid["speed_kmh"] == speed, "V"].to_numpy()
         assert np.allclose(got, expected.numpy())
     low, high = grid[grid["speed_kmh"] == speeds[0]], grid[grid["speed_kmh"] == speeds[-1]]
-    beside = GRID_ROWS // 2  # left lane (cells 0-12), level with the target
+    beside = CSLSTM_AREA.n_rows // 2  # left lane (cells 0-12), level with the target
     assert low.loc[low["cell"] == beside, "V"].item() == 1.0  # central at low speed (90 deg)
     assert high.loc[high["cell"] == beside, "V"].item() == pytest.approx(0.3)  # peripheral at high speed (45 + 30 deg)
     params = sector.sector_parameters(vm)
@@ -202,8 +201,8 @@ def test_sector_figure_draws_over_a_scene():
     i = sector.busiest_scene(batch)
     scene = sector.scene_from_batch(batch, i)
     assert len(scene.positions) == int(scenes.neighbour_counts(batch)[i]) > 0
-    fig, grid = sector.sector_figure(AdaptiveVisualMatrix(), scene, resolution=40)
-    assert len(fig.axes) == 9 and len(grid) == 156  # 2 x 4 panels + the colour bar
+    fig, grid = sector.sector_figure(AdaptiveVisualMatrix(), scene, resolution=40, area=CSLSTM_AREA)
+    assert len(fig.axes) == 9 and len(grid) == 4 * CSLSTM_AREA.n_cells  # 2 x 4 panels + the colour bar
 
 
 def test_pick_scenes_uses_labels_to_choose_and_mode_probabilities():
@@ -328,14 +327,43 @@ def test_tables_are_read_from_the_experiment_configs():
     assert experiments.table_experiments(1) == {"GAVA": "table1_gava", "STDAN": "table1_stdan",
                                                 "CS-LSTM": "table1_cslstm", "CS-LSTM(M)": "table1_cslstm_m",
                                                 "S-LSTM": "table1_slstm"}
-    assert list(experiments.table_experiments(2)) == ["GAVA (-IaM)", "GAVA (-VM)", "GAVA (+NVM)", "GAVA",
-                                                      "GAVA (-pairwise)", "GAVA (learned VM)"]  # ours last
-    # the multirun presets run every experiment of their table (glob over the file names)
-    for table, preset in ((1, "table1_models"), (2, "table2_ablation")):
-        pattern = experiments.preset_params(preset)["experiment"]
-        assert pattern == f"glob(table{table}_*)"
-        assert all(name.startswith(f"table{table}_") for name in experiments.table_experiments(table).values())
+    # the paper's column order, ours last; GAVA's column is Table I's run (one config, one run)
+    assert experiments.table_experiments(2) == {
+        "GAVA (-IaM)": "table2_no_iam", "GAVA (-VM)": "table2_no_vm", "GAVA (+NVM)": "table2_nvm",
+        "GAVA": "table1_gava", "GAVA (-pairwise)": "table2_no_pairwise", "GAVA (learned VM)": "table2_learned_vm"}
     assert experiments.paper_dataset("ngsim_us101") == "NGSIM" and experiments.paper_dataset("sumo") is None
+
+
+@pytest.mark.parametrize("preset, table", [("table1_models", 1), ("table2_ablation", 2)])
+def test_the_table_presets_sweep_the_experiments_of_their_table(preset, table):
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from gava_lab.config import conf_dir
+
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+        cfg = hydra_compose("train", [f"+multirun={preset}"], return_hydra_config=True)
+    swept = cfg.hydra.sweeper.params.experiment.split(",")
+    assert swept == list(experiments.table_experiments(table).values())
+
+
+def test_membership_is_declared_by_each_experiment_file_alone():
+    """The experiment files' own report.tables (read raw, as the presets do) are what composing
+    them gives: no experiment inherits another's place in a table."""
+    from gava_lab.config import compose, declared_tables
+
+    for name, tables in declared_tables().items():
+        composed = compose("train", [f"experiment={name}"]).report.tables or {}
+        assert {int(k): int(v) for k, v in composed.items()} == tables, name
+
+
+def test_task_name_is_the_experiment_file_name():
+    from gava_lab.config import compose, declared_tables
+
+    for name in declared_tables():
+        assert compose("train", [f"experiment={name}"]).task_name == name
 
 
 def test_the_av_penetration_command_is_the_preset():
@@ -344,19 +372,25 @@ def test_the_av_penetration_command_is_the_preset():
 
 
 def test_a_toy_baseline_needs_no_edit_under_reporting(tmp_path):
+    """A Table I row from configs alone (docs/contributing.md): a net config and an experiment."""
     import shutil
 
-    from gava_lab.config import CONF_DIR
+    from hydra.utils import instantiate
+
+    from gava_lab.config import CONF_DIR, compose
 
     conf = tmp_path / "conf"
     shutil.copytree(CONF_DIR, conf)
+    shutil.copy(conf / "model" / "net" / "slstm.yaml", conf / "model" / "net" / "toy.yaml")
     (conf / "experiment" / "table1_toy.yaml").write_text(
-        "# @package _global_\ndefaults:\n  - override /model: constant_velocity\n\n"
-        "task_name: table1_toy\nmodel:\n  name: Toy\nreport:\n  table: 1\n  order: 5\n")
+        "# @package _global_\ndefaults:\n  - override /model: slstm\n  - override /model/net: toy\n\n"
+        "task_name: table1_toy\nmodel:\n  name: Toy\nreport:\n  tables: {1: 5}\n")
     rows = experiments.table_experiments(1, conf)
     assert list(rows)[-1] == "Toy" and rows["Toy"] == "table1_toy"
     assert "table1_toy" in experiments.table_command(1, ["Toy", "GAVA"], config_dir=conf)
     assert "Toy" not in experiments.table_experiments(1)  # the real conf/ is untouched
+    model = instantiate(compose("train", ["experiment=table1_toy"], conf).model)
+    assert model.name == "Toy" and sum(p.numel() for p in model.parameters()) > 0
 
 
 def test_colours_are_fixed_per_model_whatever_the_figure():
@@ -403,3 +437,21 @@ def test_scenes_show_distinct_vehicles():
     picked, _ = scenes.pick_scenes(batch, ("keep lane",), vehicles=vehicles)
     shown = [int(vehicles[i]) for _, i in picked]
     assert len(shown) == len(set(shown)) == 2  # 7 (lane change), then braking only by vehicle 7: skipped; 8 or 9
+
+
+def test_notebooks_read_the_committed_results_unless_a_newer_run_is_in_logs(tmp_path):
+    import os
+
+    logs, committed = tmp_path / "logs", tmp_path / "results"
+    assert runinfo.default_results_root(logs, committed) == str(logs)  # neither holds a run
+    (committed / "table1_core" / "gava" / "seed1").mkdir(parents=True)
+    (committed / "table1_core" / "gava" / "seed1" / "metrics.json").write_text("{}")
+    assert runinfo.default_results_root(logs, committed) == str(committed)  # a fresh clone
+    (logs / "train" / "runs" / "x").mkdir(parents=True)
+    older = logs / "train" / "runs" / "x" / "metrics.json"
+    older.write_text("{}")
+    os.utime(older, (1.0, 1.0))
+    assert runinfo.default_results_root(logs, committed) == str(committed)  # an old run in logs
+    os.utime(older, None)
+    os.utime(committed / "table1_core" / "gava" / "seed1" / "metrics.json", (1.0, 1.0))
+    assert runinfo.default_results_root(logs, committed) == str(logs)  # a run just trained here

@@ -1,8 +1,6 @@
 """Results registry over a real Hydra multirun, and the mean / confidence-interval summaries."""
 
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -13,13 +11,10 @@ from scipy import stats
 from gava_lab.config import compose
 from gava_lab.results import (budget_note, collect, dedupe_baselines, format_table1, format_table2, mean_ci, summarize,
                               thread_warning, untrained_note)
-from gava_lab.runs import RunDir, below_campaign_budget, trainer_budget
+from gava_lab.record import below_campaign_budget, trainer_budget
+from gava_lab.runs import RunDir
 
-TINY = [
-    "simulation=tiny", "trainer.max_epochs=1", "trainer.limit_train_batches=2", "trainer.limit_val_batches=2",
-    "trainer.limit_test_batches=2", "data.batch_size=16", "data.eval_batch_size=64", "model.net.d_model=16",
-    "callbacks.progress_bar.refresh_rate=0",
-]
+from helpers import TINY_GAVA, run_cli
 
 
 def test_mean_ci_is_the_student_t_interval():
@@ -39,16 +34,12 @@ def test_summarize_groups_by_model():
 
 @pytest.mark.slow
 def test_collect_over_a_multirun(tmp_path):
-    result = subprocess.run(
-        [sys.executable, "-m", "gava_lab.cli", "train", "-m", "experiment=table2_gava,table2_no_vm", "seed=1,2",
-         f"paths.root_dir={tmp_path}", *TINY],
-        capture_output=True, text=True, timeout=900,
-    )
-    assert result.returncode == 0, result.stderr[-3000:]
+    run_cli("train", "-m", "experiment=table1_gava,table2_no_vm", "seed=1,2", f"paths.root_dir={tmp_path}", *TINY_GAVA,
+            timeout=900, check=True)
     frame = collect(tmp_path / "logs")
     assert len(frame) == 4
     assert sorted(zip(frame["experiment"], frame["seed"])) == [
-        ("table2_gava", 1), ("table2_gava", 2), ("table2_no_vm", 1), ("table2_no_vm", 2)]
+        ("table1_gava", 1), ("table1_gava", 2), ("table2_no_vm", 1), ("table2_no_vm", 2)]
     assert set(frame["model"]) == {"GAVA", "GAVA (-VM)"} and set(frame["dataset"]) == {"sumo"}
     assert frame["rmse_1s"].notna().all() and (frame["rmse_1s"] > 0).all()  # tiny scenario: no 5 s futures in test
     with_cv = collect(tmp_path / "logs", include_baselines=True)
@@ -60,9 +51,8 @@ def test_collect_over_a_multirun(tmp_path):
     (sweep,) = (tmp_path / "logs" / "multiruns").iterdir()
     assert (sweep / "multirun.yaml").is_file()
     assert sorted(p.name for p in sweep.iterdir() if p.is_dir()) == [
-        "0_table2_gava", "1_table2_gava", "2_table2_no_vm", "3_table2_no_vm"]
-    printed = subprocess.run([sys.executable, "-m", "gava_lab.cli", "results", str(sweep), "--table", "2"],
-                             capture_output=True, text=True, timeout=120)
+        "0_table1_gava", "1_table1_gava", "2_table2_no_vm", "3_table2_no_vm"]
+    printed = run_cli("results", sweep, "--table", "2", timeout=120)
     assert printed.returncode == 0 and "GAVA (-VM)" in printed.stdout
 
 
@@ -150,10 +140,14 @@ def test_runs_at_the_campaign_budget_get_no_note(tmp_path):
     assert budget_note(collect(tmp_path / "logs")) is None
 
 
-def test_the_campaign_budget_is_what_trainer_gpu_runs():
-    cfg = compose("train", ["trainer=gpu"])
+def test_the_campaign_budget_is_what_budget_campaign_runs():
+    cfg = compose("train", ["+budget=campaign"])
     assert not below_campaign_budget(trainer_budget(cfg.trainer, epochs=cfg.trainer.max_epochs))
-    assert below_campaign_budget(trainer_budget(compose("train").trainer, epochs=compose("train").trainer.max_epochs))
+    assert cfg.callbacks.early_stopping is None and cfg.model.loss.pretrain_epochs == 1
+    demo = compose("train").trainer  # the main job's smoke-run budget (4 x 300 steps)
+    assert below_campaign_budget(trainer_budget(demo, epochs=demo.max_epochs))
+    shorter = compose("train", ["+budget=campaign", "trainer.max_epochs=3"]).trainer
+    assert below_campaign_budget(trainer_budget(shorter, epochs=shorter.max_epochs))
 
 
 def test_a_relative_store_path_resolves_from_the_notebooks_folder(tmp_path, monkeypatch):
@@ -170,8 +164,7 @@ def test_a_relative_store_path_resolves_from_the_notebooks_folder(tmp_path, monk
 
 
 def test_results_on_a_missing_path_is_one_line(tmp_path):
-    result = subprocess.run([sys.executable, "-m", "gava_lab.cli", "results", str(tmp_path / "nope")],
-                            capture_output=True, text=True, timeout=120)
+    result = run_cli("results", tmp_path / "nope", timeout=120)
     assert result.returncode != 0
     assert result.stderr.strip() == f"gava-lab results: {tmp_path / 'nope'}: no such directory"
 
@@ -187,7 +180,7 @@ def test_a_moved_tree_finds_its_store_from_the_run_root(tmp_path):
     import json
     import shutil
 
-    from gava_lab.runs import store_record
+    from gava_lab.record import store_record
 
     old = tmp_path / "old"
     (old / "data" / "cache" / "s").mkdir(parents=True)
@@ -244,6 +237,12 @@ def test_a_table_of_mixed_thread_counts_warns(tmp_path):
     warning = thread_warning(collect(tmp_path / "logs"))
     assert warning.startswith("Warning: the runs of this table mix thread counts (2 run(s) at 1 thread(s), "
                               "1 run(s) at 2 thread(s), 1 run(s) unrecorded)")
-    printed = subprocess.run([sys.executable, "-m", "gava_lab.cli", "results", str(tmp_path / "logs")],
-                             capture_output=True, text=True, timeout=120)
+    printed = run_cli("results", tmp_path / "logs", timeout=120)
     assert printed.returncode == 0 and warning in printed.stdout
+
+
+def test_results_of_validation_only_runs_says_why_there_is_no_table(tmp_path):
+    _write_run(tmp_path / "screen" / "a" / "seed1", extra={"models": {}})  # a recipe-study run: test=false
+    result = run_cli("results", tmp_path / "screen", timeout=120)
+    assert result.returncode != 0
+    assert "hold no test metrics (trained with test=false" in result.stderr and "gava-lab curves" in result.stderr

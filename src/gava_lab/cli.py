@@ -11,6 +11,8 @@ Commands and their primary configs in ``conf/``:
 - ``sweep``      (sweeps/*.yaml)   run or resume an Optuna study (see :mod:`gava_lab.sweep`)
 - ``campaign``   (campaign/*.yaml) many runs over several sittings, resumed by re-running it
 - ``curves``     (run directories) learning curves of one run, or several side by side
+- ``claims``     (a runs root)     the claims ledger: each claim of the paper, our effect and its verdict
+- ``mode-gap``   (a run directory) the evaluated mode's error split by which maneuver head was wrong
 - ``results``    (a runs root)     Table I / Table II style summaries over run directories
 
 Hydra's own flags work after the command, e.g. ``gava-lab train --cfg job`` or ``-m`` for
@@ -115,7 +117,8 @@ def _sector_stats(cfg: DictConfig) -> None:
 
     from gava_lab.data.datamodule import TrajectoryDataModule
     from gava_lab.data.pipeline import prepare_store
-    from gava_lab.reporting.sector import sector_statistics
+    from gava_lab.data.speed import DEFAULT_SPEED_THRESHOLDS_KMH
+    from gava_lab.reporting.sector_stats import sector_statistics
 
     vm_cfg = cfg.model.get("net", {}).get("visual_matrix")
     if vm_cfg is None:
@@ -126,7 +129,7 @@ def _sector_stats(cfg: DictConfig) -> None:
     store_dir = prepare_store(cfg)
     split = cfg.get("split", "test")
     dataset = TrajectoryDataModule(store_dir, features=list(cfg.data.features)).dataset(split)
-    thresholds = cfg.metrics.speed_thresholds_kmh or [30.0, 60.0, 90.0]
+    thresholds = cfg.metrics.speed_thresholds_kmh or list(DEFAULT_SPEED_THRESHOLDS_KMH)
     stats = sector_statistics(dataset, vm, thresholds, max_samples=int(cfg.get("samples", 20000)),
                               seed=int(cfg.get("sample_seed", 0)))
     area = dataset.detection_area
@@ -159,6 +162,8 @@ PLAIN_COMMANDS: dict[str, tuple[str, str]] = {
     "sweep": ("gava_lab.sweep", "run or resume an Optuna study: gava-lab sweep sweeps/<name>.yaml [--workers N]"),
     "campaign": ("gava_lab.campaign", "many resumable runs: gava-lab campaign <name> [--workers 2] [--status] [--dry-run]"),
     "curves": ("gava_lab.reporting.curves", "learning curves of runs: gava-lab curves <run> [<run> ...] [--out PNG] [--table]"),
+    "claims": ("gava_lab.reporting.claims", "the paper's claims against the committed results: gava-lab claims [results] [--write results/README.md]"),
+    "mode-gap": ("gava_lab.reporting.modes", "where the predicted mode's error comes from: gava-lab mode-gap <run> [--split val]"),
     "results": ("gava_lab.results", "summarise run directories: gava-lab results <root> [--table 1|2] [--calibration]"),
 }
 

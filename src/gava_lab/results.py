@@ -12,7 +12,7 @@ A run directory is any directory holding ``metrics.json`` and ``config.yaml``, r
   (or :func:`dedupe_baselines`) keeps one row of it, so it counts n = 1;
 - ``n`` counts distinct training seeds (runs repeated with one seed are averaged first); with
   n = 1 there is no confidence interval and tables say so;
-- runs below the campaign budget (:data:`gava_lab.runs.CAMPAIGN_BUDGET`) are flagged and tables
+- runs below the campaign budget (:func:`gava_lab.record.campaign_budget`, ``conf/budget/campaign.yaml``) are flagged and tables
   carry a note with their budget;
 - runs that trained no step (:attr:`gava_lab.runs.RunDir.trained_no_step`) are left out, and
   ``gava-lab results`` says so;
@@ -34,9 +34,9 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from gava_lab.data.prediction import HORIZONS_S, RMSE_COLUMNS
-from gava_lab.reporting.compare import mean_ci_cell
-from gava_lab.runs import EVAL, TRIAL, RunDir, below_campaign_budget, describe_budget, describe_campaign
+from gava_lab.data.prediction import HORIZONS_S, RMSE_COLUMNS, column_horizon, horizon_column, horizon_label
+from gava_lab.record import below_campaign_budget, describe_budget, describe_campaign
+from gava_lab.runs import EVAL, TRIAL, RunDir
 
 ID_COLUMNS = ("run_dir", "kind", "run_kind", "model", "variant", "experiment", "dataset", "seed", "av_penetration")
 RECORD_COLUMNS = ("store_dir", "evaluated_run", "commit", "dirty", "epochs", "train_batches", "test_samples",
@@ -170,19 +170,39 @@ def summarize(
     return pd.DataFrame(rows)
 
 
+NO_CI = "n = 1, no CI"  # the wording of every table and figure for a single seed
+
+
+def ci_scope(n: Iterable[int]) -> str:
+    """How the intervals of groups with seed counts ``n`` read: ``'95% CI over seeds'`` when every
+    group has several seeds, :data:`NO_CI` when none has (or no group), else ``'95% CI over seeds
+    where n > 1'``."""
+    n = [int(v) for v in n]
+    if not n or all(v <= 1 for v in n):
+        return NO_CI
+    return "95% CI over seeds" if all(v > 1 for v in n) else "95% CI over seeds where n > 1"
+
+
 def ci_title(summary: pd.DataFrame, what: str = "RMSE (m)") -> str:
-    """``'RMSE (m), mean ± 95% CI over seeds'``, or ``'..., n = 1, no CI'`` when no group has two
-    seeds (and ``'mean ± 95% CI over seeds where n > 1'`` for a mix)."""
-    n = summary["n"] if "n" in summary and len(summary) else pd.Series([], dtype=int)
-    if len(n) == 0 or (n <= 1).all():
-        return f"{what}, n = 1, no CI"
-    if (n > 1).all():
-        return f"{what}, mean ± 95% CI over seeds"
-    return f"{what}, mean ± 95% CI over seeds where n > 1 (n = 1: no CI)"
+    """``'RMSE (m), mean ± 95% CI over seeds'`` (see :func:`ci_scope`), ``'RMSE (m), n = 1, no CI'``."""
+    scope = ci_scope(summary["n"] if "n" in summary else [])
+    return f"{what}, {scope}" if scope == NO_CI else f"{what}, mean ± {scope}"
 
 
 def seeds_cell(n) -> str:
+    """A table's seed count: ``'3'``, ``'1 (no CI)'``; ``'-'`` without a value."""
+    if n is None or (isinstance(n, float) and math.isnan(n)):
+        return "-"
     return "1 (no CI)" if int(n) == 1 else str(int(n))
+
+
+def mean_ci_cell(mean: float, half: float, decimals: int = 2) -> str:
+    """``'1.23 ± 0.04'``; ``'1.23'`` without an interval (one seed); ``'-'`` without a value."""
+    if mean is None or (isinstance(mean, float) and math.isnan(mean)):
+        return "-"
+    if half is None or (isinstance(half, float) and math.isnan(half)):
+        return f"{mean:.{decimals}f}"
+    return f"{mean:.{decimals}f} ± {half:.{decimals}f}"
 
 
 def budget_note(frame: pd.DataFrame) -> str | None:
@@ -234,7 +254,7 @@ def _int(value):
 
 def format_table1(summary: pd.DataFrame, metrics: Sequence[str] = RMSE_COLUMNS) -> str:
     """Rows: dataset, model; columns: RMSE (m) at 1-5 s, mean ± 95% CI over seeds."""
-    header = ["dataset", "model", *[m.replace("rmse_", "") for m in metrics], "seeds"]
+    header = ["dataset", "model", *[horizon_label(m) for m in metrics], "seeds"]
     lines = [header]
     for _, r in summary.iterrows():
         lines.append([str(r.get("dataset")), str(r["model"]), *[mean_ci_cell(r[m], r[f"{m}_ci95"]) for m in metrics],
@@ -249,18 +269,24 @@ def format_table2(summary: pd.DataFrame, metrics: Sequence[str] = RMSE_COLUMNS) 
     names = [f"{r['model']} [{r['dataset']}]" if several else str(r["model"]) for _, r in summary.iterrows()]
     lines = [["time (s)", *names]]
     for m in metrics:
-        lines.append([m.replace("rmse_", "").replace("s", ""),
+        lines.append([str(column_horizon(m)),
                       *[mean_ci_cell(r[m], r[f"{m}_ci95"]) for _, r in summary.iterrows()]])
     lines.append(["seeds", *[seeds_cell(n) for n in summary["n"]]])
     return _render(lines, ci_title(summary))
 
 
+
+
+def _per_horizon(prefix: str) -> dict[str, str]:
+    """``{'1 s': '<prefix>_1s', ...}``: a table block's column headers and metric names."""
+    return {horizon_label(horizon_column(h, prefix)): horizon_column(h, prefix) for h in HORIZONS_S}
+
+
 CALIBRATION_BLOCKS = {
-    "inside the 1-sigma ellipse of the evaluated mode (calibrated: 0.393)":
-        {f"{h} s": f"calibration/coverage_1sigma_{h}s" for h in HORIZONS_S},
-    "inside the 2-sigma ellipse (calibrated: 0.865)": {f"{h} s": f"calibration/coverage_2sigma_{h}s" for h in HORIZONS_S},
-    "NLL of the evaluated mode (nats)": {f"{h} s": f"nll_best_{h}s" for h in HORIZONS_S},
-    "NLL of the mixture (nats)": {f"{h} s": f"nll_mixture_{h}s" for h in HORIZONS_S},
+    "inside the 1-sigma ellipse of the evaluated mode (calibrated: 0.393)": _per_horizon("calibration/coverage_1sigma"),
+    "inside the 2-sigma ellipse (calibrated: 0.865)": _per_horizon("calibration/coverage_2sigma"),
+    "NLL of the evaluated mode (nats)": _per_horizon("nll_best"),
+    "NLL of the mixture (nats)": _per_horizon("nll_mixture"),
     "maneuver heads: accuracy, majority-class base rate, expected calibration error": {
         f"{head} {name}": f"calibration/{head}/{key}" for head in ("lat", "lon")
         for name, key in (("acc", "accuracy"), ("base", "base_rate"), ("ECE", "ece"))},
@@ -309,6 +335,12 @@ def main(argv: list[str] | None = None) -> None:
     frame = collect(args.root, include_baselines=args.baselines, include_evals=args.evals)
     if frame.empty:
         untrained = untrained_note(args.root)
+        found = RunDir.find(args.root)
+        untested = [r for r in found if not r.metrics.get("models")]
+        if untested:
+            raise SystemExit(f"gava-lab results: the {len(untested)} run director{'y' if len(untested) == 1 else 'ies'} "
+                             f"under {args.root} hold no test metrics (trained with test=false, validation only: "
+                             "their learning curves are gava-lab curves <run>)")
         raise SystemExit(f"gava-lab results: no run directories (metrics.json + config.yaml) under {args.root}"
                          + (f"\n{untrained}" if untrained else ""))
     frame = dedupe_baselines(frame)

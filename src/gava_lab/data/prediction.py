@@ -19,13 +19,34 @@ from collections.abc import Callable
 import torch
 import torch.nn.functional as F
 
-from gava_lab.data.batch import LAT_CLASSES
+from gava_lab.data.batch import LAT_CLASSES, LAT_NAMES, LON_NAMES  # noqa: F401 (the names of the modes)
 
-LAT_NAMES = ("keep", "left", "right")
-LON_NAMES = ("normal", "braking", "accelerating")
 STEPS_PER_SECOND = 5
 HORIZONS_S = (1, 2, 3, 4, 5)
-RMSE_COLUMNS = tuple(f"rmse_{s}s" for s in HORIZONS_S)
+
+
+def horizon_column(seconds: int, prefix: str = "rmse") -> str:
+    """The metric name of a horizon: ``horizon_column(5) == 'rmse_5s'``,
+    ``horizon_column(5, 'rmse_true') == 'rmse_true_5s'``."""
+    if seconds not in HORIZONS_S:
+        raise ValueError(f"horizon must be one of {HORIZONS_S} s, got {seconds}")
+    return f"{prefix}_{seconds}s"
+
+
+def column_horizon(column: str) -> int:
+    """The horizon in seconds of a :func:`horizon_column` name (``'rmse_true_5s'`` -> 5)."""
+    tail = column.rsplit("_", 1)[-1]
+    if not (tail.endswith("s") and tail[:-1].isdigit()):
+        raise ValueError(f"{column!r} is not a per-horizon metric name such as 'rmse_5s'")
+    return int(tail[:-1])
+
+
+def horizon_label(column: str) -> str:
+    """``'rmse_5s'`` -> ``'5 s'``: the column header of tables and plots."""
+    return f"{column_horizon(column)} s"
+
+
+RMSE_COLUMNS = tuple(horizon_column(s) for s in HORIZONS_S)
 
 
 def horizon_index(seconds: int) -> int:
@@ -103,6 +124,10 @@ def oracle_mode(traj: torch.Tensor, fut: torch.Tensor, fut_mask: torch.Tensor) -
     traj (B,M,T,5), fut (B,T,2), fut_mask (B,T) bool."""
     err = ((traj[..., :2] - torch.where(fut_mask[..., None], fut, 0)[:, None]) ** 2).sum(-1)
     return torch.where(fut_mask[:, None], err, 0).sum(-1).argmin(1)
+
+
+# the metric-name prefix of each reading of :func:`evaluated_modes` (``val/rmse_true_5s``)
+READING_PREFIXES = {"predicted": "rmse", "true": "rmse_true", "oracle": "rmse_oracle"}
 
 
 def evaluated_modes(output: dict[str, torch.Tensor], batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:

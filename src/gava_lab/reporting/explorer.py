@@ -12,7 +12,7 @@ scene at road scale, one column per run. :class:`SceneExplorer` ties them to ipy
 methods work without widgets too (e.g. from a script: :meth:`SceneExplorer.save_scenes`).
 
 Frame: metres relative to the target at the present step, x lateral (right +), y ahead; ahead
-is up in the drawings, whose lateral axis is stretched (lanes drawn 3.7 m wide).
+is up in the drawings, whose lateral axis is stretched (lanes drawn ``LANE_WIDTH_M`` wide).
 """
 
 from __future__ import annotations
@@ -32,17 +32,19 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Ellipse, Patch, Rectangle, Wedge
 from matplotlib.ticker import MaxNLocator
 
+from gava_lab.data.batch import neighbours_present
 from gava_lab.data.grid import LANE_WIDTH_M, DetectionArea
-from gava_lab.data.prediction import HORIZONS_S, LAT_NAMES, LON_NAMES, STEPS_PER_SECOND, horizon_index, mode_name
+from gava_lab.data.prediction import HORIZONS_S, LAT_NAMES, LON_NAMES, STEPS_PER_SECOND, horizon_column, horizon_index, mode_name
 from gava_lab.data.prediction import most_probable_mode, select_mode
-from gava_lab.metrics.trajectory import AUTOMATION_NAMES, DEFAULT_SPEED_THRESHOLDS_KMH, speed_bin_labels
+from gava_lab.data.ngsim_format import AUTOMATION_NAMES
+from gava_lab.data.speed import DEFAULT_SPEED_THRESHOLDS_KMH, KMH_PER_MS, speed_bin, speed_bin_labels
 from gava_lab.modules.nodes import SceneNodes
 from gava_lab.predict import Prediction, Predictor
 from gava_lab.reporting import palette
 from gava_lab.reporting.scenes import load_split, neighbour_counts
 from gava_lab.reporting.sector import VEHICLE_LENGTH_M, VEHICLE_WIDTH_M, draw_road
 
-ERROR_COLUMNS = tuple(f"error_{s}s" for s in HORIZONS_S)
+ERROR_COLUMNS = tuple(horizon_column(s, "error") for s in HORIZONS_S)
 ANY = "any"
 RANKS = ("split order", "worst first", "largest difference")
 
@@ -78,7 +80,7 @@ class ExplorerRun:
 
 
 def run_label(model: str, experiment: str | None, seed) -> str:
-    """``'GAVA (table2_gava, seed 1)'``."""
+    """``'GAVA (table1_gava, seed 1)'``."""
     return f"{model} ({experiment or 'no experiment'}, seed {seed})"
 
 
@@ -166,8 +168,8 @@ class ScenePool:
         labels = speed_bin_labels(self.thresholds_kmh)
         rows = []
         for batch in self._chunks(dataset):
-            kmh = batch["speed"].numpy().astype(float) * 3.6
-            bins = np.searchsorted(np.asarray(self.thresholds_kmh), kmh, side="right")
+            kmh = batch["speed"].numpy().astype(float) * KMH_PER_MS
+            bins = speed_bin(batch["speed"], self.thresholds_kmh).numpy()
             rows.append(pd.DataFrame({
                 "sample_index": batch["index"].numpy(), "speed_kmh": kmh, "speed_bin": [labels[b] for b in bins],
                 "lat": [LAT_NAMES[int(v)] for v in batch["lat_label"]],
@@ -290,7 +292,7 @@ def view_scene(run: ExplorerRun, scene: dict[str, torch.Tensor]) -> SceneView:
 
     area = getattr(run.net, "area", None)
     vision = getattr(run.net, "vision", None)
-    present = (batch["nbrs_cell_mask"] & batch["nbrs_mask"][:, :, -1])[0]
+    present = neighbours_present(batch)[0]
     cells = torch.nonzero(present).flatten()
     positions = batch["nbrs"][0, cells, -1, :2]
     automation = batch["nbrs_automation"][0, cells] if "nbrs_automation" in batch else torch.full_like(cells, -1)

@@ -1,7 +1,7 @@
 """Plots over summaries (``results.summarize`` frames: ``<metric>``, ``<metric>_ci95``, ``n``).
 
 Measured values are solid with 95% CI error bars, and without any bar where there is one seed
-(labels then say ``n = 1, no CI``); reported values from the paper are dashed with hollow
+(labels then say :data:`gava_lab.results.NO_CI`); reported values from the paper are dashed with hollow
 markers, so the two are never mistaken for each other. Colours come from
 :mod:`gava_lab.reporting.palette` (fixed per model and variant); legends sit outside the axes.
 """
@@ -15,8 +15,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from gava_lab.data.prediction import HORIZONS_S, RMSE_COLUMNS
+from gava_lab.data.prediction import RMSE_COLUMNS, column_horizon, horizon_column, horizon_label
 from gava_lab.reporting.palette import colours
+from gava_lab.results import NO_CI, ci_scope
 
 
 def _ci(values) -> np.ndarray | None:
@@ -26,16 +27,12 @@ def _ci(values) -> np.ndarray | None:
 
 
 def seeds_label(n) -> str:
-    return "n = 1, no CI" if int(n) <= 1 else f"n = {int(n)}"
+    return NO_CI if int(n) <= 1 else f"n = {int(n)}"
 
 
 def ci_phrase(summary: pd.DataFrame) -> str:
-    """``'95% CI over seeds'`` when every group has several seeds, ``'n = 1, no CI'`` when none
-    has, else ``'95% CI where n > 1'``: for figure titles."""
-    n = summary["n"] if "n" in summary and len(summary) else pd.Series([1])
-    if (n <= 1).all():
-        return "n = 1, no CI"
-    return "95% CI over seeds" if (n > 1).all() else "95% CI where n > 1"
+    """For figure titles: :func:`gava_lab.results.ci_scope` of the summary's groups."""
+    return ci_scope(summary["n"] if "n" in summary else [])
 
 
 def add_note(fig, note: str | None, width: int = 140):
@@ -56,7 +53,7 @@ def legend_outside(ax, **kwargs) -> None:
 def _horizon_panels(panels: list, metrics: Sequence[str]):
     """A row of RMSE-against-horizon axes, one per panel, and the horizons in seconds."""
     fig, axes = plt.subplots(1, max(len(panels), 1), figsize=(6.8 * max(len(panels), 1), 3.8), squeeze=False)
-    return fig, axes[0], [int(m.split("_")[1].rstrip("s")) for m in metrics]
+    return fig, axes[0], [column_horizon(m) for m in metrics]
 
 
 def _draw_reported(ax, horizons, rows: pd.DataFrame, metrics: Sequence[str], hue: str, cmap: dict) -> None:
@@ -153,7 +150,7 @@ def grouped_bars(
             ax.plot(pos, values, linestyle="none", marker="D", markerfacecolor="none", markeredgecolor="black",
                     label=f"{name} (paper)" if np.isfinite(values).any() else None)
     ax.set_xticks(np.arange(len(xs)), [str(v) for v in xs], rotation=0)
-    ax.set_ylabel(ylabel or metric.replace("rmse_", "RMSE at ").replace("s", " s") + " (m)")
+    ax.set_ylabel(ylabel or _metric_label(metric))
     ax.grid(axis="y", alpha=0.3)
     legend_outside(ax)
     return ax
@@ -181,7 +178,7 @@ def metric_vs(
     if categorical:
         ax.set_xticks(range(len(order)), [str(v) for v in order])
     ax.set_xlabel(xlabel or x)
-    ax.set_ylabel(metric.replace("rmse_", "RMSE at ").replace("s", " s") + " (m)")
+    ax.set_ylabel(_metric_label(metric))
     ax.grid(alpha=0.3)
     legend_outside(ax)
     return ax
@@ -193,11 +190,52 @@ def long_by_horizon(frame: pd.DataFrame, metrics: Sequence[str] = RMSE_COLUMNS) 
     parts = []
     for m in metrics:
         ci = frame[f"{m}_ci95"] if f"{m}_ci95" in frame else np.nan
-        parts.append(frame.assign(horizon=m.replace("rmse_", "").replace("s", " s"), value=frame[m], value_ci95=ci))
+        parts.append(frame.assign(horizon=horizon_label(m), value=frame[m], value_ci95=ci))
     return pd.concat(parts, ignore_index=True)
 
 
+def per_group_figure(summary: pd.DataFrame, metric: str, title: str):
+    """Bars of ``metric`` per group (speed bin, automation type) and model, one panel per dataset
+    and AV penetration of a ``groups.summarize_by_group`` frame; ticks name each group's samples."""
+    panels = list(summary.groupby(["dataset", "av_penetration"], dropna=False, sort=False))
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.5 * len(panels), 3.9), squeeze=False)
+    for ax, ((dataset, share), part) in zip(axes[0], panels):
+        order = list(dict.fromkeys(part["group"]))
+        grouped_bars(part, x="group", hue="model", metric=metric, ax=ax, x_order=order)
+        counts = part.groupby("group", sort=False)["num_samples"].max()
+        ax.set_xticks(range(len(order)), [f"{g}\n(n={int(counts[g])})" for g in order], fontsize=7)
+        ax.set_title(f"{dataset}" + ("" if pd.isna(share) else f", AV penetration {share:g}"), fontsize=9)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def paired_gain_figure(gains: pd.DataFrame, ylabel: str, what: str = "gain"):
+    """Bars of a paired gain (``groups.paired_gain`` rows with ``by``: ``speed bin`` / ``automation
+    type``) per group, one panel per grouping, one bar per dataset and AV penetration."""
+    panels = [g for g in ("speed bin", "automation type") if g in set(gains["by"])]
+    fig, axes = plt.subplots(1, max(len(panels), 1), figsize=(6.5 * max(len(panels), 1), 3.8), squeeze=False)
+    for ax, name in zip(axes[0], panels):
+        part = gains[gains["by"] == name].assign(
+            data=lambda f: f["dataset"] + f["av_penetration"].map(lambda v: "" if pd.isna(v) else f", AV {v:g}"))
+        grouped_bars(part.rename(columns={"gain": "value", "gain_ci95": "value_ci95"}), x="group", hue="data",
+                     metric="value", ax=ax, ylabel=ylabel, label_suffix="")
+        ax.axhline(0, color="black", linewidth=0.8)
+        pairs = int(part["pairs"].max()) if len(part) else 0
+        scope = "n = 1 pair, no CI" if pairs <= 1 else f"95% CI over {pairs} paired seeds"
+        ax.set_title(f"{what} by {name} ({scope})", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def _metric_label(metric: str) -> str:
+    """``'rmse_5s'`` -> ``'RMSE at 5 s (m)'``; another column keeps its name (``'value (m)'``)."""
+    try:
+        return f"RMSE at {horizon_label(metric)} (m)"
+    except ValueError:
+        return f"{metric} (m)"
+
+
 def horizon_metric(seconds: int) -> str:
-    if seconds not in HORIZONS_S:
-        raise ValueError(f"horizon must be one of {HORIZONS_S} s, got {seconds}")
-    return f"rmse_{seconds}s"
+    """The RMSE column of a horizon in seconds (:func:`gava_lab.data.prediction.horizon_column`)."""
+    return horizon_column(seconds)

@@ -49,7 +49,7 @@ def with_av_penetration(frame: pd.DataFrame) -> pd.DataFrame:
 
 
 def thresholds_label(thresholds) -> str | None:
-    """``[30.0, 60.0, 90.0]`` -> ``'30/60/90 km/h'``; None for a run without an adaptive matrix."""
+    """``[20.0, 50.0, 80.0]`` -> ``'20/50/80 km/h'``; None for a run without an adaptive matrix."""
     if thresholds is None:
         return None
     return "/".join(f"{float(t):g}" for t in thresholds) + " km/h"
@@ -129,3 +129,74 @@ def comparable_runs(frame: pd.DataFrame, spread: str = "experiment", ignore: tup
         return tagged, tagged.iloc[0:0]
     keep = tagged["setting"] == main
     return tagged[keep].reset_index(drop=True), tagged[~keep].reset_index(drop=True)
+
+
+LEARNED_VISUAL_MATRIX = "gava_lab.modules.vision.LearnedVisualMatrix"
+
+
+def newest_learned_run(roots) -> Path | None:
+    """The newest finished run directory under ``roots`` trained with the learned visual sector
+    (its config names :class:`~gava_lab.modules.vision.LearnedVisualMatrix`) that holds its best
+    checkpoint, or None. A run still training (no ``metrics.json`` yet) is passed over."""
+    found = [run.path for root in map(Path, roots) if root.is_dir() for run in RunDir.find(root)
+             if run.value(VISUAL_MATRIX_TARGET_KEY) == LEARNED_VISUAL_MATRIX and run.has_checkpoint]
+    return max(found, key=lambda d: d.stat().st_mtime) if found else None
+
+
+def learned_visual_matrix(run_dir):
+    """The trained visual matrix of a run (``load_run``) when it is learned, else None."""
+    from gava_lab.modules.vision import LearnedVisualMatrix
+    from gava_lab.runs import load_run
+
+    model, _ = load_run(run_dir)
+    vm = getattr(getattr(getattr(model, "net", None), "vision", None), "visual_matrix", None)
+    return vm if isinstance(vm, LearnedVisualMatrix) else None
+
+
+def best_run_with_checkpoint(root: str | Path, experiments, model: str) -> str | None:
+    """The run of ``model`` among ``experiments`` (fnmatch patterns) under ``root`` with the
+    lowest test 5 s RMSE (then ADE) that still holds its best checkpoint; None when there is none."""
+    from gava_lab import results
+    from gava_lab.reporting.compare import select_runs
+
+    if not Path(root).exists():
+        return None
+    runs = select_runs(results.collect(root), experiments, models=[model])
+    runs = runs[[RunDir(d).has_checkpoint for d in runs["run_dir"]]] if len(runs) else runs
+    if runs.empty:
+        return None
+    return str(runs.sort_values(["rmse_5s", "ade"], na_position="last").iloc[0]["run_dir"])
+
+
+def collect_runs(root: str | Path, out, command: str, **collect_kw) -> pd.DataFrame:
+    """``results.collect(root)`` for a notebook; when ``root`` does not exist, an empty frame
+    with the registry's columns, and ``out`` (``NotebookOutputs``) records the missing piece with
+    the ``command`` that makes it."""
+    from gava_lab import results
+
+    root = Path(root)
+    if root.exists():
+        return results.collect(root, **collect_kw)
+    out.missing(f"results root {root}", command, "The folder does not exist.")
+    return pd.DataFrame(columns=[*results.ID_COLUMNS, *results.RMSE_COLUMNS])
+
+
+def say_left_out(left_out: pd.DataFrame, what: str = "with other overrides") -> None:
+    """Print how many runs :func:`comparable_runs` left out, per setting."""
+    if len(left_out):
+        print(f"left out {left_out['run_dir'].nunique()} run(s) {what}:",
+              left_out.groupby("setting")["run_dir"].nunique().to_dict())
+
+
+def default_results_root(logs: str | Path = "../logs", committed: str | Path = "../results") -> str:
+    """Where a notebook reads runs when ``RESULTS_ROOT`` is None: ``logs`` when it holds a
+    finished run newer than every committed one (a run just trained here), else ``committed``
+    (``results/``, the campaigns) when it holds runs, else ``logs``."""
+    def newest(root: Path) -> float | None:
+        found = [p.stat().st_mtime for p in root.rglob("metrics.json")] if root.is_dir() else []
+        return max(found, default=None)
+
+    here, kept = newest(Path(logs)), newest(Path(committed))
+    if kept is not None and (here is None or here <= kept):
+        return str(committed)
+    return str(logs)

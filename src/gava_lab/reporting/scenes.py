@@ -9,6 +9,7 @@ target's left up: plot coordinates ``(u, v) = (y, -x)``.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -18,8 +19,10 @@ import pandas as pd
 import torch
 from matplotlib.patches import Ellipse, Rectangle
 
-from gava_lab.data.batch import DEFAULT_FEATURES
+from gava_lab.data.batch import DEFAULT_FEATURES, neighbours_present
 from gava_lab.data.datamodule import StoreBatches, TrajectoryDataModule
+from gava_lab.data.grid import CSLSTM_AREA
+from gava_lab.data.speed import KMH_PER_MS
 from gava_lab.data.prediction import HORIZONS_S, LAT_NAMES, LON_NAMES, STEPS_PER_SECOND, mode_name, mode_probabilities
 from gava_lab.reporting import palette
 from gava_lab.reporting.sector import VEHICLE_LENGTH_M, VEHICLE_WIDTH_M
@@ -30,6 +33,22 @@ def load_split(store_dir: str | Path, split: str = "test", features: Sequence[st
                lon_classes: int = 2) -> StoreBatches:
     """The batches of one split of a sample store (as the DataModule builds them)."""
     return TrajectoryDataModule(store_dir, features=list(features), lon_classes=lon_classes).dataset(split)
+
+
+def stores_by_area(data_dir: str | Path) -> dict[str, Path]:
+    """The newest complete cached SUMO sample store of each detection area under
+    ``<data_dir>/cache``: ``{area name: store directory}``."""
+    from gava_lab.data.store import incomplete_reason
+
+    found: dict[str, tuple[float, Path]] = {}
+    for meta in (Path(data_dir) / "cache").glob("sumo-*/meta.json"):
+        if incomplete_reason(meta.parent) is not None:
+            continue
+        settings = json.loads(meta.read_text()).get("settings", {})
+        area = (settings.get("detection_area") or {}).get("name", CSLSTM_AREA.name)
+        if area not in found or meta.stat().st_mtime > found[area][0]:
+            found[area] = (meta.stat().st_mtime, meta.parent)
+    return {area: path for area, (_, path) in found.items()}
 
 
 def first_samples(dataset: StoreBatches, n: int) -> dict[str, torch.Tensor]:
@@ -46,7 +65,7 @@ def subset(batch: dict[str, torch.Tensor], indices: Sequence[int]) -> dict[str, 
 
 def neighbour_counts(batch: dict[str, torch.Tensor]) -> torch.Tensor:
     """(B,) neighbours present at the present step (the model's node mask minus the target)."""
-    return (batch["nbrs_cell_mask"] & batch["nbrs_mask"][:, :, -1]).sum(1)
+    return neighbours_present(batch).sum(1)
 
 
 def sample_vehicles(dataset: StoreBatches, positions: Sequence[int] | torch.Tensor) -> torch.Tensor:
@@ -182,7 +201,7 @@ def scene_table(batch: dict[str, torch.Tensor], output: dict[str, torch.Tensor],
         err = torch.linalg.norm(pred - batch["fut"][i], dim=-1)[mask]
         last = int(torch.nonzero(mask).flatten()[-1]) + 1 if mask.any() else 0
         rows.append({
-            "kind": kind, "sample_index": int(batch["index"][i]), "speed_kmh": float(batch["speed"][i]) * 3.6,
+            "kind": kind, "sample_index": int(batch["index"][i]), "speed_kmh": float(batch["speed"][i]) * KMH_PER_MS,
             "lat_label": LAT_NAMES[int(batch["lat_label"][i])], "lon_label": LON_NAMES[int(batch["lon_label"][i])],
             "neighbours": int(neighbour_counts(batch)[i]),
             "most_probable_mode": mode_name(int(best[i]), probs.shape[1]), "probability": float(probs[i, best[i]]),

@@ -10,7 +10,6 @@ target at the present step, x lateral to the right, y ahead; in these plots ahea
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -18,9 +17,9 @@ import pandas as pd
 import torch
 from matplotlib.patches import Rectangle, Wedge
 
+from gava_lab.data.batch import neighbours_present
 from gava_lab.data.grid import LANE_WIDTH_M, DetectionArea
-from gava_lab.metrics.trajectory import speed_bin_labels
-from gava_lab.modules.vision import KMH_PER_MS
+from gava_lab.data.speed import DEFAULT_SPEED_THRESHOLDS_KMH, KMH_PER_MS, speed_bin, speed_bin_labels
 
 VEHICLE_LENGTH_M = 4.5
 VEHICLE_WIDTH_M = 1.8
@@ -48,13 +47,13 @@ def scene_from_batch(batch: dict[str, torch.Tensor], i: int) -> Scene:
 
 def busiest_scene(batch: dict[str, torch.Tensor]) -> int:
     """Index in the batch of the sample with the most neighbours present (first on ties)."""
-    present = (batch["nbrs_cell_mask"] & batch["nbrs_mask"][:, :, -1]).sum(1)
+    present = neighbours_present(batch).sum(1)
     return int(torch.argmax(present))
 
 
 def _thresholds(vm) -> list[float]:
-    """The speed thresholds of a visual matrix (the paper's 30/60/90 km/h for a learned one)."""
-    return [float(v) for v in getattr(vm, "thresholds_kmh", (30.0, 60.0, 90.0))]
+    """The speed thresholds of a visual matrix (the paper's for a learned one)."""
+    return [float(v) for v in getattr(vm, "thresholds_kmh", DEFAULT_SPEED_THRESHOLDS_KMH)]
 
 
 def bin_speeds_kmh(vm) -> list[float]:
@@ -94,7 +93,7 @@ def visual_matrix_on_grid(vm, speeds_kmh, lane_width_m: float = LANE_WIDTH_M,
                           area: DetectionArea | None = None) -> pd.DataFrame:
     """V at every cell centre of the detection area for each speed: columns speed_kmh, speed_bin,
     cell, lane (0 leftmost), row (0 behind), x, y, V. The target's own cell is V=1 as node 0."""
-    area = area or DetectionArea()
+    area = DetectionArea.from_config(area)
     thresholds = _thresholds(vm)
     labels = speed_bin_labels(thresholds)
     centres = area.cell_centres(lane_width_m)
@@ -102,7 +101,7 @@ def visual_matrix_on_grid(vm, speeds_kmh, lane_width_m: float = LANE_WIDTH_M,
     for speed in speeds_kmh:
         v = visual_weights(vm, centres, speed / KMH_PER_MS)
         v[area.ego_cell] = 1.0
-        b = int(torch.bucketize(torch.tensor([float(speed)]), torch.tensor(thresholds), right=True)[0])
+        b = int(speed_bin(float(speed) / KMH_PER_MS, thresholds))
         for cell, ((x, y), value) in enumerate(zip(centres, v)):
             rows.append({"speed_kmh": float(speed), "speed_bin": labels[b], "cell": cell,
                          "lane": cell // area.n_rows, "row": cell % area.n_rows, "x": x, "y": y, "V": float(value)})
@@ -133,7 +132,7 @@ def draw_sectors(ax, vm, scene: Scene, speed_kmh: float, extent_m: float, resolu
     at ``speed_kmh``, the central and fringe sector outlines, the lanes and the extent of the
     detection area, and the scene's vehicles (coloured by their V). ``extent_m``: the largest
     distance ahead to show. Returns the raster image."""
-    area = area or DetectionArea()
+    area = DetectionArea.from_config(area)
     half_x = max(area.n_lanes * lane_width_m / 2 + 6.0, 0.25 * extent_m)
     y_lo, y_hi = -max(area.reach_behind_m + 8.0, 0.2 * extent_m), extent_m
     xs = np.linspace(-half_x, half_x, max(resolution // 3, 20))
@@ -171,7 +170,7 @@ def draw_grid_heatmap(ax, grid: pd.DataFrame, scene: Scene | None, vm=None, lane
     """V on the detection area's grid (one speed's rows of :func:`visual_matrix_on_grid`), ahead
     up, leftmost lane left; the scene's neighbours as dots at their true positions, coloured by
     their own V. Cells are annotated with their value when the grid is small."""
-    area = area or DetectionArea()
+    area = DetectionArea.from_config(area)
     values = np.full((area.n_rows, area.n_lanes), np.nan)
     for _, r in grid.iterrows():
         values[int(r["row"]), int(r["lane"])] = r["V"]
@@ -204,13 +203,13 @@ def sector_figure(vm, scene: Scene, lane_width_m: float = LANE_WIDTH_M, resoluti
     """Fig. 1 for one scene: top row, the sectors per speed bin over the scene at road scale with
     the lanes and the detection area drawn; bottom row, V on the detection area's grid for the
     same speed. Returns (figure, grid frame)."""
-    area = area or DetectionArea()
+    area = DetectionArea.from_config(area)
     speeds = list(speeds_kmh) if speeds_kmh is not None else bin_speeds_kmh(vm)
     thresholds = _thresholds(vm)
     labels = speed_bin_labels(thresholds)
 
     def bin_of(speed_ms: float) -> int:
-        return int(torch.bucketize(torch.tensor([speed_ms * KMH_PER_MS]), torch.tensor(thresholds), right=True)[0])
+        return int(speed_bin(speed_ms, thresholds))
 
     actual_bin = bin_of(scene.speed)
     radii = vm.sector(torch.tensor(speeds) / KMH_PER_MS)[0]
@@ -270,100 +269,3 @@ def sector_parameter_figure(vms, max_speed_kmh: float | None = None):
     fig.suptitle("Visual sector against speed", fontsize=10)
     fig.tight_layout()
     return fig
-
-
-def newest_learned_run(roots) -> Path | None:
-    """The newest finished run directory under ``roots`` (its ``metrics.json`` written) trained
-    with the learned visual sector (its ``config.yaml`` names
-    :class:`~gava_lab.modules.vision.LearnedVisualMatrix`) that holds its best checkpoint, or
-    None. A run still training (a campaign's) is passed over."""
-    from omegaconf import OmegaConf
-
-    target = "gava_lab.modules.vision.LearnedVisualMatrix"
-    found = []
-    for root in map(Path, roots):
-        for config in root.rglob("config.yaml") if root.is_dir() else []:
-            vm = OmegaConf.select(OmegaConf.load(config), "model.net.visual_matrix._target_")
-            run = config.parent
-            if vm == target and (run / "metrics.json").is_file() and (run / "checkpoints" / "best.ckpt").is_file():
-                found.append(run)
-    return max(found, key=lambda d: d.stat().st_mtime) if found else None
-
-
-def learned_visual_matrix(run_dir):
-    """The trained visual matrix of a run (``load_run``) when it is learned, else None."""
-    from gava_lab.modules.vision import LearnedVisualMatrix
-    from gava_lab.runs import load_run
-
-    model, _ = load_run(run_dir)
-    vm = getattr(getattr(getattr(model, "net", None), "vision", None), "visual_matrix", None)
-    return vm if isinstance(vm, LearnedVisualMatrix) else None
-
-
-@dataclass(frozen=True)
-class SectorStatistics:
-    """How the visual matrix acts on the neighbours of a store's samples.
-
-    ``per_bin``: one row per speed bin of the target (samples, neighbours, neighbours per
-    sample, share in the central / fringe / peripheral field at the target's real speed);
-    ``speed_sensitivity``: the share of neighbours whose V differs (by more than 0.05) between the sector of the
-    lowest and of the highest speed bin (each neighbour at its real position);
-    ``farthest_m``: the largest neighbour distance seen."""
-
-    per_bin: pd.DataFrame
-    speed_sensitivity: float
-    samples: int
-    neighbours: int
-    farthest_m: float
-
-    def format(self, header: str = "") -> str:
-        table = self.per_bin.to_string(index=False, float_format=lambda v: f"{v:.3f}")
-        return "\n".join(
-            ([header] if header else [])
-            + [f"{self.samples:,} samples, {self.neighbours:,} neighbours, farthest {self.farthest_m:.1f} m", table,
-               f"speed sensitivity: {100 * self.speed_sensitivity:.1f}% of neighbours change V between the lowest "
-               "and highest speed bin"]
-        )
-
-
-@torch.no_grad()
-def sector_statistics(dataset, vm, thresholds_kmh, max_samples: int = 20000, seed: int = 0,
-                      batch_size: int = 4096) -> SectorStatistics:
-    """:class:`SectorStatistics` of ``vm`` (a visual matrix with ``fields`` and
-    ``extreme_speeds_ms``) over a seeded random subset of ``max_samples`` samples of
-    ``dataset`` (a :class:`~gava_lab.data.datamodule.StoreBatches` split); speed bins cut at
-    ``thresholds_kmh``."""
-    if len(dataset) == 0:
-        raise ValueError("the split has no samples")
-    rng = np.random.default_rng(seed)
-    pick = np.sort(rng.choice(len(dataset), size=min(max_samples, len(dataset)), replace=False))
-    thresholds = torch.tensor([float(v) for v in thresholds_kmh])
-    low, high = vm.extreme_speeds_ms()
-    labels = speed_bin_labels([float(v) for v in thresholds_kmh])
-    counts = np.zeros((len(labels), 3), dtype=np.int64)
-    samples = np.zeros(len(labels), dtype=np.int64)
-    changed = total = 0
-    farthest = 0.0
-    for start in range(0, pick.size, batch_size):
-        batch = dataset[pick[start:start + batch_size].tolist()]
-        present = batch["nbrs_cell_mask"] & batch["nbrs_mask"][:, :, -1]
-        positions = torch.cat([torch.zeros_like(batch["nbrs"][:, :1, -1, :2]), batch["nbrs"][:, :, -1, :2]], 1)
-        bins = torch.bucketize(batch["speed"] * KMH_PER_MS, thresholds, right=True)
-        field = vm.fields(positions, batch["speed"])[:, 1:]
-        v_low = vm(positions, torch.full_like(batch["speed"], low))[:, 1:]
-        v_high = vm(positions, torch.full_like(batch["speed"], high))[:, 1:]
-        changed += int(((v_low - v_high).abs() > 0.05)[present].sum())  # soft edges: ignore slivers
-        total += int(present.sum())
-        if present.any():
-            farthest = max(farthest, float(positions[:, 1:].norm(dim=-1)[present].max()))
-        samples += np.bincount(bins.numpy(), minlength=len(labels))
-        neighbour_bin = bins[:, None].expand_as(present)[present].numpy()
-        counts += np.bincount(neighbour_bin * 3 + field[present].numpy(), minlength=3 * len(labels)).reshape(-1, 3)
-    n_per_bin = counts.sum(1)
-    share = counts / np.maximum(n_per_bin, 1)[:, None]
-    per_bin = pd.DataFrame({
-        "speed_bin": labels, "samples": samples, "neighbours": n_per_bin,
-        "per_sample": n_per_bin / np.maximum(samples, 1),
-        "central": share[:, 0], "fringe": share[:, 1], "peripheral": share[:, 2],
-    })
-    return SectorStatistics(per_bin, changed / max(total, 1), int(pick.size), total, farthest)
