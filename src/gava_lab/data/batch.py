@@ -37,8 +37,11 @@ The model output contract (maneuver modes, their order, names and selection) is
 
 from __future__ import annotations
 
-HIST_STEPS = 16
-FUT_STEPS = 25
+from gava_lab.data.settings import PreprocessSettings
+
+# the default preprocessing's (conf/preprocessing/default.yaml): 3 s and 5 s at 5 Hz
+HIST_STEPS = PreprocessSettings.default().hist_steps
+FUT_STEPS = PreprocessSettings.default().fut_steps
 STATE_FEATURES = ("x", "y", "speed", "accel", "lane", "vehicle_class", "automation")
 DEFAULT_FEATURES = ("x", "y", "speed", "accel")
 LAT_CLASSES = 3
