@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 from hydra.utils import instantiate
+from omegaconf import OmegaConf
 
 from gava_lab.config import compose
 from gava_lab.predict import SCENE_KEYS, Predictor
@@ -53,3 +54,25 @@ def test_predict_names_a_missing_key(run_dir):
     scene = {k: v[0] for k, v in synthetic_batch(1).items() if k != "nbrs_cell_mask"}
     with pytest.raises(KeyError, match="nbrs_cell_mask"):
         predictor.predict(scene)
+
+
+def test_a_slim_checkpoint_rebuilds_the_same_model(tmp_path):
+    from gava_lab.runs import load_run, slim_checkpoint
+
+    run_dir = tmp_path / "run"
+    (run_dir / "checkpoints").mkdir(parents=True)
+    cfg = compose("train", ["preprocessing/detection_area=cslstm", "model.net.d_model=16", f"paths.output_dir={run_dir}"])
+    net = instantiate(cfg.model)
+    save_config(cfg, run_dir)
+    optimizer = torch.optim.Adam(net.parameters())
+    full = {"state_dict": net.state_dict(), "optimizer_states": [optimizer.state_dict()], "epoch": 1, "global_step": 7,
+            "loops": {"x": torch.zeros(10_000)}, "run_config": OmegaConf.to_container(cfg, resolve=True)}
+    path = run_dir / "checkpoints" / "best.ckpt"
+    torch.save(full, path)
+    before = path.stat().st_size
+    slim_checkpoint(path)
+    assert path.stat().st_size < before
+    slim = torch.load(path, map_location="cpu", weights_only=True)
+    assert "optimizer_states" not in slim and "loops" not in slim and slim["global_step"] == 7
+    model, _ = load_run(run_dir)
+    assert all(torch.equal(a, b) for a, b in zip(model.state_dict().values(), net.state_dict().values()))

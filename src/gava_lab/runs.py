@@ -83,6 +83,24 @@ def find_checkpoint(run_dir: Path, which: str = "best") -> Path | None:
     return path if path.is_file() else None
 
 
+SLIM_KEYS = ("epoch", "global_step", "pytorch-lightning_version", "state_dict", "hyper_parameters", "hparams_name",
+             "run_config")
+
+
+def slim_checkpoint(path: str | os.PathLike) -> Path:
+    """Rewrite a checkpoint in place (atomically) with the weights and the run's config only, no
+    optimizer, loop or RNG state: small enough to commit (GAVA's: about 1 MB instead of 7), and
+    enough for :func:`load_run`, ``gava-lab eval``, the figures and the scene explorer, never for
+    resuming training."""
+    from gava_lab.files import atomic_path
+
+    path = Path(path)
+    checkpoint = read_checkpoint(path)
+    with atomic_path(path) as tmp:
+        torch.save({k: checkpoint[k] for k in SLIM_KEYS if k in checkpoint}, tmp)
+    return path
+
+
 def read_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     """A checkpoint's contents (``torch.load`` with ``weights_only``); a file that is no
     readable checkpoint (text, truncated, another pickle) is a ``ValueError`` naming it."""
