@@ -125,3 +125,13 @@ def test_each_fact_has_one_home(pattern, home, what):
     holders = sorted(str(p.relative_to(PACKAGE)) for p in PACKAGE.rglob("*.py")
                      if re.search(pattern, "\n".join(line.split("#")[0] for line in p.read_text().splitlines())))
     assert holders == ([home] if home else []), f"{what} written in {holders}, expected only in {home or 'conf/'}"
+
+
+def test_the_config_defaults_that_mirror_code_defaults_agree():
+    """The visual sector's thresholds are the YAML's (what a sweep overrides) and the metrics'
+    fallback in code: one value."""
+    from gava_lab.config import compose
+    from gava_lab.data.speed import DEFAULT_SPEED_THRESHOLDS_KMH
+
+    cfg = compose("train")
+    assert tuple(cfg.model.net.visual_matrix.speed_thresholds_kmh) == DEFAULT_SPEED_THRESHOLDS_KMH
