@@ -1,14 +1,18 @@
 """Callbacks that carry what a run records out of the LightningModule: the run's resolved
-config into every checkpoint, the validation metrics of every epoch, and the resume point."""
+config and the random states into every checkpoint, the validation metrics of every epoch, and
+the resume point."""
 
 from __future__ import annotations
 
 import os
+import random
 import uuid
 from pathlib import Path
 from typing import Any
 
 import lightning as L
+import numpy as np
+import torch
 from lightning.pytorch.callbacks import Checkpoint
 
 
@@ -21,6 +25,48 @@ class RunConfigInCheckpoint(L.Callback):
 
     def on_save_checkpoint(self, trainer, pl_module, checkpoint: dict[str, Any]) -> None:
         checkpoint["run_config"] = self.config
+
+
+class RandomStateInCheckpoint(L.Callback):
+    """Stores the global torch, numpy and Python random states in every checkpoint and restores
+    them when a fit resumes, so that a resumed fit continues the random streams (dropout, ...) of
+    the checkpointed one: a resume is exact."""
+
+    def __init__(self) -> None:
+        self._to_restore: dict[str, Any] | None = None
+
+    def on_save_checkpoint(self, trainer, pl_module, checkpoint: dict[str, Any]) -> None:
+        checkpoint[RNG_STATE_KEY] = rng_states()
+
+    def on_load_checkpoint(self, trainer, pl_module, checkpoint: dict[str, Any]) -> None:
+        self._to_restore = checkpoint.get(RNG_STATE_KEY)
+
+    def on_train_start(self, trainer, pl_module) -> None:
+        if self._to_restore is not None:
+            set_rng_states(self._to_restore)
+            self._to_restore = None
+
+
+RNG_STATE_KEY = "rng_states"
+
+
+def rng_states() -> dict[str, Any]:
+    """The global torch, numpy and Python random states, in types ``torch.load(weights_only=True)``
+    accepts."""
+    name, keys, pos, has_gauss, gauss = np.random.get_state()
+    return {
+        "torch": torch.get_rng_state(),
+        "numpy": [name, torch.from_numpy(keys.astype(np.int64)), int(pos), int(has_gauss), float(gauss)],
+        "python": random.getstate(),
+    }
+
+
+def set_rng_states(states: dict[str, Any]) -> None:
+    torch.set_rng_state(states["torch"])
+    name, keys, pos, has_gauss, gauss = states["numpy"]
+    np.random.set_state((name, keys.numpy().astype(np.uint32), pos, has_gauss, gauss))
+    version, internal, gauss_next = states["python"]
+    random.setstate((version, tuple(internal), gauss_next))
 
 
 class ValidationHistory(L.Callback):

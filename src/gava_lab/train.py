@@ -20,7 +20,7 @@ from hydra.utils import instantiate
 from lightning.pytorch.callbacks import ModelCheckpoint
 from omegaconf import DictConfig, OmegaConf
 
-from gava_lab.callbacks import RunConfigInCheckpoint, ValidationHistory
+from gava_lab.callbacks import RandomStateInCheckpoint, RunConfigInCheckpoint, ValidationHistory
 from gava_lab.models.lit import TrajectoryPredictor
 from gava_lab.record import git_state, run_record, trainer_budget
 from gava_lab.runs import TRAIN, last_checkpoint, read_checkpoint, save_config, save_metrics
@@ -67,9 +67,9 @@ def tested_checkpoint(checkpoint: ModelCheckpoint | None) -> str | None:
 
 
 def build_trainer(cfg: DictConfig, callbacks: list[Any]) -> L.Trainer:
-    """The trainer of ``cfg`` with ``callbacks``, the run config in every checkpoint, and the
-    configured loggers, as :func:`train` fits with it."""
-    recorders = [RunConfigInCheckpoint(OmegaConf.to_container(cfg, resolve=True))]
+    """The trainer of ``cfg`` with ``callbacks``, the run config and the random states in every
+    checkpoint (a resume is exact), and the configured loggers, as :func:`train` fits with it."""
+    recorders = [RunConfigInCheckpoint(OmegaConf.to_container(cfg, resolve=True)), RandomStateInCheckpoint()]
     return instantiate(cfg.trainer, callbacks=[*callbacks, *recorders], logger=instantiate_group(cfg.get("logger")))
 
 

@@ -22,10 +22,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import Any
 
-import random
-
 import lightning as L
-import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 from torch import nn
@@ -221,37 +218,3 @@ class TrajectoryPredictor(L.LightningModule):
                 "frequency": 1,
             },
         }
-
-    def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
-        checkpoint[RNG_STATE_KEY] = rng_states()
-
-    def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
-        self._rng_to_restore = checkpoint.get(RNG_STATE_KEY)
-
-    def on_train_start(self) -> None:
-        """A resumed fit continues the random streams (dropout, ...) of the checkpointed one."""
-        if getattr(self, "_rng_to_restore", None) is not None:
-            set_rng_states(self._rng_to_restore)
-            self._rng_to_restore = None
-
-
-RNG_STATE_KEY = "rng_states"
-
-
-def rng_states() -> dict[str, Any]:
-    """The global torch, numpy and Python random states, in types ``torch.load(weights_only=True)``
-    accepts."""
-    name, keys, pos, has_gauss, gauss = np.random.get_state()
-    return {
-        "torch": torch.get_rng_state(),
-        "numpy": [name, torch.from_numpy(keys.astype(np.int64)), int(pos), int(has_gauss), float(gauss)],
-        "python": random.getstate(),
-    }
-
-
-def set_rng_states(states: dict[str, Any]) -> None:
-    torch.set_rng_state(states["torch"])
-    name, keys, pos, has_gauss, gauss = states["numpy"]
-    np.random.set_state((name, keys.numpy().astype(np.uint32), pos, has_gauss, gauss))
-    version, internal, gauss_next = states["python"]
-    random.setstate((version, tuple(internal), gauss_next))
