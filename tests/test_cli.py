@@ -102,3 +102,18 @@ def test_dataset_paths_as_a_string_is_one_file(tmp_path, ngsim_txt):
     result = cli("preprocess", "dataset=ngsim", f"dataset.paths={ngsim_txt}", f"paths.root_dir={tmp_path}")
     assert result.returncode == 0, result.stderr
     assert "sample store:" in result.stdout
+
+
+def test_a_closed_output_pipe_ends_the_command_quietly(monkeypatch):
+    import io
+    import sys
+
+    from gava_lab.cli import report_user_errors
+
+    def prints_into_a_closed_pipe():
+        raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr(sys, "stdout", io.StringIO())
+    with pytest.raises(SystemExit) as ended:
+        report_user_errors("campaign", prints_into_a_closed_pipe)()
+    assert ended.value.code == 0

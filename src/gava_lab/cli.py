@@ -74,6 +74,9 @@ def report_user_errors(command: str, task: Callable[..., object]) -> Callable[..
     def wrapper(*args, **kwargs):
         try:
             return task(*args, **kwargs)
+        except BrokenPipeError:  # the reader of stdout went away (``gava-lab campaign --status | head``)
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 (nothing more to print; avoids a second error at exit)
+            raise SystemExit(0) from None
         except Exception as err:
             message = user_error_message(err)
             if message is None or os.environ.get(FULL_ERROR_ENV) == "1":
