@@ -16,7 +16,7 @@ A claim over several comparisons (``A`` worst of several, ``A`` best at every ho
 when each of its comparisons holds, does not hold when any does not, and is inconclusive
 otherwise.
 
-    gava-lab claims [results] [--dataset sumo] [--markdown]
+    gava-lab claims [results] [--dataset sumo] [--write results/README.md]
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ from scipy import stats
 
 from gava_lab.data.prediction import HORIZONS_S, horizon_column
 from gava_lab.reporting import paper
+from gava_lab.results import mean_ci
 
 HOLDS, FAILS, INCONCLUSIVE, NOT_RUN = "holds", "does not hold", "inconclusive", "not run"
 
@@ -47,7 +48,6 @@ class Claim:
     key: str
     text: str  # the claim, in our words, with where the paper makes it
     comparisons: tuple[Comparison, ...]
-    table: int  # the paper table whose reported values give the paper's effect
 
 
 def _every_horizon(better: str, others: tuple[str, ...]) -> tuple[Comparison, ...]:
@@ -57,20 +57,20 @@ def _every_horizon(better: str, others: tuple[str, ...]) -> tuple[Comparison, ..
 BASELINES = ("STDAN", "CS-LSTM", "S-LSTM")
 CLAIMS = (
     Claim("gava_below_stdan", "GAVA's 5 s RMSE is below STDAN's, the best baseline (NGSIM: 15.2% in the text, "
-          "14.7% in Table I; Sec. V-A)", (Comparison("GAVA", "STDAN"),), 1),
+          "14.7% in Table I; Sec. V-A)", (Comparison("GAVA", "STDAN"),)),
     Claim("gava_best_every_horizon", "GAVA is more accurate than every baseline at every horizon (Sec. V-A)",
-          _every_horizon("GAVA", BASELINES), 1),
+          _every_horizon("GAVA", BASELINES)),
     Claim("slstm_worst", "S-LSTM, fully connected pooling, is the weakest of the baselines at 5 s (Sec. V-A)",
-          (Comparison("CS-LSTM", "S-LSTM"), Comparison("STDAN", "S-LSTM")), 1),
+          (Comparison("CS-LSTM", "S-LSTM"), Comparison("STDAN", "S-LSTM"))),
     Claim("no_iam_worst", "GAVA (-IaM) is the weakest variant at 5 s (Sec. V-C, Table II)",
           (Comparison("GAVA", "GAVA (-IaM)"), Comparison("GAVA (-VM)", "GAVA (-IaM)"),
-           Comparison("GAVA (+NVM)", "GAVA (-IaM)")), 2),
+           Comparison("GAVA (+NVM)", "GAVA (-IaM)"))),
     Claim("no_iam_below_slstm", "GAVA (-IaM) is worse than S-LSTM at 5 s (Sec. V-C)",
-          (Comparison("S-LSTM", "GAVA (-IaM)"),), 1),
+          (Comparison("S-LSTM", "GAVA (-IaM)"),)),
     Claim("vm_helps", "Removing the visual matrix hurts: GAVA (-VM) is worse than GAVA at 5 s (Sec. V-C)",
-          (Comparison("GAVA", "GAVA (-VM)"),), 2),
+          (Comparison("GAVA", "GAVA (-VM)"),)),
     Claim("nvm_worse", "Adding the features the visual matrix did not weigh makes it worse: GAVA (+NVM) is worse "
-          "than GAVA at 5 s (Sec. V-C)", (Comparison("GAVA", "GAVA (+NVM)"),), 2),
+          "than GAVA at 5 s (Sec. V-C)", (Comparison("GAVA", "GAVA (+NVM)"),)),
 )
 
 
@@ -87,9 +87,8 @@ def difference_ci(better: pd.Series, worse: pd.Series, confidence: float = 0.95)
     half-width is NaN with fewer than 2 seeds."""
     common = better.index.intersection(worse.index)
     if len(common) >= 2 and len(common) == len(better) == len(worse):
-        d = (worse[common] - better[common]).to_numpy(float)
-        half = stats.t.ppf(0.5 + confidence / 2, d.size - 1) * d.std(ddof=1) / math.sqrt(d.size)
-        return float(d.mean()), float(half), d.size, True
+        mean, half, n = mean_ci(worse[common] - better[common], confidence)
+        return mean, half, n, True
     a, b = better.to_numpy(float), worse.to_numpy(float)
     mean = float(b.mean() - a.mean()) if a.size and b.size else math.nan
     if a.size < 2 or b.size < 2:
@@ -116,11 +115,15 @@ def _combined(verdicts: list[str]) -> str:
     return HOLDS if all(v == HOLDS for v in verdicts) else INCONCLUSIVE
 
 
-def _paper_effect(comparison: Comparison, table: int) -> float:
-    """The paper's relative effect on NGSIM from its reported tables (NaN where it has none)."""
+def _reported_ngsim() -> pd.DataFrame:
+    """The paper's NGSIM rows of Tables I and II, one per model (GAVA's from Table I)."""
     reported = pd.concat([paper.table1(), paper.table2()], ignore_index=True)
-    values = reported[reported["dataset"] == "NGSIM"].drop_duplicates("model").set_index("model")[
-        horizon_column(comparison.horizon_s)]
+    return reported[reported["dataset"] == "NGSIM"].drop_duplicates("model").set_index("model")
+
+
+def _paper_effect(comparison: Comparison, reported: pd.DataFrame) -> float:
+    """The paper's relative effect on NGSIM from its reported tables (NaN where it has none)."""
+    values = reported[horizon_column(comparison.horizon_s)]
     if comparison.better not in values or comparison.worse not in values:
         return math.nan
     worse = float(values[comparison.worse])
@@ -130,7 +133,7 @@ def _paper_effect(comparison: Comparison, table: int) -> float:
 def comparisons(frame: pd.DataFrame) -> pd.DataFrame:
     """One row per comparison of every claim: measured difference (m), its interval, the
     relative effect and its interval, the paper's relative effect, seeds, pairing, verdict."""
-    rows = []
+    rows, reported = [], _reported_ngsim()
     for claim in CLAIMS:
         for c in claim.comparisons:
             metric = horizon_column(c.horizon_s)
@@ -139,7 +142,7 @@ def comparisons(frame: pd.DataFrame) -> pd.DataFrame:
             base = float(worse.mean()) if len(worse) else math.nan
             rows.append({"claim": claim.key, "better": c.better, "worse": c.worse, "horizon_s": c.horizon_s,
                          "difference_m": mean, "difference_ci95": half, "effect": mean / base if base else math.nan,
-                         "effect_ci95": half / base if base else math.nan, "paper_effect": _paper_effect(c, claim.table),
+                         "effect_ci95": half / base if base else math.nan, "paper_effect": _paper_effect(c, reported),
                          "seeds": n, "paired": paired, "verdict": verdict(mean, half)})
     return pd.DataFrame(rows)
 
