@@ -58,10 +58,7 @@ RESULTS_ROOT = RESULTS_ROOT or runinfo.default_results_root()
 
 out = NotebookOutputs("07_scene_explorer", Path(OUT_DIR), dpi=80 if QUICK else 120)
 candidates = ex.find_runs([RESULTS_ROOT, *EXTRA_ROOTS])
-runs = dict(zip(candidates["label"], candidates["run_dir"]))
-for run_dir in (RUN_A, RUN_B):
-    if run_dir is not None:
-        runs.setdefault(ex.label_of(run_dir), str(run_dir))
+runs = ex.labelled_runs(candidates, extra=(RUN_A, RUN_B))
 by_dir = {str(d): label for label, d in runs.items()}
 defaults = ex.best_runs(candidates, MODELS)
 chosen = [str(d) if d is not None else None for d in (RUN_A or defaults[0], RUN_B or defaults[1])]

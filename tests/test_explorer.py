@@ -3,6 +3,7 @@ per-scene errors, one-scene views (V, the target's GAT attention), and the widge
 driven programmatically on tiny trained runs."""
 
 import math
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -122,6 +123,19 @@ def test_view_scene_reads_v_and_the_targets_attention_without_changing_the_predi
     assert view.sector == pytest.approx((radius, angle, 1.5 * radius, min(angle + 30, 180)))
     fig = ex.scene_figure(scene, [view, view], DETECTION_AREAS["wide"], "two")
     assert len(fig.axes) == 5  # two road panels, two attention panels, the errors
+
+
+def test_runs_sharing_experiment_and_seed_get_distinct_labels(tiny_gava_pair, tmp_path):
+    copy = shutil.copytree(tiny_gava_pair, tmp_path / "again")  # the same runs in a second root
+    candidates = ex.find_runs([tiny_gava_pair, copy])
+    assert len(candidates) == 4 and candidates["label"].is_unique
+    assert all(" · " in label for label in candidates["label"])
+    alone = ex.find_runs([tiny_gava_pair])
+    assert not any(" · " in label for label in alone["label"])  # a label is plain while no other run shares it
+    extra = next(d for d in candidates["run_dir"] if str(d).startswith(str(copy)))
+    runs = ex.labelled_runs(alone, extra=[extra, None])
+    assert len(runs) == 3 and len(set(runs.values())) == 3 and extra in runs.values()
+    assert next(label for label, d in runs.items() if d == extra).endswith(str(Path(extra).relative_to(tmp_path)))
 
 
 @pytest.fixture()

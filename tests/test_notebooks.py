@@ -47,6 +47,7 @@ PARAMETERS = {
     "02_main_results": lambda home: {"HORIZON_S": HORIZON},
     "04_qualitative": lambda home: {"SPLIT": "train"},
     "06_mixed_autonomy": lambda home: {"HORIZON_S": HORIZON},
+    "07_scene_explorer": lambda home: {"EXTRA_ROOTS": []},  # the committed results/ are not the tiny data's
 }
 _EXECUTED: dict = {}
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import io
 import math
+import os
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -113,7 +114,31 @@ def find_runs(roots: Sequence[str | Path], models: Sequence[str] | None = None,
     frame = frame.drop_duplicates("run_dir").sort_values(["model", "rmse_5s", "ade"], na_position="last")
     frame["label"] = [run_label(m, e, s if pd.isna(s) else int(s))
                       for m, e, s in zip(frame["model"], frame["experiment"], frame["seed"])]
+    frame["label"] = _distinct(list(frame["label"]), list(frame["run_dir"]))
     return frame[columns].reset_index(drop=True)
+
+
+def _distinct(labels: list[str], run_dirs: list) -> list[str]:
+    """``labels`` with, on every label that more than one run shares (the same experiment and
+    seed trained twice, or found in two roots), the run directory below the directories of all
+    the runs sharing it."""
+    dirs = [Path(d).resolve() for d in run_dirs]
+    out = list(labels)
+    for label in {label for label in labels if labels.count(label) > 1}:
+        where = [i for i, other in enumerate(labels) if other == label]
+        common = Path(os.path.commonpath([dirs[i] for i in where]))
+        for i in where:
+            out[i] = f"{label} · {dirs[i].relative_to(common)}"
+    return out
+
+
+def labelled_runs(candidates: pd.DataFrame, extra: Sequence[str | Path | None] = ()) -> dict[str, str]:
+    """``{label: run_dir}`` of the :func:`find_runs` ``candidates`` and of the ``extra`` run
+    directories not among them (None skipped); every label distinct."""
+    dirs = [str(d) for d in candidates["run_dir"]]
+    added = [str(d) for d in extra if d is not None and str(d) not in dirs]
+    labels = _distinct([*candidates["label"], *map(label_of, added)], [*dirs, *added])
+    return dict(zip(labels, [*dirs, *added]))
 
 
 def best_runs(candidates: pd.DataFrame, models: Sequence[str]) -> list[str | None]:
