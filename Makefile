@@ -23,8 +23,9 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
+# two test processes per two cores (each at one thread): about twice as fast as one
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -q -m "not slow"
+	$(BIN)/python -m pytest -q -m "not slow" -n auto
 
 # The notebooks are jupytext py:percent files, not paired with .ipynb: jupytext's contents
 # manager (a server extension of the lab extra) opens each .py as a notebook, listed once; the

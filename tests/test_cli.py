@@ -88,6 +88,7 @@ def test_unknown_experiment_is_an_error_listing_the_available_ones(tmp_path):
     assert not (tmp_path / "data").exists(), "nothing was trained"
 
 
+@pytest.mark.slow
 def test_missing_mandatory_setting_and_bad_batch_size_name_the_setting(tmp_path, ngsim_txt):
     result = cli("preprocess", "dataset=ngsim", f"paths.root_dir={tmp_path}")
     assert result.returncode == 1 and "Traceback" not in result.stderr

@@ -44,13 +44,14 @@ def layout_index(nodes: SceneNodes, area: DetectionArea, adjacency: str) -> tupl
     if adjacency == "cell":
         return lane * (area.n_rows + 1) + row, area.n_lanes * (area.n_rows + 1)
     b, p = nodes.slots.shape
-    index = torch.full_like(nodes.slots, -1)
+    rank = torch.full_like(nodes.slots, -1)
     for i in range(b):
         for k in range(p):
             if nodes.node_mask[i, k]:
-                behind = [j for j in range(p) if nodes.node_mask[i, j] and lane[i, j] == lane[i, k] and row[i, j] < row[i, k]]
-                index[i, k] = lane[i, k] * (p + 1) + len(behind)
-    return index, area.n_lanes * (p + 1)
+                rank[i, k] = sum(1 for j in range(p) if nodes.node_mask[i, j] and lane[i, j] == lane[i, k]
+                                 and row[i, j] < row[i, k])
+    per_lane = int(rank.max()) + 1  # the most vehicles in one lane of one scene
+    return torch.where(rank >= 0, lane * (per_lane + 1) + rank, -1), area.n_lanes * (per_lane + 1)
 
 
 def full_slot_rows(module: InteractionAwareModule, nodes: SceneNodes, area: DetectionArea,
@@ -254,6 +255,7 @@ def test_the_sector_acts_on_real_scenes_of_the_wide_area(tiny_sumo_stores) -> No
 
 
 @pytest.mark.slow  # runs SUMO
+@pytest.mark.slow  # a command-line subprocess
 def test_sector_stats_command_prints_the_sensitivity_line(tmp_path) -> None:
     import re
     from helpers import run_cli

@@ -125,6 +125,7 @@ def test_view_scene_reads_v_and_the_targets_attention_without_changing_the_predi
     assert len(fig.axes) == 5  # two road panels, two attention panels, the errors
 
 
+@pytest.mark.slow
 def test_runs_sharing_experiment_and_seed_get_distinct_labels(tiny_gava_pair, tmp_path):
     copy = shutil.copytree(tiny_gava_pair, tmp_path / "again")  # the same runs in a second root
     candidates = ex.find_runs([tiny_gava_pair, copy])

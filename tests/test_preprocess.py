@@ -61,6 +61,7 @@ def tracks():
     return ngsim_to_tracks(raw.sort_values(["Vehicle_ID", "Frame_ID"]), recording=1)
 
 
+@pytest.mark.slow
 def test_matches_matlab_transcription(tracks):
     store = build_store(tracks, CSLSTM_SETTINGS, progress=False)
     ref = reference(tracks)

@@ -73,6 +73,7 @@ def cli(*args, cwd):
     return run_cli(*args, timeout=300, cwd=cwd)
 
 
+@pytest.mark.slow
 def test_command_line_one_line_errors(tmp_path, not_checkpoints):
     run_dir = tmp_path / "run"
     (run_dir / "checkpoints").mkdir(parents=True)

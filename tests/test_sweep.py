@@ -162,6 +162,7 @@ def test_interrupted_trials_are_recorded_or_retried_once(tmp_path):
     assert not study.get_trials(states=(TrialState.WAITING,)), "a retry is retried only once"
 
 
+@pytest.mark.slow
 def test_a_sweep_without_a_completed_trial_exits_1(tmp_path, cleanup_best):
     command = [sys.executable, "-m", "gava_lab.cli", "sweep", str(SPEC), "data.batch_size=-1", "--sweep-dir",
                str(tmp_path / "sweep"), "--n-trials", "2"]
