@@ -110,6 +110,11 @@ if not summary.empty:
     out.table(sbs, "table1_side_by_side", title=sbs_title, display=compare.format_side_by_side(sbs))
     display(Markdown(f"**{sbs_title}**"))
     display(compare.format_side_by_side(sbs))
+    same_models = [m for m in order if m in set(reported["model"])]
+    fig = plots.table_figure([(title, layout), (f"Table I as reported ({paper.CITATION_TABLE1}), the same models; "
+                                                "RMSE (m)", compare.table1_layout(reported, same_models))],
+                             note=results.provenance_note(runs))
+    out.figure(fig, "table1_measured")
     fig = plots.rmse_vs_horizon(summary, reported, panel_map=experiments.paper_datasets(),
                                 title=f"Table I: ours (solid, {plots.ci_phrase(summary)}) and reported (dashed)")
     out.figure(plots.add_note(fig, note), "table1_rmse_vs_horizon")

@@ -104,6 +104,11 @@ if not summary.empty:
     out.table(sbs, "table2_side_by_side", title=sbs_title, display=compare.format_side_by_side(sbs))
     display(Markdown(f"**{sbs_title}**"))
     display(compare.format_side_by_side(sbs))
+    measured = [(f"{dataset}: {title}", compare.table2_layout(part, [m for m in order if m in set(part["model"])]))
+                for dataset, part in summary.groupby("dataset", sort=False)]
+    fig = plots.table_figure([*measured, (f"Table II as reported ({paper.CITATION_TABLE2}, NGSIM); RMSE (m)",
+                                          reported_layout)], note=results.provenance_note(runs))
+    out.figure(fig, "table2_measured")
     datasets = list(dict.fromkeys(summary["dataset"]))
     fig, axes = plt.subplots(1, len(datasets), figsize=(6.5 * len(datasets), 4), squeeze=False)
     for ax, dataset in zip(axes[0], datasets):

@@ -133,7 +133,9 @@ def test_03_ablations_match_the_registry(tiny_results):
     assert thresholds["thresholds_label"].tolist() == ["30/60/90 km/h"]
     # one threshold setting only: the notebook says which command makes the others
     assert experiments.preset_command("speed_thresholds") in [m["command"] for m in manifest["missing"]]
-    assert any(experiments.table_experiments(2)["GAVA (-IaM)"] in m["command"] for m in manifest["missing"])
+    # the variant not trained: on the simulated data, the campaign that trains it
+    assert experiments.table_command(2, ["GAVA (-IaM)"]) == "gava-lab campaign table2_core"
+    assert any(m["command"].startswith("gava-lab campaign table2_core && ") for m in manifest["missing"])
 
 
 def test_04_qualitative(tiny_results):
@@ -201,3 +203,18 @@ def test_08_calibration_matches_the_registry(tiny_results):
     assert gava["count"].sum() == 2 * 128 and (gava["runs"] == 2).all()  # two seeds' tiny test splits pooled
     printed = _cli("results", str(tiny_results / "logs"), "--calibration").stdout
     assert "inside the 1-sigma ellipse" in printed and "lon ECE" in printed
+
+
+def test_the_readme_figures_are_published_from_the_notebook_outputs(tiny_results, tmp_path):
+    from gava_lab.reporting import figures
+
+    written = {}
+    for name in figures.DOC_FIGURES:
+        out, manifest = execute(name, tiny_results)
+        written[name] = set(manifest["written"])
+    copied, absent = figures.publish(out, tmp_path)
+    assert copied and all(p.read_bytes()[:4] == b"\x89PNG" for p in copied)
+    for name, stems in figures.DOC_FIGURES.items():
+        for stem in stems:
+            assert ((tmp_path / f"{stem}.png").is_file()) == (f"{stem}.png" in written[name])
+    assert len(copied) + len(absent) == sum(map(len, figures.DOC_FIGURES.values()))

@@ -366,9 +366,20 @@ def test_task_name_is_the_experiment_file_name():
         assert compose("train", [f"experiment={name}"]).task_name == name
 
 
-def test_the_av_penetration_command_is_the_preset():
-    assert experiments.preset_command("av_penetration") == "gava-lab train -m +multirun=av_penetration"
+def test_missing_runs_of_the_simulated_data_name_the_campaign_that_trains_them():
+    assert experiments.preset_command("av_penetration") == "gava-lab campaign mixed_autonomy"
+    assert experiments.preset_command("av_penetration", "NGSIM").startswith("gava-lab train -m +multirun=av_penetration")
     assert experiments.preset_params("av_penetration")["simulation.vehicles.av_penetration"] == "0.0,0.3,0.6,0.9"
+    assert experiments.table_command(1, ["STDAN"]) == "gava-lab campaign table1_core"
+    # Table II's GAVA column is Table I's GAVA runs: two campaigns
+    assert experiments.table_command(2, ["GAVA", "GAVA (-VM)"]) == "gava-lab campaign table1_core && gava-lab campaign table2_core"
+    # rows no campaign trains (campaign 4 of issue 19), or the whole table: the multirun presets
+    assert experiments.table_command(1, ["CS-LSTM(M)"]) == "gava-lab train -m experiment=table1_cslstm_m seed=1,2,3"
+    assert experiments.table_command(1) == "gava-lab train -m +multirun=table1_models"
+    # some rows by a campaign, the others at the campaign budget
+    assert experiments.table_command(2, ["GAVA (-IaM)", "GAVA (-pairwise)"]) == (
+        "gava-lab campaign table2_core && gava-lab train -m experiment=table2_no_pairwise seed=1,2,3 +budget=campaign")
+    assert experiments.preset_command("speed_thresholds") == "gava-lab train -m +multirun=speed_thresholds"
 
 
 def test_a_toy_baseline_needs_no_edit_under_reporting(tmp_path):

@@ -9,7 +9,7 @@ import pytest
 from scipy import stats
 
 from gava_lab.config import compose
-from gava_lab.results import (budget_note, collect, dedupe_baselines, format_table1, format_table2, mean_ci, summarize,
+from gava_lab.results import (budget_note, provenance_note, collect, dedupe_baselines, format_table1, format_table2, mean_ci, summarize,
                               thread_warning, untrained_note)
 from gava_lab.record import below_campaign_budget, trainer_budget
 from gava_lab.runs import RunDir
@@ -246,3 +246,13 @@ def test_results_of_validation_only_runs_says_why_there_is_no_table(tmp_path):
     result = run_cli("results", tmp_path / "screen", timeout=120)
     assert result.returncode != 0
     assert "hold no test metrics (trained with test=false" in result.stderr and "gava-lab curves" in result.stderr
+
+
+def test_provenance_note_names_budget_commits_and_dirty_trees():
+    frame = pd.DataFrame({"kind": ["trained", "trained", "trained", "baseline"], "run_dir": ["a", "b", "c", "a"],
+                          "commit": ["8e310e1f3fb4", "8e310e1f3fb4", "b7aa87873c9c", None],
+                          "dirty": [False, True, False, None], "below_budget": [False, False, False, None]})
+    note = provenance_note(frame)
+    assert note.startswith("3 trained runs. Every run at the campaign budget (")
+    assert note.endswith("Commits: 8e310e1 (2 runs), b7aa878 (1 run); 1 from a tree with uncommitted changes.")
+    assert provenance_note(frame[frame["kind"] == "baseline"]) is None

@@ -5,6 +5,7 @@
 #   gava-lab campaign mixed_autonomy [--workers 2] [--status]
 root: results/mixed_autonomy
 seeds: [1, 2, 3]
+serves: [av_penetration]   # the multirun preset it replaces on the default data
 overrides:
   - +budget=campaign
 experiments:

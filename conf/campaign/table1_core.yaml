@@ -5,6 +5,7 @@
 #   gava-lab campaign table1_core [--workers 2] [--status]
 root: results/table1_core
 seeds: [1, 2, 3]
+serves: [table1, table2]   # Table II's GAVA column is this campaign's gava runs
 overrides:
   - +budget=campaign
 experiments:

@@ -3,6 +3,7 @@
 #   gava-lab campaign table2_core [--workers 2] [--status]
 root: results/table2_core
 seeds: [1, 2, 3]
+serves: [table2]
 overrides:
   - +budget=campaign
 experiments:

@@ -12,6 +12,7 @@ Commands and their primary configs in ``conf/``:
 - ``campaign``   (campaign/*.yaml) many runs over several sittings, resumed by re-running it
 - ``curves``     (run directories) learning curves of one run, or several side by side
 - ``claims``     (a runs root)     the claims ledger: each claim of the paper, our effect and its verdict
+- ``figures``    (a runs root)     the README's figures (tables as images too), drawn by the notebooks
 - ``mode-gap``   (a run directory) the evaluated mode's error split by which maneuver head was wrong
 - ``results``    (a runs root)     Table I / Table II style summaries over run directories
 
@@ -166,6 +167,7 @@ PLAIN_COMMANDS: dict[str, tuple[str, str]] = {
     "campaign": ("gava_lab.campaign", "many resumable runs: gava-lab campaign <name> [--workers 2] [--status] [--dry-run]"),
     "curves": ("gava_lab.reporting.curves", "learning curves of runs: gava-lab curves <run> [<run> ...] [--out PNG] [--table]"),
     "claims": ("gava_lab.reporting.claims", "the paper's claims against the committed results: gava-lab claims [results] [--write results/README.md]"),
+    "figures": ("gava_lab.reporting.figures", "the README's figures from the notebooks: gava-lab figures [results] [--out docs/figures]"),
     "mode-gap": ("gava_lab.reporting.modes", "where the predicted mode's error comes from: gava-lab mode-gap <run> [--split val]"),
     "results": ("gava_lab.results", "summarise run directories: gava-lab results <root> [--table 1|2] [--calibration]"),
 }

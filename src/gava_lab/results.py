@@ -223,6 +223,22 @@ def budget_note(frame: pd.DataFrame) -> str | None:
             + "; ".join(budgets) + ".")
 
 
+def provenance_note(frame: pd.DataFrame) -> str | None:
+    """Where the trained runs of ``frame`` come from, for a table's caption: how many, their
+    budget (:func:`budget_note`, or the campaign budget they all meet), the commits they ran at
+    (with how many runs each) and how many ran from a tree with uncommitted changes."""
+    trained = frame[frame["kind"] == "trained"] if "kind" in frame else frame
+    if trained.empty:
+        return None
+    budget = budget_note(trained) or f"Every run at the campaign budget ({describe_campaign()})."
+    commits = trained.get("commit", pd.Series(index=trained.index, dtype=object)).fillna("unknown")
+    counts = commits.map(lambda c: str(c)[:7]).value_counts(sort=False)
+    dirty = int(trained.get("dirty", pd.Series(False, index=trained.index)).fillna(False).astype(bool).sum())
+    return (f"{len(trained)} trained runs. {budget} Commits: "
+            + ", ".join(f"{c} ({n} run{'s' if n > 1 else ''})" for c, n in counts.items())
+            + (f"; {dirty} from a tree with uncommitted changes" if dirty else "; every tree clean") + ".")
+
+
 def untrained_note(root: str | Path) -> str | None:
     """A note naming the runs under ``root`` left out because they trained no step."""
     left_out = [run for run in RunDir.find(root) if run.trained_no_step]

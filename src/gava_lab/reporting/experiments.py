@@ -82,10 +82,41 @@ def preset_params(name: str, config_dir: str | Path | None = None) -> dict[str, 
     return {str(k): str(v) for k, v in params.items()}
 
 
+@lru_cache(maxsize=8)
+def _campaigns(config_dir: Path) -> tuple[tuple[str, frozenset[str], frozenset[str]], ...]:
+    """(name, what it serves, the experiments it trains) of each ``conf/campaign/*.yaml``."""
+    found = []
+    for path in sorted((config_dir / "campaign").glob("*.yaml")):
+        spec = yaml.safe_load(path.read_text()) or {}
+        trained = {o.split("=", 1)[1] for own in (spec.get("experiments") or {}).values() for o in own
+                   if str(o).startswith("experiment=")}
+        found.append((path.stem, frozenset(map(str, spec.get("serves") or ())), frozenset(trained)))
+    return tuple(found)
+
+
+def campaign_command(serves: str, experiment_names=None,
+                     config_dir: str | Path | None = None) -> tuple[str | None, list[str]]:
+    """``gava-lab campaign <name>`` (joined by ``&&`` where it takes several) of the campaigns
+    whose ``serves`` list holds ``serves`` (a table, ``table1``, or a multirun preset's name),
+    limited to those training any of ``experiment_names``, and those of the names that none of
+    them trains; (None, names) when no campaign serves them."""
+    serving = [(name, trained) for name, served, trained in _campaigns(_conf(config_dir)) if serves in served]
+    rest = []
+    if experiment_names is not None:
+        needed = list(experiment_names)
+        serving = [(name, trained) for name, trained in serving if trained & set(needed)]
+        covered = set().union(*(trained for _, trained in serving))
+        rest = [n for n in needed if n not in covered]
+    return " && ".join(f"gava-lab campaign {name}" for name, _ in serving) or None, rest
+
+
 def preset_command(name: str, dataset: str | None = None, config_dir: str | Path | None = None) -> str:
-    """``gava-lab train -m +multirun=<name> [dataset overrides]``."""
+    """On our simulated data (``dataset`` None) the campaign that serves the preset
+    (:func:`campaign_command`), else ``gava-lab train -m +multirun=<name> [dataset overrides]``."""
     preset_params(name, config_dir)  # the preset exists
-    return " ".join(p for p in (f"gava-lab train -m +multirun={name}", dataset_overrides(dataset, config_dir)) if p)
+    campaign = campaign_command(name, config_dir=config_dir)[0] if dataset is None else None
+    return campaign or " ".join(p for p in (f"gava-lab train -m +multirun={name}",
+                                            dataset_overrides(dataset, config_dir)) if p)
 
 
 def train_command(experiment_names, dataset: str | None = None, seeds: str | None = None,
@@ -98,14 +129,23 @@ def train_command(experiment_names, dataset: str | None = None, seeds: str | Non
 
 
 def table_command(table: int, rows=None, dataset: str | None = None, config_dir: str | Path | None = None) -> str:
-    """The command for the runs of a table: its preset, or the named rows only."""
-    if rows is None:
-        return preset_command("table1_models" if table == 1 else "table2_ablation", dataset, config_dir)
+    """The command for the runs of a table, or of its named rows only. On our simulated data
+    (``dataset`` None), the named rows come from the campaigns that serve the table, and those
+    no campaign trains from a multirun at the campaign budget; a whole table, or rows on other
+    data, from the table's multirun preset or a multirun of the rows' experiments."""
     names = table_experiments(table, config_dir)
-    unknown = [r for r in rows if r not in names]
+    unknown = [r for r in rows or () if r not in names]
     if unknown:
         raise KeyError(f"{unknown} are not rows of Table {table}; its experiments name {list(names)}")
-    return train_command([names[r] for r in rows], dataset, config_dir=config_dir)
+    chosen = list(names.values()) if rows is None else [names[r] for r in rows]
+    campaign, rest = campaign_command(f"table{table}", chosen, config_dir) if dataset is None else (None, chosen)
+    if campaign and not rest:
+        return campaign
+    if rows is None:
+        return preset_command("table1_models" if table == 1 else "table2_ablation", dataset, config_dir)
+    if campaign:
+        return f"{campaign} && {train_command(rest, config_dir=config_dir)} +budget=campaign"
+    return train_command(chosen, dataset, config_dir=config_dir)
 
 
 def sweep_command(root: str | Path | None = None) -> str:

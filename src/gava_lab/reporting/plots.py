@@ -50,6 +50,33 @@ def legend_outside(ax, **kwargs) -> None:
         ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, **kwargs)
 
 
+def table_figure(tables: Sequence[tuple[str, pd.DataFrame]], note: str | None = None):
+    """Tables drawn as an image (for the README and docs): ``(title, frame)`` pairs stacked top
+    to bottom, cells as text (NaN as ``-``), the header row shaded; ``note`` under the last."""
+    from gava_lab.reporting.outputs import _cell
+
+    heights = [len(frame) + 2 for _, frame in tables]
+    width = max(1.1 * len(frame.columns) for _, frame in tables)
+    fig, axes = plt.subplots(len(tables), 1, figsize=(max(width, 6.0), 0.28 * sum(heights)),
+                             gridspec_kw={"height_ratios": heights}, squeeze=False)
+    for ax, (title, frame) in zip(axes[:, 0], tables):
+        ax.axis("off")
+        cells = [[_cell(v, ".2f") for v in row] for row in frame.itertuples(index=False, name=None)]
+        table = ax.table(cellText=cells, colLabels=[str(c) for c in frame.columns], loc="upper center",
+                         cellLoc="center")
+        table.auto_set_font_size(False)
+        table.set_fontsize(8)
+        table.auto_set_column_width(list(range(len(frame.columns))))
+        table.scale(1.25, 1.3)
+        for (row, _), cell in table.get_celld().items():
+            if row == 0:
+                cell.set_facecolor("#e8e8e8")
+                cell.set_text_props(weight="bold")
+        ax.set_title(title, fontsize=9, loc="left")
+    fig.tight_layout()
+    return add_note(fig, note)
+
+
 def _horizon_panels(panels: list, metrics: Sequence[str]):
     """A row of RMSE-against-horizon axes, one per panel, and the horizons in seconds."""
     fig, axes = plt.subplots(1, max(len(panels), 1), figsize=(6.8 * max(len(panels), 1), 3.8), squeeze=False)
