@@ -129,8 +129,9 @@ STUDY_PANELS = (
 
 def study_figure(run_dirs: Sequence[str | Path], labels: Sequence[str] | None = None, title: str = ""):
     """Several runs, one line each, in the panels of :data:`STUDY_PANELS`."""
-    labels = list(labels) if labels is not None else [Path(r).parent.name if Path(r).name.startswith("seed") else
-                                                       Path(r).name for r in run_dirs]
+    # a campaign's run <experiment>/seed<k> is labelled "<experiment> seed<k>"
+    labels = list(labels) if labels is not None else [f"{Path(r).parent.name} {Path(r).name}" if Path(r).name.startswith("seed")
+                                                       else Path(r).name for r in run_dirs]
     fig, axes = plt.subplots(2, 3, figsize=(15, 8), constrained_layout=True)
     for run_dir, label, colour in zip(run_dirs, labels, (f"C{i}" for i in range(100))):
         curves = read_curves(run_dir)
