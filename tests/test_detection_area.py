@@ -83,6 +83,19 @@ def full_slot_rows(module: InteractionAwareModule, nodes: SceneNodes, area: Dete
     return torch.gather(rows, 2, index[:, None].expand(m, rows.shape[1], p)).reshape(b, -1, rows.shape[1], p)
 
 
+def test_pair_column_sums_backward_is_the_derivative() -> None:
+    from gava_lab.modules.interaction import PairColumnSums
+
+    g = torch.Generator().manual_seed(0)
+    m, p, c = 3, 5, 4
+    inputs = [torch.randn(m, p, c, generator=g, dtype=torch.float64, requires_grad=True),
+              torch.randn(m, p, c, generator=g, dtype=torch.float64, requires_grad=True),
+              torch.rand(m, p, p, generator=g, dtype=torch.float64, requires_grad=True),
+              torch.randn(c, generator=g, dtype=torch.float64, requires_grad=True),
+              (torch.rand(m, p, 6, generator=g) < 0.5).double()]
+    assert torch.autograd.gradcheck(PairColumnSums.apply, inputs)
+
+
 @pytest.mark.parametrize("adjacency", ["lane_rank", "cell"])
 @pytest.mark.parametrize("row_groups", [1, 5], ids=["one-width", "grouped-by-width"])
 @pytest.mark.parametrize("area_name", ["cslstm", "wide"])

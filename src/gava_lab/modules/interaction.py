@@ -100,6 +100,40 @@ def lane_rank_neighbours(slots: torch.Tensor, node_mask: torch.Tensor, area: Det
 KERNEL_ADJACENCY = {"lane_rank": lane_rank_neighbours, "cell": slot_neighbours}
 
 
+class PairColumnSums(torch.autograd.Function):
+    """``bmm(ELU(u_j - s_i + w_agree * agree_ij), reads)`` over the (M, P i, C, P j) pairs of a
+    group of rows, with its backward written out: (M, P, C) u, (M, P, C) s, (M, P, P) agree,
+    (C,) w_agree, (M, P, 6) reads (constant) -> (M, P, C, 6).
+
+    Autograd's own backward of these broadcasts makes about twice as many passes over the pair
+    tensor (expanded gradients, negations, a zero-filled gather gradient); here it is one
+    product for the gradient of the ELU output, one ELU backward from the saved output, and one
+    reduction each for u, s and w_agree.
+    """
+
+    @staticmethod
+    def forward(ctx, u, s, agree, w_agree, reads):
+        m, p, c = u.shape
+        pre = u.new_empty(m, p, c, p)  # (M, P i, C, P j), contiguous in this order for the product
+        torch.sub(u.transpose(1, 2)[:, None], s[..., None], out=pre)
+        hidden = F.elu(pre.addcmul_(w_agree[:, None], agree[:, :, None]), inplace=True)
+        ctx.save_for_backward(hidden, agree, w_agree, reads)
+        return torch.bmm(hidden.view(m, p * c, p), reads).view(m, p, c, reads.shape[-1])
+
+    @staticmethod
+    def backward(ctx, grad):
+        hidden, agree, w_agree, reads = ctx.saved_tensors
+        m, p, c, _ = hidden.shape
+        grad_hidden = torch.bmm(grad.reshape(m, p * c, -1), reads.transpose(1, 2)).view(m, p, c, p)
+        grad_pre = torch.ops.aten.elu_backward(grad_hidden, 1.0, 1, 1, True, hidden)
+        grad_u = grad_pre.sum(1).transpose(1, 2) if ctx.needs_input_grad[0] else None
+        grad_s = -grad_pre.sum(3) if ctx.needs_input_grad[1] else None
+        grad_agree = torch.matmul(w_agree, grad_pre).view(m, p, p) if ctx.needs_input_grad[2] else None
+        grad_w = (torch.bmm(grad_pre.view(m * p, c, p), agree.reshape(m * p, p, 1)).sum(0).view(c)
+                  if ctx.needs_input_grad[3] else None)
+        return grad_u, grad_s, grad_agree, grad_w, None
+
+
 class InteractionAwareModule(nn.Module):
     """Pairwise interaction matrices -> 1x1 conv -> ELU -> 3x3 conv over the grid slots -> row
     reduction -> GRU.
@@ -261,22 +295,19 @@ class InteractionAwareModule(nn.Module):
         u = torch.stack([node[..., 0] / self.speed_scale, node[..., 1] / self.accel_scale], -1) @ weight1[:, :2].T
         behaviour = node[..., 2:]  # (M, P, 2) lateral-motion and acceleration states
         agree = 1 - (behaviour[:, :, None] - behaviour[:, None]).abs().sum(-1) / 4  # (M, P i, P j)
-        pre = torch.addcmul(u.transpose(1, 2)[:, None] - (u - self.expand.bias)[..., None],
-                            weight1[:, 2, None], agree[:, :, None])  # (M, P i, C, P j)
-        hidden = F.elu(pre, inplace=True)  # in place: its backward reads the output, no second exp
         # Kernel column b reads column k = nb(j, b) for the valid j: the column sums over j per b.
         # b = 1 (j itself) reads every valid column once; b = 0 / 2 read k where the slot ahead /
         # behind k holds a valid node.
         count = w.new_zeros(m, p + 1, 3).scatter_add_(1, neighbours, w[..., None].expand(m, p, 3))[:, :p]
         columns = (count > 0) & valid[..., None]  # (M, P j, 3 b)
-        col_sums = torch.bmm(hidden.reshape(m, p * c, p), columns.to(node.dtype)).reshape(m, p, c, 3)
-        # The entry with the target reads, for each b, the one pair (i, nb(0, b)).
-        target_cols = neighbours[:, 0]  # (M, 3), P where that slot is empty
-        padded_valid = torch.cat([valid, valid.new_zeros(m, 1)], 1)
-        near_target = hidden.gather(3, target_cols.clamp(max=p - 1)[:, None, None].expand(m, p, c, 3))
-        near_target = near_target * padded_valid.gather(1, target_cols)[:, None, None]
-        sums = torch.stack([col_sums, near_target], 1) * w[:, None, :, None, None]  # (M, 2, P, C, 3 b)
-        sums = F.pad(sums.permute(0, 2, 1, 4, 3), (0, 0, 0, 0, 0, 0, 0, 1))  # (M, P + 1, 2, 3 b, C)
+        # The entry with the target reads, for each b, the one pair (i, nb(0, b)): a one-hot
+        # column (zero where that slot is empty), so the same product gives it (exactly).
+        near_target = torch.zeros(m, p + 1, 3, dtype=torch.bool, device=node.device)
+        near_target.scatter_(1, neighbours[:, 0, None], True)
+        reads = torch.cat([columns, near_target[:, :p] & valid[..., None]], -1).to(node.dtype)  # (M, P j, 6)
+        sums = PairColumnSums.apply(u, u - self.expand.bias, agree, weight1[:, 2], reads)  # (M, P i, C, 6)
+        sums = sums.reshape(m, p, c, 2, 3) * w[:, :, None, None, None]
+        sums = F.pad(sums.permute(0, 1, 3, 4, 2), (0, 0, 0, 0, 0, 0, 0, 1))  # (M, P + 1, 2, 3 b, C)
         # Apply the kernel at every padded row for each of its rows a: (M (P + 1), 3 a, 2, C_out).
         weight, bias = self.conv.weight, self.conv.bias  # (C_out, C, 3 a, 3 b)
         kernel = weight.permute(2, 3, 1, 0).reshape(3, 3 * c, -1)  # (a, b C, C_out)
