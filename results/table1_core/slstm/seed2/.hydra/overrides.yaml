@@ -1,0 +1,4 @@
+- +budget=campaign
+- experiment=table1_slstm
+- seed=2
+- ckpt_path=auto
