@@ -1,0 +1,4 @@
+- +budget=campaign
+- experiment=table1_gava
+- seed=3
+- ckpt_path=auto
