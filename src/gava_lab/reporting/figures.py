@@ -55,13 +55,13 @@ def publish(out_dir: str | Path, docs_dir: str | Path,
     return copied, absent
 
 
-def draw(results_root: str | Path, out_dir: str | Path, notebooks: list[str] | None = None) -> None:
-    """Run the notebooks of :data:`DOC_FIGURES` (or ``notebooks``) on ``results_root``, each with
-    the parameters its own cell defines, writing their outputs to ``out_dir``."""
+def draw(results_root: str | Path, out_dir: str | Path) -> None:
+    """Run the notebooks of :data:`DOC_FIGURES` on ``results_root``, each with the parameters its
+    own cell defines, writing their outputs to ``out_dir``."""
     from gava_lab.reporting.notebooks import parameter_names, read_notebook, run_notebook
 
     given = {"RESULTS_ROOT": str(Path(results_root).resolve()), "OUT_DIR": str(Path(out_dir).resolve())}
-    for name in notebooks or list(DOC_FIGURES):
+    for name in DOC_FIGURES:
         path = notebooks_dir() / f"{name}.py"
         defined = set(parameter_names(read_notebook(path)))
         print(f"running {path.name} on {results_root}", flush=True)
