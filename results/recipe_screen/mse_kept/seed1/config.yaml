@@ -2,7 +2,7 @@ paths:
   root_dir: .
   data_dir: ./data
   log_dir: ./logs
-  output_dir: /work/main/results/recipe_screen/mse_kept/seed1
+  output_dir: results/recipe_screen/mse_kept/seed1
 simulation:
   name: default
   seed: 42
@@ -422,7 +422,7 @@ baselines:
       min_k: null
 trainer:
   _target_: lightning.pytorch.Trainer
-  default_root_dir: /work/main/results/recipe_screen/mse_kept/seed1
+  default_root_dir: results/recipe_screen/mse_kept/seed1
   accelerator: cpu
   devices: 1
   max_epochs: 6
@@ -437,7 +437,7 @@ trainer:
 callbacks:
   model_checkpoint:
     _target_: lightning.pytorch.callbacks.ModelCheckpoint
-    dirpath: /work/main/results/recipe_screen/mse_kept/seed1/checkpoints
+    dirpath: results/recipe_screen/mse_kept/seed1/checkpoints
     filename: best
     monitor: val/rmse_5s
     mode: min
@@ -447,7 +447,7 @@ callbacks:
     auto_insert_metric_name: false
   last_checkpoint:
     _target_: gava_lab.callbacks.LastCheckpoint
-    dirpath: /work/main/results/recipe_screen/mse_kept/seed1/checkpoints
+    dirpath: results/recipe_screen/mse_kept/seed1/checkpoints
     every_n_train_steps: 200
   progress_bar:
     _target_: gava_lab.progress.progress_bar
@@ -458,12 +458,12 @@ callbacks:
 logger:
   csv:
     _target_: lightning.pytorch.loggers.CSVLogger
-    save_dir: /work/main/results/recipe_screen/mse_kept/seed1
+    save_dir: results/recipe_screen/mse_kept/seed1
     name: csv
     version: null
   tensorboard:
     _target_: lightning.pytorch.loggers.TensorBoardLogger
-    save_dir: /work/main/results/recipe_screen/mse_kept/seed1
+    save_dir: results/recipe_screen/mse_kept/seed1
     name: tensorboard
     version: ''
     default_hp_metric: false

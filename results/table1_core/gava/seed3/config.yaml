@@ -2,7 +2,7 @@ paths:
   root_dir: .
   data_dir: ./data
   log_dir: ./logs
-  output_dir: /work/main/results/table1_core/gava/seed3
+  output_dir: results/table1_core/gava/seed3
 simulation:
   name: default
   seed: 42
@@ -425,7 +425,7 @@ baselines:
       min_k: null
 trainer:
   _target_: lightning.pytorch.Trainer
-  default_root_dir: /work/main/results/table1_core/gava/seed3
+  default_root_dir: results/table1_core/gava/seed3
   accelerator: cpu
   devices: 1
   max_epochs: 4
@@ -440,7 +440,7 @@ trainer:
 callbacks:
   model_checkpoint:
     _target_: lightning.pytorch.callbacks.ModelCheckpoint
-    dirpath: /work/main/results/table1_core/gava/seed3/checkpoints
+    dirpath: results/table1_core/gava/seed3/checkpoints
     filename: best
     monitor: val/rmse_5s
     mode: min
@@ -450,7 +450,7 @@ callbacks:
     auto_insert_metric_name: false
   last_checkpoint:
     _target_: gava_lab.callbacks.LastCheckpoint
-    dirpath: /work/main/results/table1_core/gava/seed3/checkpoints
+    dirpath: results/table1_core/gava/seed3/checkpoints
     every_n_train_steps: 200
   early_stopping: null
   progress_bar:
@@ -462,12 +462,12 @@ callbacks:
 logger:
   csv:
     _target_: lightning.pytorch.loggers.CSVLogger
-    save_dir: /work/main/results/table1_core/gava/seed3
+    save_dir: results/table1_core/gava/seed3
     name: csv
     version: null
   tensorboard:
     _target_: lightning.pytorch.loggers.TensorBoardLogger
-    save_dir: /work/main/results/table1_core/gava/seed3
+    save_dir: results/table1_core/gava/seed3
     name: tensorboard
     version: ''
     default_hp_metric: false

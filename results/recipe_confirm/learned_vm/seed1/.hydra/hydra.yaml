@@ -1,6 +1,6 @@
 hydra:
   run:
-    dir: /work/main/results/recipe_confirm/learned_vm/seed1
+    dir: results/recipe_confirm/learned_vm/seed1
   sweep:
     dir: ${paths.log_dir}/multiruns/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}_${task_name}
@@ -110,7 +110,7 @@ hydra:
   output_subdir: .hydra
   overrides:
     hydra:
-    - hydra.run.dir=/work/main/results/recipe_confirm/learned_vm/seed1
+    - hydra.run.dir=results/recipe_confirm/learned_vm/seed1
     - hydra.mode=RUN
     task:
     - trainer.limit_train_batches=500
@@ -139,18 +139,18 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/main
+    cwd: .
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /work/main/conf
+    - path: conf
       schema: file
       provider: main
     - path: ''
       schema: structured
       provider: schema
-    output_dir: /work/main/results/recipe_confirm/learned_vm/seed1
+    output_dir: results/recipe_confirm/learned_vm/seed1
     choices:
       recipe: balanced_clip_mse
       experiment: table2_learned_vm

@@ -1,6 +1,6 @@
 hydra:
   run:
-    dir: /work/main/results/table1_core/stdan/seed1
+    dir: results/table1_core/stdan/seed1
   sweep:
     dir: ${paths.log_dir}/multiruns/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}_${task_name}
@@ -110,7 +110,7 @@ hydra:
   output_subdir: .hydra
   overrides:
     hydra:
-    - hydra.run.dir=/work/main/results/table1_core/stdan/seed1
+    - hydra.run.dir=results/table1_core/stdan/seed1
     - hydra.mode=RUN
     task:
     - +budget=campaign
@@ -135,18 +135,18 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/main
+    cwd: .
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /work/main/conf
+    - path: conf
       schema: file
       provider: main
     - path: ''
       schema: structured
       provider: schema
-    output_dir: /work/main/results/table1_core/stdan/seed1
+    output_dir: results/table1_core/stdan/seed1
     choices:
       budget: campaign
       recipe: balanced_clip_mse
