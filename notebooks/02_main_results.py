@@ -77,8 +77,9 @@ if summary.empty:
     out.missing("Table I runs", experiments.table_command(1), f"No run of {EXPERIMENTS} under {root}.")
 else:
     title = "Table I, measured: " + results.ci_title(summary) + (f". {note}" if note else "")
-    order = [m for m in TABLE1 if m in set(summary["model"])] + sorted(set(summary["model"]) - set(TABLE1))
-    layout = compare.table1_layout(summary, order)
+    # every Table I row, those without a run marked "not run" (never left out silently)
+    order = list(TABLE1) + sorted(set(summary["model"]) - set(TABLE1))
+    layout = compare.table1_layout(summary, order, absent="not run")
     out.table(summary, "table1_measured", title=title, display=layout)
     display(Markdown(f"**{title}**"))
     display(layout)

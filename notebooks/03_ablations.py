@@ -78,8 +78,8 @@ else:
     out.table(summary, "table2_measured", title=title, display=compare.format_summary(summary, ["dataset", "model"]))
     for dataset, part in summary.groupby("dataset", sort=False):
         display(Markdown(f"**{dataset}**: {title}"))
-        display(compare.table2_layout(part, [m for m in order if m in set(part["model"])]
-                                      + [m for m in part["model"] if m not in rank]))
+        # every Table II column, those without a run marked "not run" (never left out silently)
+        display(compare.table2_layout(part, order + [m for m in part["model"] if m not in rank], absent="not run"))
         absent = [m for m in order if m not in set(part["model"])]
         if absent:
             out.missing(f"Table II variants {absent} on {dataset}",
@@ -104,7 +104,8 @@ if not summary.empty:
     out.table(sbs, "table2_side_by_side", title=sbs_title, display=compare.format_side_by_side(sbs))
     display(Markdown(f"**{sbs_title}**"))
     display(compare.format_side_by_side(sbs))
-    measured = [(f"{dataset}: {title}", compare.table2_layout(part, [m for m in order if m in set(part["model"])]))
+    measured = [(f"{dataset}: {title}", compare.table2_layout(part, order + [m for m in part["model"] if m not in rank],
+                                                              absent="not run"))
                 for dataset, part in summary.groupby("dataset", sort=False)]
     fig = plots.table_figure([*measured, (f"Table II as reported ({paper.CITATION_TABLE2}, NGSIM); RMSE (m)",
                                           reported_layout)], note=results.provenance_note(runs))

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import fcntl
 import json
+import re
 import subprocess
 from pathlib import Path
 
@@ -120,3 +121,59 @@ def test_dirty_means_the_code_not_the_results(tmp_path) -> None:
     assert git_state(tmp_path / "src")["dirty"] is False
     (tmp_path / "src" / "code.py").write_text("1\n")
     assert git_state(tmp_path / "src")["dirty"] is True
+
+
+ABSOLUTE_PATH = re.compile(r"""(?:^|[\s"'=(\[,]|file://)(/[\w.-]+/[\w./-]*)""", re.MULTILINE)
+
+
+def test_make_portable_leaves_no_path_of_the_machine(tmp_path) -> None:
+    import torch
+
+    from gava_lab.runs import RunDir, make_portable
+
+    root = tmp_path / "checkout"
+    store = root / "data" / "cache" / "sumo-0"
+    store.mkdir(parents=True)
+    run = root / "results" / "c" / "gava" / "seed1"
+    (run / "checkpoints").mkdir(parents=True)
+    (run / "config.yaml").write_text(f"paths:\n  root_dir: {root}\n  output_dir: {run}\nmodel: {{}}\n")
+    (run / "metrics.json").write_text(json.dumps({"store_dir": str(store), "store_from_root": "data/cache/sumo-0"}))
+    (run / "train.log").write_text(f"run directory: {run}\n{root}/.venv/lib/x.py:1: warning\n")
+    binary = b"\0\1" + str(root).encode()
+    (run / "events.bin").write_bytes(binary)
+    slim = {"state_dict": {"w": torch.ones(2)}, "hyper_parameters": {"cfg": {"dir": str(run), "n": 3}}}
+    torch.save(slim, run / "checkpoints" / "best.ckpt")
+    full = {**slim, "optimizer_states": [{}]}
+    torch.save(full, run / "checkpoints" / "last.ckpt")
+
+    changed = make_portable(run, root)
+    assert sorted(p.name for p in changed) == ["best.ckpt", "config.yaml", "metrics.json", "train.log"]
+    for name in ("config.yaml", "metrics.json", "train.log"):
+        text = (run / name).read_text()
+        assert str(root) not in text and not ABSOLUTE_PATH.findall(text), text
+    assert yaml.safe_load((run / "config.yaml").read_text())["paths"] == {"root_dir": ".", "output_dir": "results/c/gava/seed1"}
+    assert (run / "train.log").read_text() == "run directory: results/c/gava/seed1\n.venv/lib/x.py:1: warning\n"
+    assert (run / "events.bin").read_bytes() == binary  # binary files as they were
+    loaded = torch.load(run / "checkpoints" / "best.ckpt", weights_only=True)
+    assert loaded["hyper_parameters"] == {"cfg": {"dir": "results/c/gava/seed1", "n": 3}}
+    assert torch.equal(loaded["state_dict"]["w"], torch.ones(2))
+    assert str(root) in repr(torch.load(run / "checkpoints" / "last.ckpt", weights_only=True))  # the resume point
+    assert RunDir(run).store_dir.resolve() == store.resolve()  # still found, from the run's parents
+    assert make_portable(run, root) == []
+
+
+def test_committed_runs_name_no_path_of_a_machine() -> None:
+    from gava_lab.campaign import REPO_ROOT
+
+    listed = subprocess.run(["git", "-C", str(REPO_ROOT), "ls-files", "-z", "results"], capture_output=True, text=True)
+    if listed.returncode != 0:
+        pytest.skip("not a git checkout")
+    found = {}
+    for name in filter(None, listed.stdout.split("\0")):
+        try:
+            text = (REPO_ROOT / name).read_text(encoding="utf-8")
+        except (UnicodeDecodeError, FileNotFoundError):
+            continue
+        if "\0" not in text and (paths := ABSOLUTE_PATH.findall(text)):
+            found[name] = paths[:3]
+    assert not found, f"committed run records with absolute paths (gava-lab campaign <name> --portable): {found}"

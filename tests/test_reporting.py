@@ -17,6 +17,7 @@ import pytest  # noqa: E402
 import torch  # noqa: E402
 import yaml  # noqa: E402
 
+from gava_lab import results  # noqa: E402
 from gava_lab.data import prediction  # noqa: E402
 from gava_lab.data.grid import CSLSTM_AREA  # noqa: E402
 from helpers import synthetic_batch  # noqa: E402
@@ -373,13 +374,31 @@ def test_missing_runs_of_the_simulated_data_name_the_campaign_that_trains_them()
     assert experiments.table_command(1, ["STDAN"]) == "gava-lab campaign table1_core"
     # Table II's GAVA column is Table I's GAVA runs: two campaigns
     assert experiments.table_command(2, ["GAVA", "GAVA (-VM)"]) == "gava-lab campaign table1_core && gava-lab campaign table2_core"
-    # rows no campaign trains (campaign 4 of issue 19), or the whole table: the multirun presets
-    assert experiments.table_command(1, ["CS-LSTM(M)"]) == "gava-lab train -m experiment=table1_cslstm_m seed=1,2,3"
-    assert experiments.table_command(1) == "gava-lab train -m +multirun=table1_models"
-    # some rows by a campaign, the others at the campaign budget
+    # the rows of campaign 4 of issue 19; the whole table: every campaign with a row of it
+    assert experiments.table_command(1, ["CS-LSTM(M)"]) == "gava-lab campaign tables_extra"
+    assert experiments.table_command(1) == "gava-lab campaign table1_core && gava-lab campaign tables_extra"
+    assert experiments.table_command(1, dataset="NGSIM").startswith("gava-lab train -m +multirun=table1_models")
     assert experiments.table_command(2, ["GAVA (-IaM)", "GAVA (-pairwise)"]) == (
+        "gava-lab campaign table2_core && gava-lab campaign tables_extra")
+    # a campaign's variants of an experiment (other output form, other data) are not its table row
+    assert experiments.table_command(1, ["GAVA", "STDAN"]) == "gava-lab campaign table1_core"
+    assert experiments.preset_command("speed_thresholds") == "gava-lab campaign tables_extra"
+    assert experiments.preset_command("table1_published") == "gava-lab campaign tables_extra"
+
+
+def test_rows_no_campaign_trains_get_a_multirun_at_the_campaign_budget(tmp_path):
+    import shutil
+
+    from gava_lab.config import CONF_DIR
+
+    conf = tmp_path / "conf"
+    shutil.copytree(CONF_DIR, conf)
+    (conf / "campaign" / "tables_extra.yaml").unlink()
+    assert experiments.table_command(2, ["GAVA (-IaM)", "GAVA (-pairwise)"], config_dir=conf) == (
         "gava-lab campaign table2_core && gava-lab train -m experiment=table2_no_pairwise seed=1,2,3 +budget=campaign")
-    assert experiments.preset_command("speed_thresholds") == "gava-lab train -m +multirun=speed_thresholds"
+    assert experiments.table_command(1, ["CS-LSTM(M)"], config_dir=conf) == (
+        "gava-lab train -m experiment=table1_cslstm_m seed=1,2,3")
+    assert experiments.table_command(1, config_dir=conf) == "gava-lab train -m +multirun=table1_models"
 
 
 def test_a_toy_baseline_needs_no_edit_under_reporting(tmp_path):
@@ -438,6 +457,16 @@ def test_table_layouts_are_the_papers():
     assert list(table2.columns) == ["time", "GAVA (-IaM)", "GAVA (-VM)", "GAVA (+NVM)", "GAVA", "GAVA (-pairwise)",
                                     "GAVA (learned VM)"]
     assert table2["time"].tolist() == ["1 s", "2 s", "3 s", "4 s", "5 s"]
+
+
+def test_measured_layouts_list_the_rows_without_runs():
+    summary = pd.DataFrame({"dataset": ["sumo"], "model": ["GAVA"], "n": [3],
+                            **{m: [1.0 + i] for i, m in enumerate(results.RMSE_COLUMNS)},
+                            **{f"{m}_ci95": [0.1] for m in results.RMSE_COLUMNS}})
+    table1 = compare.table1_layout(summary, ["GAVA", "CS-LSTM(M)"], absent="not run")
+    assert table1["CS-LSTM(M)"].tolist() == ["not run"] * 6 and table1["GAVA"].tolist()[-1] == "3"
+    table2 = compare.table2_layout(summary, ["GAVA (-pairwise)", "GAVA"], absent="not run")
+    assert table2["GAVA (-pairwise)"].tolist() == ["not run"] * 6 and table2.loc[4, "GAVA"].startswith("5.00")
 
 
 def test_scenes_show_distinct_vehicles():

@@ -11,8 +11,8 @@ model_checkpoint:
   save_on_train_epoch_end: false
   auto_insert_metric_name: false
 # last.ckpt: the resume point, after every epoch and every every_n_train_steps steps. 200 steps
-# are about 8 minutes of GAVA on the wide area at one thread on a shared 2-core CPU (the demo's
-# 1,200 steps took 3,000 s), so a kill loses at most about that much; null: epochs only
+# are about 4 minutes of GAVA on the wide area at one thread on a shared 2-core CPU (the campaign's
+# 2,000 steps took about 2,300 s), so a kill loses at most about that much; null: epochs only
 last_checkpoint:
   _target_: gava_lab.callbacks.LastCheckpoint
   dirpath: ${paths.output_dir}/checkpoints

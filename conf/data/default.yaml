@@ -6,6 +6,7 @@ lon_classes: 2                   # 3 = STDAN's normal/braking/accelerating
 num_workers: 0
 seed: ${seed}
 mmap: true
-# validation: a fixed random subset of the val split, drawn once with val_subset_seed (null: all)
-val_subset: 20480
+# validation: a fixed random subset of the val split, drawn once with val_subset_seed (null: all);
+# the campaign budget's size
+val_subset: 10240
 val_subset_seed: 0

@@ -1,10 +1,12 @@
-# The small default: 4 epochs of 300 batches, what the demo trains (its measured wall time is in the README).
+# The small default, what the demo trains: 2 epochs of 250 batches (one of MSE pre-training, one of
+# NLL + cross-entropy), so that `make demo` takes about 15 minutes (issue 18; its wall time and output
+# are in the README). Results use the campaign budget instead (+budget=campaign: 2,000 steps).
 _target_: lightning.pytorch.Trainer
 default_root_dir: ${paths.output_dir}
 accelerator: cpu
 devices: 1
-max_epochs: 4
-limit_train_batches: 300
+max_epochs: 2
+limit_train_batches: 250
 limit_val_batches: 1.0   # every batch of data.val_subset (a fixed random subset)
 limit_test_batches: 1.0
 gradient_clip_val: 10.0

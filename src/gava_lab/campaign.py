@@ -1,4 +1,4 @@
-"""``gava-lab campaign <name> [--workers 2] [--status] [--dry-run]``: many training runs over
+"""``gava-lab campaign <name> [--workers 2] [--status] [--dry-run] [--portable]``: many training runs over
 several sittings, resumable by re-running the same command.
 
 A campaign is ``conf/campaign/<name>.yaml``::
@@ -15,7 +15,9 @@ Each run (experiment x seed) is ``gava-lab train`` in its own single-thread proc
 config differs from what the campaign now composes it is reported as ``changed`` and left
 alone, never overwritten), one with a ``last.ckpt`` resumes exactly from it, any other starts
 afresh. A run a worker holds has a lock (``.campaign.lock``) so that a second invocation does not
-start it again. ``joblib`` runs up to ``--workers`` runs at a time, seeds outermost so that a
+start it again. When a run's process ends, its records are rewritten to name paths relative
+to the checkout (:func:`gava_lab.runs.make_portable`), so committed runs hold no path of the
+machine that trained them. ``joblib`` runs up to ``--workers`` runs at a time, seeds outermost so that a
 cut-off campaign has every experiment at its first seeds.
 """
 
@@ -37,7 +39,7 @@ import yaml
 from omegaconf import OmegaConf
 
 from gava_lab.config import CONF_DIR, compose
-from gava_lab.runs import CONFIG_FILE, METRICS_FILE, last_checkpoint, read_checkpoint
+from gava_lab.runs import CONFIG_FILE, METRICS_FILE, last_checkpoint, make_portable, read_checkpoint
 
 CAMPAIGN_DIR = CONF_DIR / "campaign"
 REPO_ROOT = CONF_DIR.parent
@@ -245,6 +247,7 @@ def execute(run: CampaignRun) -> int:
             log.write(f"# {time.strftime('%Y-%m-%d %H:%M:%S')} {' '.join(run.command()[3:])}\n")
             log.flush()
             code = subprocess.run(run.command(), cwd=REPO_ROOT, env=env, stdout=log, stderr=subprocess.STDOUT).returncode
+        make_portable(run.run_dir, REPO_ROOT)
         print(f"{run.label}: exit {code} after {(time.time() - start) / 60:.1f} min", flush=True)
         return code
 
@@ -255,6 +258,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--workers", type=int, default=2, help="runs at a time, one thread each (default 2)")
     parser.add_argument("--status", action="store_true", help="list done / running / remaining runs and the hours left")
     parser.add_argument("--dry-run", action="store_true", help="print the commands of the runs still to do")
+    parser.add_argument("--portable", action="store_true",
+                        help="rewrite the records of every run not running now so that they name no path of this "
+                             "machine (done after each run anyway; for the logs of runs stopped by hand, before a commit)")
     args = parser.parse_args(argv)
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
@@ -262,6 +268,11 @@ def main(argv: list[str] | None = None) -> None:
     runs = campaign_runs(spec)
     if args.status:
         print(status_table(spec, runs, args.workers))
+        return
+    if args.portable:
+        idle = [run for run in runs if run.run_dir.is_dir() and not is_locked(run.run_dir)]
+        changed = sum(len(make_portable(run.run_dir, REPO_ROOT)) for run in idle)
+        print(f"campaign {spec['name']}: {changed} files rewritten in {len(idle)} run directories")
         return
     todo = [run for run in runs if run_state(run)[0] in ("pending", "partial")]
     if args.dry_run:

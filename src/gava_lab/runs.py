@@ -101,6 +101,56 @@ def slim_checkpoint(path: str | os.PathLike) -> Path:
     return path
 
 
+def make_portable(run_dir: str | os.PathLike, root: str | os.PathLike) -> list[Path]:
+    """Rewrite a run directory's records so that they name no path of this machine: in every
+    text file under ``run_dir`` (configs, ``metrics.json``, logs, learning curves) and in the
+    config inside a slim checkpoint (:func:`slim_checkpoint`), a path inside ``root`` becomes
+    relative to it (``root`` itself becomes ``.``). Full checkpoints (the resume point) and other
+    binary files are left as they are. Each file is rewritten atomically; returns those changed.
+
+    What reads the paths back (:meth:`RunDir.store_dir`, the campaign) resolves relative ones
+    against the run directory and its parents, so a committed run works on any clone."""
+    from gava_lab.files import atomic_path, write_atomic
+
+    root = str(Path(root).resolve())
+    changed = []
+    for path in sorted(Path(run_dir).rglob("*")):
+        if not path.is_file() or path.is_symlink():
+            continue
+        if path.suffix == ".ckpt":
+            checkpoint = read_checkpoint(path)
+            if set(checkpoint) <= set(SLIM_KEYS) and root in repr(checkpoint):
+                with atomic_path(path) as tmp:
+                    torch.save(_relative_strings(checkpoint, root), tmp)
+                changed.append(path)
+            continue
+        try:
+            text = path.read_text(encoding="utf-8")
+        except (UnicodeDecodeError, OSError):
+            continue
+        if "\0" in text or root not in text:
+            continue
+        write_atomic(path, _relative_paths(text, root))
+        changed.append(path)
+    return changed
+
+
+def _relative_paths(text: str, root: str) -> str:
+    return text.replace(root + "/", "").replace(root, ".")
+
+
+def _relative_strings(value: Any, root: str) -> Any:
+    """``value`` with :func:`_relative_paths` applied to every string inside (dicts, lists,
+    tuples; tensors and numbers as they are)."""
+    if isinstance(value, str):
+        return _relative_paths(value, root)
+    if isinstance(value, dict):
+        return type(value)((k, _relative_strings(v, root)) for k, v in value.items())
+    if isinstance(value, list | tuple):
+        return type(value)(_relative_strings(v, root) for v in value)
+    return value
+
+
 def read_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     """A checkpoint's contents (``torch.load`` with ``weights_only``); a file that is no
     readable checkpoint (text, truncated, another pickle) is a ``ValueError`` naming it."""

@@ -133,26 +133,28 @@ def _cells(frame: pd.DataFrame, metric: str) -> list[str]:
 
 
 def table1_layout(frame: pd.DataFrame, models: Sequence[str] | None = None,
-                  metrics: Sequence[str] = RMSE_COLUMNS) -> pd.DataFrame:
+                  metrics: Sequence[str] = RMSE_COLUMNS, absent: str = "-") -> pd.DataFrame:
     """The paper's Table I layout: one block of horizon rows per dataset, the models side by
     side (columns, in ``models`` order or the frame's). ``frame``: a summary (cells
-    ``'mean ± ci'``) or a reported table (cells ``'0.40'``); ``'-'`` where a model has no value."""
+    ``'mean ± ci'``) or a reported table (cells ``'0.40'``); ``absent`` (``'-'``) where a model
+    has no value: ``absent="not run"`` lists a measured table's rows without runs."""
     names = list(models) if models is not None else list(dict.fromkeys(frame["model"]))
     rows = []
     for dataset, part in frame.groupby("dataset", sort=False):
         part = part.drop_duplicates("model").set_index("model")
         for m in metrics:
             cells = dict(zip(part.index, _cells(part.reset_index(), m)))
-            rows.append({"dataset": dataset, "time": horizon_label(m), **{n: cells.get(n, "-") for n in names}})
+            rows.append({"dataset": dataset, "time": horizon_label(m), **{n: cells.get(n, absent) for n in names}})
         if "n" in part:
             rows.append({"dataset": dataset, "time": "seeds",
-                         **{n: seeds_cell(part["n"].get(n)) for n in names}})
+                         **{n: seeds_cell(part["n"].get(n)) if n in part.index else absent for n in names}})
     return pd.DataFrame(rows, columns=["dataset", "time", *names])
 
 
 def table2_layout(frame: pd.DataFrame, variants: Sequence[str] | None = None,
-                  metrics: Sequence[str] = RMSE_COLUMNS) -> pd.DataFrame:
-    """The paper's Table II layout for one dataset: horizons as rows, variants as columns."""
+                  metrics: Sequence[str] = RMSE_COLUMNS, absent: str = "-") -> pd.DataFrame:
+    """The paper's Table II layout for one dataset: horizons as rows, variants as columns;
+    ``absent`` where a variant has no value (as in :func:`table1_layout`)."""
     if "dataset" in frame and frame["dataset"].nunique() > 1:
         raise ValueError(f"table2_layout: one dataset at a time, got {sorted(frame['dataset'].unique())}")
     names = list(variants) if variants is not None else list(dict.fromkeys(frame["model"]))
@@ -160,7 +162,8 @@ def table2_layout(frame: pd.DataFrame, variants: Sequence[str] | None = None,
     rows = []
     for m in metrics:
         cells = dict(zip(part.index, _cells(part.reset_index(), m)))
-        rows.append({"time": horizon_label(m), **{n: cells.get(n, "-") for n in names}})
+        rows.append({"time": horizon_label(m), **{n: cells.get(n, absent) for n in names}})
     if "n" in part:
-        rows.append({"time": "seeds", **{n: seeds_cell(part["n"].get(n)) for n in names}})
+        rows.append({"time": "seeds", **{n: seeds_cell(part["n"].get(n)) if n in part.index else absent
+                                         for n in names}})
     return pd.DataFrame(rows, columns=["time", *names])

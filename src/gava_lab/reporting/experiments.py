@@ -84,12 +84,21 @@ def preset_params(name: str, config_dir: str | Path | None = None) -> dict[str, 
 
 @lru_cache(maxsize=8)
 def _campaigns(config_dir: Path) -> tuple[tuple[str, frozenset[str], frozenset[str]], ...]:
-    """(name, what it serves, the experiments it trains) of each ``conf/campaign/*.yaml``."""
+    """(name, what it serves, the experiments whose table rows it trains) of each
+    ``conf/campaign/*.yaml``. An entry that sets a parameter some multirun preset sweeps
+    (besides the experiment and the seed: the output form, the AV penetration, the speed
+    thresholds) trains a variant of its experiment, not the experiment's table row."""
+    variant_keys = {key for preset in sorted((config_dir / "multirun").glob("*.yaml"))
+                    for key in preset_params(preset.stem, config_dir)} - {"experiment", "seed"}
     found = []
     for path in sorted((config_dir / "campaign").glob("*.yaml")):
         spec = yaml.safe_load(path.read_text()) or {}
-        trained = {o.split("=", 1)[1] for own in (spec.get("experiments") or {}).values() for o in own
-                   if str(o).startswith("experiment=")}
+        trained = set()
+        for own in (spec.get("experiments") or {}).values():
+            keys = {str(o).split("=", 1)[0].lstrip("+~") for o in own}
+            named = [str(o).split("=", 1)[1] for o in own if str(o).startswith("experiment=")]
+            if named and not keys & variant_keys:
+                trained.add(named[0])
         found.append((path.stem, frozenset(map(str, spec.get("serves") or ())), frozenset(trained)))
     return tuple(found)
 
