@@ -53,6 +53,9 @@ def test_a_claim_of_several_comparisons_needs_every_one():
     assert verdicts(runs({**base, "GAVA (-IaM)": [7.0, 7.1, 7.2]}))["no_iam_worst"] == claims.HOLDS
     assert verdicts(runs({**base, "GAVA (-IaM)": [5.3, 5.4, 5.3]}))["no_iam_worst"] == claims.FAILS  # beats -VM
     unpaired = runs({**base, "GAVA (-IaM)": [7.0, 7.1]})  # two seeds against three: Welch's interval
+    partial = claims.ledger(runs({"GAVA": [5.0, 5.1, 5.0], "GAVA (-IaM)": [7.0, 7.1, 7.2]}))
+    line = partial[partial["claim"].str.startswith("GAVA (-IaM) is the weakest")].iloc[0]
+    assert line["verdict"] == claims.NOT_RUN and line["measured"] == "+29.1% over 1 of 3 comparisons (1 hold, 2 not run)"
     assert not claims.comparisons(unpaired).query("claim == 'no_iam_worst'")["paired"].any()
 
 

@@ -160,15 +160,19 @@ def ledger(frame: pd.DataFrame) -> pd.DataFrame:
 
 
 def _effect_text(part: pd.DataFrame) -> str:
-    if part["effect"].isna().all():
+    measured = part.dropna(subset=["effect"])
+    if measured.empty:
         return "-"
     if len(part) == 1:
         row = part.iloc[0]
         ci = "" if math.isnan(row["effect_ci95"]) else f" ± {100 * row['effect_ci95']:.1f}"
         return f"{100 * row['effect']:+.1f}%{ci}"
-    held = int((part["verdict"] == HOLDS).sum())
-    return (f"{100 * part['effect'].min():+.1f}% to {100 * part['effect'].max():+.1f}% over {len(part)} comparisons "
-            f"({held} hold)")
+    held = int((measured["verdict"] == HOLDS).sum())
+    low, high = 100 * measured["effect"].min(), 100 * measured["effect"].max()
+    span = f"{low:+.1f}%" if len(measured) == 1 else f"{low:+.1f}% to {high:+.1f}%"
+    if len(measured) == len(part):
+        return f"{span} over {len(part)} comparisons ({held} hold)"
+    return f"{span} over {len(measured)} of {len(part)} comparisons ({held} hold, {len(part) - len(measured)} not run)"
 
 
 def _paper_text(part: pd.DataFrame) -> str:
