@@ -144,7 +144,7 @@ def test_the_campaign_budget_is_what_budget_campaign_runs():
     cfg = compose("train", ["+budget=campaign"])
     assert not below_campaign_budget(trainer_budget(cfg.trainer, epochs=cfg.trainer.max_epochs))
     assert cfg.callbacks.early_stopping is None and cfg.model.loss.pretrain_epochs == 1
-    demo = compose("train").trainer  # the main job's smoke-run budget (4 x 300 steps)
+    demo = compose("train").trainer  # the main job's smoke-run budget (2 x 250 steps)
     assert below_campaign_budget(trainer_budget(demo, epochs=demo.max_epochs))
     shorter = compose("train", ["+budget=campaign", "trainer.max_epochs=3"]).trainer
     assert below_campaign_budget(trainer_budget(shorter, epochs=shorter.max_epochs))
