@@ -17,6 +17,7 @@ before and after: other processes on the machine slow every figure. Example::
 
     python benchmarks/model_speed.py --store data/cache/sumo-<key> --threads 2
     python benchmarks/model_speed.py --detection-area cslstm --models table1_gava table1_cslstm
+    python benchmarks/model_speed.py --models table1_gava table1_gava@model.net.interaction.time_stride=2
 """
 
 from __future__ import annotations
@@ -53,10 +54,14 @@ def default_store(detection_area: str, data_dir: str) -> Path:
     return prepare_store(cfg, progress=False)
 
 
-def build(experiment: str, area_name: str, lon_classes: int) -> tuple[str, torch.nn.Module, list[str]]:
+def build(spec: str, area_name: str, lon_classes: int) -> tuple[str, torch.nn.Module, list[str]]:
+    """Network of ``spec``: an experiment name, optionally followed by Hydra overrides joined with
+    ``@`` (``table1_gava@model.net.interaction.time_stride=2``); the overrides name the model."""
+    experiment, *overrides = spec.split("@")
     cfg = compose("train", overrides=[f"experiment={experiment}", f"preprocessing/detection_area={area_name}",
-                                      f"data.lon_classes={lon_classes}"])
-    return str(cfg.model.name), instantiate(cfg.model.net), list(cfg.data.features)
+                                      f"data.lon_classes={lon_classes}", *overrides])
+    name = " ".join([str(cfg.model.name), *(o.rsplit(".", 1)[-1] for o in overrides)])
+    return name, instantiate(cfg.model.net), list(cfg.data.features)
 
 
 def timed(step, repeats: int, warmup: int) -> list[float]:
@@ -76,7 +81,8 @@ def main() -> None:
     parser.add_argument("--detection-area", choices=("cslstm", "wide"), default=None,
                         help="preset of the default store to build/find; with --store it must match the store")
     parser.add_argument("--data-dir", default="./data", help="paths.data_dir for the default store")
-    parser.add_argument("--models", nargs="*", default=list(TABLE1_EXPERIMENTS), help="table1_* experiment names")
+    parser.add_argument("--models", nargs="*", default=list(TABLE1_EXPERIMENTS), help="table1_* experiment names, each optionally with @-joined overrides "
+                             "(table1_gava@model.net.interaction.time_stride=2)")
     parser.add_argument("--batch-size", type=int, default=128)
     parser.add_argument("--lon-classes", type=int, default=2)
     parser.add_argument("--threads", type=int, default=os.cpu_count(), help="torch.set_num_threads")
@@ -142,18 +148,18 @@ def main() -> None:
             "load_1min": os.getloadavg()[0],
         })
         r = results[-1]
-        print(f"  {name:<11} train {r['train_samples_per_s']:7.0f}/s  infer {r['infer_samples_per_s']:7.0f}/s  "
+        print(f"  {name:<20} train {r['train_samples_per_s']:7.0f}/s  infer {r['infer_samples_per_s']:7.0f}/s  "
               f"scene {r['scene_latency_ms']:6.2f} ms  (load {r['load_1min']:.2f})", flush=True)
 
     reference = next((r for r in results if r["model"] == REFERENCE_MODEL), None)
     neighbours = float(np.mean([b["nbrs_cell_mask"].sum(1).float().mean().item() for b in batches]))
-    print(f"\n{'model':<11} {'params':>8} {'train/s':>8} {'x CS-LSTM':>9} {'infer/s':>8} {'x CS-LSTM':>9} "
+    print(f"\n{'model':<20} {'params':>8} {'train/s':>8} {'x CS-LSTM':>9} {'infer/s':>8} {'x CS-LSTM':>9} "
           f"{'scene ms':>8} {'x CS-LSTM':>9}")
     for r in results:
         ratios = [r[k] / reference[k] if reference else float("nan")
                   for k in ("train_samples_per_s", "infer_samples_per_s", "scene_latency_ms")]
         r["ratio_to_cslstm"] = dict(zip(("train", "infer", "scene_latency"), ratios))
-        print(f"{r['model']:<11} {r['params']:>8} {r['train_samples_per_s']:>8.0f} {ratios[0]:>9.2f} "
+        print(f"{r['model']:<20} {r['params']:>8} {r['train_samples_per_s']:>8.0f} {ratios[0]:>9.2f} "
               f"{r['infer_samples_per_s']:>8.0f} {ratios[1]:>9.2f} {r['scene_latency_ms']:>8.2f} {ratios[2]:>9.2f}")
     load_after = os.getloadavg()
     print(f"full-history neighbours per sample in the train batches: {neighbours:.1f}; scenes: {len(scenes)}")

@@ -1,0 +1,27 @@
+"""The benchmark scripts' own logic (their figures come from running them, never from tests)."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+def _script(name: str):
+    spec = importlib.util.spec_from_file_location(name, BENCHMARKS / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("area", ["cslstm", "wide"])
+def test_model_speed_builds_variants_from_overrides(area):
+    build = _script("model_speed").build
+    name, net, features = build("table1_gava", area, 2)
+    variant_name, variant, variant_features = build("table1_gava@model.net.interaction.time_stride=2", area, 2)
+    assert (name, variant_name) == ("GAVA", "GAVA time_stride=2")
+    assert net.interaction.time_stride == 1 and variant.interaction.time_stride == 2
+    assert features == variant_features
