@@ -1,0 +1,3 @@
+- experiment=table1_gava
+- seed=2
+- ckpt_path=auto

@@ -1,0 +1,4 @@
+- experiment=table1_gava
+- model.net.interaction.time_stride=2
+- seed=1
+- ckpt_path=auto
