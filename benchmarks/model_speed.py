@@ -9,6 +9,8 @@ store's detection area), in one run and on the same batches:
 - batch inference: eval mode under ``torch.inference_mode``, the same batches;
 - single-scene latency: median over ``--scenes`` scenes drawn from the test split, each one
   sample's batch dict (what :class:`gava_lab.predict.Predictor` takes), every mode decoded;
+- operators per scene: how many ATen operators one single-scene call dispatches (median over
+  the scenes, counted with a ``TorchDispatchMode``), which sets a floor on its latency;
 - the ratio of each figure to our own CS-LSTM in the same run (machine-independent).
 
 The store: ``--store DIR``, else the default data's store for ``--detection-area`` (built
@@ -33,6 +35,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from hydra.utils import instantiate
+from torch.utils._python_dispatch import TorchDispatchMode
 
 from gava_lab.config import compose
 from gava_lab.data.datamodule import StoreBatches
@@ -62,6 +65,28 @@ def build(spec: str, area_name: str, lon_classes: int) -> tuple[str, torch.nn.Mo
                                       f"data.lon_classes={lon_classes}", *overrides])
     name = " ".join([str(cfg.model.name), *(o.rsplit(".", 1)[-1] for o in overrides)])
     return name, instantiate(cfg.model.net), list(cfg.data.features)
+
+
+class OperatorCount(TorchDispatchMode):
+    """Counts the ATen operators dispatched inside the ``with`` block (in ``.count``)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.count = 0
+
+    def __torch_dispatch__(self, func, types, args=(), kwargs=None):
+        self.count += 1
+        return func(*args, **(kwargs or {}))
+
+
+def operators_per_call(call, inputs: list) -> int:
+    """Median number of ATen operators ``call(x)`` dispatches over ``inputs``."""
+    counts = []
+    for x in inputs:
+        with OperatorCount() as counter:
+            call(x)
+        counts.append(counter.count)
+    return int(statistics.median(counts))
 
 
 def timed(step, repeats: int, warmup: int) -> list[float]:
@@ -140,27 +165,30 @@ def main() -> None:
         net.eval()
         infer_s = timed(infer_batch, args.infer_batches, args.warmup)
         scene_s = timed(infer_scene, len(scenes), 20)
+        with torch.inference_mode():
+            scene_ops = operators_per_call(net, scenes[:20])
         results.append({
             "model": name, "experiment": experiment, "params": sum(p.numel() for p in net.parameters()),
             "train_samples_per_s": args.batch_size * len(train_s) / sum(train_s),
             "infer_samples_per_s": args.batch_size * len(infer_s) / sum(infer_s),
             "scene_latency_ms": 1e3 * statistics.median(scene_s),
+            "scene_operators": scene_ops,
             "load_1min": os.getloadavg()[0],
         })
         r = results[-1]
         print(f"  {name:<20} train {r['train_samples_per_s']:7.0f}/s  infer {r['infer_samples_per_s']:7.0f}/s  "
-              f"scene {r['scene_latency_ms']:6.2f} ms  (load {r['load_1min']:.2f})", flush=True)
+              f"scene {r['scene_latency_ms']:6.2f} ms, {scene_ops} operators  (load {r['load_1min']:.2f})", flush=True)
 
     reference = next((r for r in results if r["model"] == REFERENCE_MODEL), None)
     neighbours = float(np.mean([b["nbrs_cell_mask"].sum(1).float().mean().item() for b in batches]))
     print(f"\n{'model':<20} {'params':>8} {'train/s':>8} {'x CS-LSTM':>9} {'infer/s':>8} {'x CS-LSTM':>9} "
-          f"{'scene ms':>8} {'x CS-LSTM':>9}")
+          f"{'scene ms':>8} {'x CS-LSTM':>9} {'ops':>5}")
     for r in results:
         ratios = [r[k] / reference[k] if reference else float("nan")
                   for k in ("train_samples_per_s", "infer_samples_per_s", "scene_latency_ms")]
         r["ratio_to_cslstm"] = dict(zip(("train", "infer", "scene_latency"), ratios))
         print(f"{r['model']:<20} {r['params']:>8} {r['train_samples_per_s']:>8.0f} {ratios[0]:>9.2f} "
-              f"{r['infer_samples_per_s']:>8.0f} {ratios[1]:>9.2f} {r['scene_latency_ms']:>8.2f} {ratios[2]:>9.2f}")
+              f"{r['infer_samples_per_s']:>8.0f} {ratios[1]:>9.2f} {r['scene_latency_ms']:>8.2f} {ratios[2]:>9.2f} {r['scene_operators']:>5}")
     load_after = os.getloadavg()
     print(f"full-history neighbours per sample in the train batches: {neighbours:.1f}; scenes: {len(scenes)}")
     print(f"load average after (1/5/15 min): {load_after[0]:.2f} {load_after[1]:.2f} {load_after[2]:.2f} "

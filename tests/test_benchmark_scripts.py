@@ -25,3 +25,12 @@ def test_model_speed_builds_variants_from_overrides(area):
     assert (name, variant_name) == ("GAVA", "GAVA time_stride=2")
     assert net.interaction.time_stride == 1 and variant.interaction.time_stride == 2
     assert features == variant_features
+
+
+def test_operator_count_counts_each_dispatched_operator():
+    import torch
+
+    count = _script("model_speed").operators_per_call
+    x = torch.ones(3)
+    assert count(lambda t: t + 1, [x]) == 1
+    assert count(lambda t: (t * 2).sum().neg(), [x, x, x]) == 3
