@@ -68,3 +68,12 @@ def test_the_committed_ledger_is_what_the_command_computes():
     computed = claims.ledger_markdown(claims.default_runs(ROOT / "results"), "sumo")
     assert claims.read_block(ROOT / "results" / "README.md") == computed, (
         "results/README.md's claims ledger is stale: run gava-lab claims --write results/README.md")
+
+
+def test_the_ledger_reads_one_setting_of_the_committed_runs():
+    """Issue 18's GAVA runs at the demo budget (results/time_stride) are GAVA too, but of another
+    budget: the ledger reads the campaigns' runs only, every one of them."""
+    frame = claims.default_runs(ROOT / "results")
+    campaigns = {Path(d).relative_to(ROOT / "results").parts[0] for d in frame["run_dir"]}
+    assert campaigns == {"table1_core", "table2_core"}
+    assert len(frame) == 21

@@ -233,14 +233,22 @@ def main(argv: list[str] | None = None) -> None:
 
 
 def default_runs(root: str | Path, dataset: str = "sumo") -> pd.DataFrame:
-    """The trained runs of ``root`` on ``dataset``; on the simulated data only those at the
-    default AV penetration (the mixed-autonomy runs at other rates are another study)."""
+    """The trained runs of ``root`` on ``dataset`` that make one comparison: on the simulated
+    data only those at the default AV penetration (the mixed-autonomy runs at other rates are
+    another study), and of those only the runs of the main setting
+    (:func:`~gava_lab.reporting.runinfo.comparable_runs`: the overrides besides experiment, seed
+    and each model's recipe shared by the most experiments), so that no claim averages runs of
+    another budget or option, e.g. issue 18's GAVA runs at the demo budget beside the campaign's."""
     from gava_lab import results
     from gava_lab.config import compose
+    from gava_lab.reporting.runinfo import NOT_A_SETTING_PREFIXES, PER_MODEL_RECIPE, comparable_runs
 
     frame = results.collect(root) if Path(root).exists() else pd.DataFrame(columns=["dataset", "model", "seed"])
     frame = frame[frame["dataset"] == dataset]
     if dataset == "sumo" and "av_penetration" in frame:
         default = float(compose("train").simulation.vehicles.av_penetration)
         frame = frame[frame["av_penetration"].astype(float).sub(default).abs() < 1e-9]
+    if "run_dir" in frame and len(frame):
+        frame = comparable_runs(frame.reset_index(drop=True),
+                                ignore_prefixes=(*NOT_A_SETTING_PREFIXES, *PER_MODEL_RECIPE))[0].drop(columns="setting")
     return frame.reset_index(drop=True)
