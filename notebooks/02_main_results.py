@@ -58,8 +58,7 @@ runs = compare.select_runs(runinfo.collect_runs(root, out, experiments.table_com
                                                 include_baselines=INCLUDE_CONSTANT_VELOCITY), EXPERIMENTS, kinds=kinds)
 # one setting only: runs that differ from the others in more than experiment, seed and
 # model-specific overrides (the rows are different models) are left out
-runs, left_out = runinfo.comparable_runs(runs, ignore_prefixes=(*runinfo.NOT_A_SETTING_PREFIXES,
-                                                                *runinfo.PER_MODEL_RECIPE))
+runs, left_out = runinfo.comparable_runs(runs, ignore_prefixes=(*runinfo.NOT_A_SETTING_PREFIXES, "model."))
 runinfo.say_left_out(left_out)
 # (the registry already keeps one row per deterministic baseline and test split, and leaves
 # gava-lab eval runs out)

@@ -72,8 +72,8 @@ def has_checkpoint(run_dir: str | Path) -> bool:
 
 NOT_A_SETTING = ("experiment", "seed", "multirun")  # multirun: conf/multirun presets sweep experiment/seed
 NOT_A_SETTING_PREFIXES = ("paths.", "hydra.", "callbacks.progress_bar.")
-# each model's own training recipe (STDAN's learning-rate decay): rows of one table may differ in
-# it, while an override of the network (model.net.*) makes a variant, another row
+# each model's own training recipe (STDAN's learning-rate decay): the claims compare runs that
+# differ in it, while an override of the network (model.net.*) makes a variant
 PER_MODEL_RECIPE = ("model.optimizer.", "model.scheduler.")
 
 
@@ -122,8 +122,8 @@ def comparable_runs(frame: pd.DataFrame, spread: str = "experiment", ignore: tup
     """Split a ``collect`` frame into the runs of its :func:`main_setting` and the rest (each
     with a ``setting`` column), so that a table never averages runs of different settings,
     e.g. Table II's GAVA with runs of other speed thresholds. Without any override record,
-    every run is kept. Table I, whose rows are different models, passes :data:`PER_MODEL_RECIPE`
-    among ``ignore_prefixes``: each model's recipe overrides may differ between its rows."""
+    every run is kept. Table I, whose rows are different models, passes ``model.`` among
+    ``ignore_prefixes``: model-specific overrides may differ between its rows."""
     tagged = with_setting(frame, ignore=ignore, ignore_prefixes=ignore_prefixes)
     if tagged.empty:
         return tagged, tagged
