@@ -20,10 +20,10 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/gava-lab demo
 
-# two test processes per two cores (each test runs at one thread): about twice as fast as one
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n auto
+	$(BIN)/python -m pytest -q
 
+# two test processes per two cores (each at one thread): about twice as fast as one
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not slow" -n auto
 
