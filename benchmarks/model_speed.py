@@ -106,7 +106,8 @@ def main() -> None:
     parser.add_argument("--detection-area", choices=("cslstm", "wide"), default=None,
                         help="preset of the default store to build/find; with --store it must match the store")
     parser.add_argument("--data-dir", default="./data", help="paths.data_dir for the default store")
-    parser.add_argument("--models", nargs="*", default=list(TABLE1_EXPERIMENTS), help="table1_* experiment names, each optionally with @-joined overrides "
+    parser.add_argument("--models", nargs="*", default=list(TABLE1_EXPERIMENTS),
+                        help="table1_* experiment names, each optionally with @-joined overrides "
                              "(table1_gava@model.net.interaction.time_stride=2)")
     parser.add_argument("--batch-size", type=int, default=128)
     parser.add_argument("--lon-classes", type=int, default=2)

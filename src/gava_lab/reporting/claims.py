@@ -249,6 +249,6 @@ def default_runs(root: str | Path, dataset: str = "sumo") -> pd.DataFrame:
         default = float(compose("train").simulation.vehicles.av_penetration)
         frame = frame[frame["av_penetration"].astype(float).sub(default).abs() < 1e-9]
     if "run_dir" in frame and len(frame):
-        frame = comparable_runs(frame.reset_index(drop=True),
-                                ignore_prefixes=(*NOT_A_SETTING_PREFIXES, *PER_MODEL_RECIPE))[0].drop(columns="setting")
+        frame = comparable_runs(frame, ignore_prefixes=(*NOT_A_SETTING_PREFIXES, *PER_MODEL_RECIPE))[0]
+        frame = frame.drop(columns="setting")
     return frame.reset_index(drop=True)
