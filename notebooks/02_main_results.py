@@ -57,9 +57,12 @@ kinds = ("trained", "baseline") if INCLUDE_CONSTANT_VELOCITY else ("trained",)
 runs = compare.select_runs(runinfo.collect_runs(root, out, experiments.table_command(1),
                                                 include_baselines=INCLUDE_CONSTANT_VELOCITY), EXPERIMENTS, kinds=kinds)
 # one setting only: runs that differ from the others in more than experiment, seed and
-# model-specific overrides (the rows are different models) are left out
+# model-specific overrides (the rows are different models) are left out, and so are the runs
+# of a row's variants (GAVA at other speed thresholds: experiment table1_gava plus model.net.*)
 runs, left_out = runinfo.comparable_runs(runs, ignore_prefixes=(*runinfo.NOT_A_SETTING_PREFIXES, "model."))
+runs, variants = runinfo.one_setting_per_row(runs)
 runinfo.say_left_out(left_out)
+runinfo.say_left_out(variants, "of variants of a row's model")
 # (the registry already keeps one row per deterministic baseline and test split, and leaves
 # gava-lab eval runs out)
 note = results.budget_note(runs)

@@ -173,6 +173,26 @@ def test_settings_keep_one_comparable_set_of_runs(tmp_path):
     assert shares.dtype == float and shares[0] == 0.6 and math.isnan(shares[1])
 
 
+def test_a_table1_row_keeps_its_model_and_leaves_its_variants_out(tmp_path):
+    """Table I ignores model overrides across rows (each row is a model), but a row never
+    averages GAVA with GAVA at other speed thresholds, even when the variant has more runs."""
+    variant = "model.net.visual_matrix.speed_thresholds_kmh=[20,50,80]"
+    rows = [("g1", "GAVA", ["experiment=table1_gava", "seed=1"]),
+            ("g2", "GAVA", ["experiment=table1_gava", "seed=2"]),
+            *((f"v{k}", "GAVA", ["experiment=table1_gava", f"seed={k}", variant]) for k in (1, 2, 3)),
+            ("s1", "STDAN", ["experiment=table1_stdan", "seed=1", "model.optimizer.lr=0.002"]),
+            ("s2", "STDAN", ["experiment=table1_stdan", "seed=2", "model.optimizer.lr=0.002"])]
+    frame = pd.DataFrame({"run_dir": [_run(tmp_path, name, overrides, {}) for name, _, overrides in rows],
+                          "model": [model for _, model, _ in rows],
+                          "experiment": [overrides[0].partition("=")[2] for _, _, overrides in rows]})
+    across, _ = runinfo.comparable_runs(frame, ignore_prefixes=(*runinfo.NOT_A_SETTING_PREFIXES, "model."))
+    assert len(across) == 7  # the thresholds are a model override: one setting across rows
+    kept, variants = runinfo.one_setting_per_row(across)
+    assert [Path(d).name for d in kept["run_dir"]] == ["g1", "g2", "s1", "s2"]
+    assert [Path(d).name for d in variants["run_dir"]] == ["v1", "v2", "v3"]
+    assert set(variants["setting"]) == {variant}
+
+
 # --- Fig. 1 and Fig. 3 helpers -------------------------------------------------------------
 
 

@@ -134,6 +134,26 @@ def comparable_runs(frame: pd.DataFrame, spread: str = "experiment", ignore: tup
     return tagged[keep].reset_index(drop=True), tagged[~keep].reset_index(drop=True)
 
 
+def one_setting_per_row(frame: pd.DataFrame, row: str = "model",
+                        ignore_prefixes: tuple[str, ...] = (*NOT_A_SETTING_PREFIXES, *PER_MODEL_RECIPE)
+                        ) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Within each ``row`` (e.g. a Table I model), keep the runs of one setting and split off the
+    rest, so that a row never averages its model with a variant of it (GAVA at other speed
+    thresholds, ``model.net.*``). The kept setting is the one with the fewest overrides (the
+    experiment as its config defines it), then the most runs. For a table whose rows may differ
+    in model overrides: :func:`comparable_runs` with ``model.`` ignored first, then this."""
+    tagged = with_setting(frame, ignore_prefixes=ignore_prefixes)
+    if tagged.empty:
+        return tagged, tagged
+    keep = pd.Series(True, index=tagged.index)
+    for _, part in tagged[tagged["setting"].notna()].groupby(row, sort=False):
+        counts = part.groupby("setting")["run_dir"].nunique().to_frame("runs")
+        counts["overrides"] = [len(s.split()) for s in counts.index]
+        chosen = counts.sort_values(["overrides", "runs"], ascending=[True, False]).index[0]
+        keep[part.index[part["setting"] != chosen]] = False
+    return tagged[keep].reset_index(drop=True), tagged[~keep].reset_index(drop=True)
+
+
 LEARNED_VISUAL_MATRIX = "gava_lab.modules.vision.LearnedVisualMatrix"
 
 
