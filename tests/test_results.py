@@ -9,8 +9,8 @@ import pytest
 from scipy import stats
 
 from gava_lab.config import compose
-from gava_lab.results import (budget_note, provenance_note, collect, dedupe_baselines, format_table1, format_table2, mean_ci, summarize,
-                              thread_warning, untrained_note)
+from gava_lab.results import (budget_note, provenance_note, collect, dedupe_baselines, format_table1, format_table2, mean_ci,
+                              split_settings, summarize, thread_warning, untrained_note)
 from gava_lab.record import below_campaign_budget, trainer_budget
 from gava_lab.runs import RunDir
 
@@ -225,6 +225,26 @@ def test_runs_that_trained_no_step_stay_out_of_the_tables(tmp_path):
     assert summarize(frame).set_index("model").loc["GAVA", "rmse_1s"] == 3.0
     note = untrained_note(tmp_path / "logs")
     assert note.startswith("Note: 2 run(s) that trained no step left out") and "logs/b" in note and "logs/c" in note
+
+
+def test_results_never_averages_runs_of_different_settings_as_seeds(tmp_path):
+    """GAVA at two AV penetration rates, seed 1 each: two rows, not one mean of two 'seeds'."""
+    import yaml
+
+    for name, rate, rmse in (("a", 0.0, 6.0), ("b", 0.6, 5.0)):
+        _write_run(tmp_path / "logs" / name, seed=1, rmse=rmse, store=f"/nonexistent/store_{name}")
+        (tmp_path / "logs" / name / ".hydra").mkdir()
+        (tmp_path / "logs" / name / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(
+            ["experiment=table1_gava", "seed=1", "+budget=campaign", "ckpt_path=auto",
+             f"simulation.vehicles.av_penetration={rate}"]))
+    table = split_settings(collect(tmp_path / "logs"))
+    assert sorted(table["model"]) == ["GAVA [simulation.vehicles.av_penetration=0.0]",
+                                      "GAVA [simulation.vehicles.av_penetration=0.6]"]
+    assert summarize(table)["rmse_5s"].tolist() == [6.0, 5.0]
+    printed = run_cli("results", tmp_path / "logs", timeout=120)
+    assert printed.returncode == 0 and "GAVA [simulation.vehicles.av_penetration=0.6]" in printed.stdout
+    _write_run(tmp_path / "one" / "a", seed=1)  # no override record, one setting: the model as it is
+    assert split_settings(collect(tmp_path / "one"))["model"].tolist() == ["GAVA"]
 
 
 def test_a_table_of_mixed_thread_counts_warns(tmp_path):

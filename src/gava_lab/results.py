@@ -108,6 +108,31 @@ def dedupe_baselines(frame: pd.DataFrame) -> pd.DataFrame:
     return pd.concat([frame[~baseline], frame.loc[kept.index]]).sort_index().reset_index(drop=True)
 
 
+def split_settings(frame: pd.DataFrame, by: Sequence[str] = ("dataset", "model")) -> pd.DataFrame:
+    """``frame`` with ``model`` suffixed by the overrides that set its runs apart, in each ``by``
+    group whose runs were trained with different settings (their overrides besides experiment
+    and seed, :func:`gava_lab.reporting.runinfo.with_setting`), so that a summary never averages
+    them as seeds of one model: e.g. GAVA at two AV penetration rates becomes
+    ``GAVA [simulation.vehicles.av_penetration=0.0]`` and ``GAVA [...=0.6]``. Overrides shared
+    by the whole group are not repeated; a run without an override record reads ``[?]``."""
+    from gava_lab.reporting.runinfo import with_setting
+
+    if frame.empty or "run_dir" not in frame:
+        return frame
+    out = with_setting(frame)
+    for _, group in out.groupby(list(by), dropna=False, sort=False):
+        settings = group["setting"].drop_duplicates().tolist()
+        if len(settings) < 2:
+            continue
+        known = [set(s.split()) for s in settings if s is not None]
+        shared = set.intersection(*known) if known else set()
+        for setting in settings:
+            rows = group.index[group["setting"].isna() if setting is None else group["setting"] == setting]
+            apart = "?" if setting is None else " ".join(o for o in setting.split() if o not in shared) or "no override"
+            out.loc[rows, "model"] = [f"{m} [{apart}]" for m in out.loc[rows, "model"]]
+    return out
+
+
 def collect(root: str | Path, include_baselines: bool = False, include_evals: bool = False,
             include_trials: bool = False) -> pd.DataFrame:
     """One row per training run (plus, with ``include_baselines``, one per baseline and test
@@ -359,7 +384,7 @@ def main(argv: list[str] | None = None) -> None:
                              "their learning curves are gava-lab curves <run>)")
         raise SystemExit(f"gava-lab results: no run directories (metrics.json + config.yaml) under {args.root}"
                          + (f"\n{untrained}" if untrained else ""))
-    frame = dedupe_baselines(frame)
+    frame = split_settings(dedupe_baselines(frame))
     if args.csv:
         frame.to_csv(args.csv, index=False)
     by = ("dataset", "model", "run_kind") if args.evals else ("dataset", "model")

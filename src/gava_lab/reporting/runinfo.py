@@ -70,7 +70,8 @@ def has_checkpoint(run_dir: str | Path) -> bool:
     return RunDir(run_dir).has_checkpoint
 
 
-NOT_A_SETTING = ("experiment", "seed", "multirun")  # multirun: conf/multirun presets sweep experiment/seed
+# multirun: conf/multirun presets sweep experiment/seed; ckpt_path: where a run resumes from
+NOT_A_SETTING = ("experiment", "seed", "multirun", "ckpt_path")
 NOT_A_SETTING_PREFIXES = ("paths.", "hydra.", "callbacks.progress_bar.")
 # each model's own training recipe (STDAN's learning-rate decay): the claims compare runs that
 # differ in it, while an override of the network (model.net.*) makes a variant
