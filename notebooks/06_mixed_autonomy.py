@@ -31,7 +31,9 @@ RESULTS_ROOT = None  # a directory holding run directories (metrics.json + confi
 QUICK = False  # smaller figures
 OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
 EXPERIMENTS = None  # runs compared per speed bin / automation type, paired for the VM gain; None: Table II's
-PENETRATION_EXPERIMENTS = ["gava_sumo"]  # SUMO runs at several AV penetration rates
+# SUMO runs at several AV penetration rates: the av_penetration preset's (gava_sumo) and the
+# mixed_autonomy campaign's (GAVA and GAVA (-VM); 30% is the default data's Table I/II runs)
+PENETRATION_EXPERIMENTS = ["gava_sumo", "table1_gava", "table2_no_vm"]
 HORIZON_S = 5  # horizon of the figures
 OURS = "GAVA"
 REFERENCE = "GAVA (-VM)"  # the variant without the visual matrix
@@ -39,7 +41,6 @@ REFERENCE = "GAVA (-VM)"  # the variant without the visual matrix
 # %%
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 from IPython.display import display
@@ -132,22 +133,17 @@ if len(rates) < 2:
     out.missing("SUMO runs at several AV penetration rates", AV_PENETRATION,
                 f"Found {len(rates)} rate(s) {rates} among runs of {PENETRATION_EXPERIMENTS}.")
 if rates:
-    penetration = results.summarize(pen_runs, by=("model", "av_penetration")).sort_values(["model", "av_penetration"])
+    # the baselines tested inside these runs, one per test split: how hard each rate's traffic is
+    tested = runinfo.with_av_penetration(runinfo.collect_runs(root, out, AV_PENETRATION, include_baselines=True))
+    pen_baselines = results.dedupe_baselines(
+        tested[(tested["kind"] == "baseline") & tested["run_dir"].isin(pen_runs["run_dir"])])
+    penetration = results.summarize(pd.concat([pen_runs, pen_baselines], ignore_index=True),
+                                    by=("model", "av_penetration")).sort_values(["model", "av_penetration"])
     out.table(penetration, "av_penetration", title="RMSE (m) against the AV penetration rate (SUMO), " + plots.ci_phrase(penetration),
               display=compare.format_summary(penetration, ["model", "av_penetration"]))
     display(compare.format_summary(penetration, ["model", "av_penetration"]))
     pen_auto = groups.summarize_by_group(groups.long_by_group(pen_runs, groups.AUTOMATION), by=("model", "av_penetration"))
-    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
-    plots.metric_vs(plots.long_by_horizon(penetration), x="av_penetration", hue="horizon", metric="value", ax=axes[0],
-                    xlabel="AV penetration rate")
-    axes[0].set_ylabel("RMSE (m)")
-    axes[0].set_title("all targets, per horizon", fontsize=9)
-    if not pen_auto.empty:
-        plots.metric_vs(pen_auto, x="av_penetration", hue="group", metric=metric, ax=axes[1], xlabel="AV penetration rate")
-        axes[1].set_title(f"by the target's automation type, {HORIZON_S} s", fontsize=9)
-    fig.suptitle(f"{', '.join(sorted(set(pen_runs['model'])))} against AV penetration ({plots.ci_phrase(penetration)})",
-                 fontsize=10)
-    fig.tight_layout()
+    fig = plots.penetration_figure(penetration, pen_auto, metric, ours=OURS)
     out.figure(plots.add_note(fig, results.budget_note(pen_runs)), "av_penetration")
 
 # %% [markdown]

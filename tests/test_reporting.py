@@ -468,6 +468,24 @@ def test_one_seed_draws_no_error_bars_and_says_so():
     plt.close("all")
 
 
+def test_penetration_figure_draws_each_model_and_ours_by_automation_type():
+    rates = [0.0, 0.3, 0.6]
+    by_model = pd.DataFrame({"model": ["GAVA"] * 3 + ["GAVA (-VM)"] * 3 + ["Constant velocity"] * 3,
+                             "av_penetration": rates * 3, "rmse_5s": [6.0, 5.5, 5.4, 6.1, 5.4, 5.6, 8.3, 7.4, 8.8],
+                             "rmse_5s_ci95": [np.nan, 0.1, np.nan] * 2 + [np.nan] * 3, "n": [1, 3, 1] * 2 + [1] * 3})
+    by_automation = pd.DataFrame({"model": ["GAVA"] * 3 + ["GAVA (-VM)"], "group": ["human", "ACC", "human", "human"],
+                                  "av_penetration": [0.0, 0.3, 0.6, 0.6], "rmse_5s": [6.0, 5.6, 5.5, 9.9],
+                                  "rmse_5s_ci95": [np.nan] * 4, "n": [1] * 4})
+    fig = plots.penetration_figure(by_model, by_automation, "rmse_5s", ours="GAVA")
+    left, right = fig.axes[:2]
+    assert left.get_legend_handles_labels()[1] == ["GAVA", "GAVA (-VM)", "Constant velocity"]
+    assert right.get_legend_handles_labels()[1] == ["human", "ACC"]  # GAVA's only: not -VM's 9.9 m
+    human = right.lines[0]
+    assert list(human.get_xdata()) == [0.0, 0.6] and list(human.get_ydata()) == [6.0, 5.5]
+    assert "where n > 1" in fig._suptitle.get_text()
+    plt.close("all")
+
+
 def test_table_layouts_are_the_papers():
     layout = compare.table1_layout(paper.table1(), ["GAVA", "STDAN"])
     assert list(layout.columns) == ["dataset", "time", "GAVA", "STDAN"]

@@ -211,6 +211,25 @@ def metric_vs(
     return ax
 
 
+def penetration_figure(by_model: pd.DataFrame, by_automation: pd.DataFrame, metric: str, ours: str = "GAVA"):
+    """Two panels against the AV penetration rate: ``metric`` per model (``results.summarize`` by
+    model and ``av_penetration``, the baselines tested in the same runs among them: each rate is
+    its own simulation, so they show how hard its test set is), and ``ours`` per automation type
+    of the target (``groups.summarize_by_group`` by model and ``av_penetration``)."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    metric_vs(by_model, x="av_penetration", hue="model", metric=metric, ax=axes[0], xlabel="AV penetration rate")
+    axes[0].set_title(f"every test target, {horizon_label(metric)}", fontsize=9)
+    mine = by_automation[by_automation["model"] == ours] if len(by_automation) else by_automation
+    if len(mine):
+        metric_vs(mine, x="av_penetration", hue="group", metric=metric, ax=axes[1], xlabel="AV penetration rate")
+        axes[1].set_title(f"{ours} by the target's automation type, {horizon_label(metric)}", fontsize=9)
+    else:
+        axes[1].set_axis_off()
+    fig.suptitle(f"RMSE against AV penetration ({ci_phrase(by_model)})", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
 def long_by_horizon(frame: pd.DataFrame, metrics: Sequence[str] = RMSE_COLUMNS) -> pd.DataFrame:
     """Stack the horizons of a summary: ``horizon`` (``'1 s'``...), ``value``, ``value_ci95``
     (NaN where the frame has no interval, e.g. reported numbers)."""
