@@ -126,7 +126,8 @@ def test_group_labels_are_in_speed_order_and_empty_groups_dropped():
     assert set(long["group"]) == {"<30 km/h", "30-60 km/h", ">=90 km/h"} and len(long) == 12
     summary = groups.summarize_by_group(long, by=("model",), metrics=["rmse_5s"])
     row = summary[(summary["model"] == "GAVA") & (summary["group"] == "<30 km/h")].iloc[0]
-    assert row["rmse_5s"] == pytest.approx(2.5) and row["n"] == 2 and row["num_samples"] == 20
+    # the group's test samples of one run (both seeds test the same split), not their sum
+    assert row["rmse_5s"] == pytest.approx(2.5) and row["n"] == 2 and row["num_samples"] == 10
 
 
 def test_paired_gain_per_group_and_overall():

@@ -72,12 +72,14 @@ def long_by_group(
 
 def summarize_by_group(long: pd.DataFrame, by: Sequence[str] = ("dataset", "model"),
                        metrics: Sequence[str] = RMSE_COLUMNS) -> pd.DataFrame:
-    """Mean, 95% CI and seeds per ``by`` + group (``results.summarize``), with the total number
-    of test samples over the runs (``num_samples``), in group order."""
+    """Mean, 95% CI and seeds per ``by`` + group (``results.summarize``), with the group's test
+    samples in one run (``num_samples``: the most of any run; runs of one test split agree, so
+    with the AV penetration in ``by`` it is that split's count, not a sum over seeds), in group
+    order."""
     if long.empty:
         return pd.DataFrame(columns=[*by, "group", *metrics, "n", "num_samples"])
     summary = summarize(long, metrics=metrics, by=[*by, "group"])
-    samples = long.groupby([*by, "group"], dropna=False, sort=False)["num_samples"].sum().astype(int).reset_index()
+    samples = long.groupby([*by, "group"], dropna=False, sort=False)["num_samples"].max().astype(int).reset_index()
     return summary.merge(samples, on=[*by, "group"], how="left")
 
 

@@ -243,7 +243,7 @@ def long_by_horizon(frame: pd.DataFrame, metrics: Sequence[str] = RMSE_COLUMNS) 
 def per_group_figure(summary: pd.DataFrame, metric: str, title: str):
     """Bars of ``metric`` per group (speed bin, automation type) and model, one panel per dataset
     and AV penetration of a ``groups.summarize_by_group`` frame; ticks name each group's samples."""
-    panels = list(summary.groupby(["dataset", "av_penetration"], dropna=False, sort=False))
+    panels = list(summary.groupby(["dataset", "av_penetration"], dropna=False, sort=True))
     fig, axes = plt.subplots(1, len(panels), figsize=(6.5 * len(panels), 3.9), squeeze=False)
     for ax, ((dataset, share), part) in zip(axes[0], panels):
         order = list(dict.fromkeys(part["group"]))
