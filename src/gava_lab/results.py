@@ -111,15 +111,14 @@ def dedupe_baselines(frame: pd.DataFrame) -> pd.DataFrame:
 def split_settings(frame: pd.DataFrame, by: Sequence[str] = ("dataset", "model")) -> pd.DataFrame:
     """``frame`` with ``model`` suffixed by the overrides that set its runs apart, in each ``by``
     group whose runs were trained with different settings (their overrides besides experiment
-    and seed, :func:`gava_lab.reporting.runinfo.with_setting`), so that a summary never averages
+    and seed, :meth:`gava_lab.runs.RunDir.setting`), so that a summary never averages
     them as seeds of one model: e.g. GAVA at two AV penetration rates becomes
     ``GAVA [simulation.vehicles.av_penetration=0.0]`` and ``GAVA [...=0.6]``. Overrides shared
     by the whole group are not repeated; a run without an override record reads ``[?]``."""
-    from gava_lab.reporting.runinfo import with_setting
-
     if frame.empty or "run_dir" not in frame:
         return frame
-    out = with_setting(frame)
+    out = frame.copy()
+    out["setting"] = [RunDir(d).setting() for d in out["run_dir"]]
     for _, group in out.groupby(list(by), dropna=False, sort=False):
         settings = group["setting"].drop_duplicates().tolist()
         if len(settings) < 2:

@@ -42,6 +42,10 @@ METRICS_FILE = "metrics.json"
 CHECKPOINT_DIR = "checkpoints"
 BEST_CHECKPOINT = "best.ckpt"
 LAST_CHECKPOINT = "last.ckpt"
+# overrides that do not make a run's setting (gava_lab.reporting.runinfo.comparable_runs):
+# multirun presets sweep experiment and seed, ckpt_path says where a run resumes from
+NOT_A_SETTING = ("experiment", "seed", "multirun", "ckpt_path")
+NOT_A_SETTING_PREFIXES = ("paths.", "hydra.", "callbacks.progress_bar.")
 TRAIN, EVAL, TRIAL = "train", "eval", "trial"  # TRIAL: a training run of an Optuna sweep
 
 
@@ -373,6 +377,18 @@ class RunDir:
         if not path.is_file():
             return None
         return [str(item) for item in (yaml.safe_load(path.read_text()) or [])]
+
+    def setting(self, ignore: tuple[str, ...] = NOT_A_SETTING,
+                ignore_prefixes: tuple[str, ...] = NOT_A_SETTING_PREFIXES) -> str | None:
+        """The overrides other than ``ignore`` keys and ``ignore_prefixes``, sorted and
+        space-joined (``''`` when none, None without a record): two runs of one setting differ
+        only in what is ignored, by default experiment, seed and where files go."""
+        items = self.overrides
+        if items is None:
+            return None
+        kept = [item for item in items
+                if not ((key := item.partition("=")[0].lstrip("+~")) in ignore or key.startswith(ignore_prefixes))]
+        return " ".join(sorted(kept))
 
     def checkpoint(self, which: str = "best") -> Path | None:
         return find_checkpoint(self.path, which)

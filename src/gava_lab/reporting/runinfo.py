@@ -9,7 +9,7 @@ from typing import Any
 
 import pandas as pd
 
-from gava_lab.runs import RunDir
+from gava_lab.runs import NOT_A_SETTING, NOT_A_SETTING_PREFIXES, RunDir
 
 THRESHOLDS_KEY = "model.net.visual_matrix.speed_thresholds_kmh"
 VISUAL_MATRIX_TARGET_KEY = "model.net.visual_matrix._target_"
@@ -70,18 +70,9 @@ def has_checkpoint(run_dir: str | Path) -> bool:
     return RunDir(run_dir).has_checkpoint
 
 
-# multirun: conf/multirun presets sweep experiment/seed; ckpt_path: where a run resumes from
-NOT_A_SETTING = ("experiment", "seed", "multirun", "ckpt_path")
-NOT_A_SETTING_PREFIXES = ("paths.", "hydra.", "callbacks.progress_bar.")
 # each model's own training recipe (STDAN's learning-rate decay): the claims compare runs that
 # differ in it, while an override of the network (model.net.*) makes a variant
 PER_MODEL_RECIPE = ("model.optimizer.", "model.scheduler.")
-
-
-def hydra_overrides(run_dir: str | Path) -> list[str] | None:
-    """The command-line overrides of a run (``.hydra/overrides.yaml``); None without a record
-    (runs composed in Python, e.g. sweep trials)."""
-    return RunDir(run_dir).overrides
 
 
 def with_setting(frame: pd.DataFrame, ignore: tuple[str, ...] = NOT_A_SETTING,
@@ -91,19 +82,7 @@ def with_setting(frame: pd.DataFrame, ignore: tuple[str, ...] = NOT_A_SETTING,
     when none, None without a record). Runs with the same setting differ only in the ignored
     keys, e.g. experiment and seed."""
     out = frame.copy()
-    settings = {}
-    for run_dir in out["run_dir"].unique() if len(out) else []:
-        items = hydra_overrides(run_dir)
-        if items is None:
-            settings[run_dir] = None
-            continue
-        kept = []
-        for item in items:
-            key = item.partition("=")[0].lstrip("+~")
-            if key in ignore or key.startswith(ignore_prefixes):
-                continue
-            kept.append(item)
-        settings[run_dir] = " ".join(sorted(kept))
+    settings = {d: RunDir(d).setting(ignore, ignore_prefixes) for d in (out["run_dir"].unique() if len(out) else [])}
     out["setting"] = [settings[d] for d in out["run_dir"]] if len(out) else []
     return out
 
