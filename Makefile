@@ -20,10 +20,10 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/gava-lab demo
 
+# one test process per core (pytest-xdist -n auto), each at one thread
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto
 
-# two test processes per two cores (each at one thread): about twice as fast as one
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not slow" -n auto
 
