@@ -57,8 +57,10 @@ AV_PENETRATION = experiments.preset_command("av_penetration")
 out = NotebookOutputs("06_mixed_autonomy", Path(OUT_DIR), dpi=80 if QUICK else 150)
 metric = plots.horizon_metric(HORIZON_S)
 root = Path(RESULTS_ROOT)
-every_run = runinfo.collect_runs(root, out, VM_PAIR)
-every_run = runinfo.with_av_penetration(every_run)
+# the trained runs, and the baselines tested inside them (one row per baseline and test split)
+collected = runinfo.with_av_penetration(runinfo.collect_runs(root, out, VM_PAIR, include_baselines=True))
+every_run = collected[collected["kind"] != "baseline"]
+tested_baselines = collected[collected["kind"] == "baseline"]
 ignore = (*runinfo.NOT_A_SETTING, runinfo.AV_PENETRATION_KEY)
 
 
@@ -134,9 +136,7 @@ if len(rates) < 2:
                 f"Found {len(rates)} rate(s) {rates} among runs of {PENETRATION_EXPERIMENTS}.")
 if rates:
     # the baselines tested inside these runs, one per test split: how hard each rate's traffic is
-    tested = runinfo.with_av_penetration(runinfo.collect_runs(root, out, AV_PENETRATION, include_baselines=True))
-    pen_baselines = results.dedupe_baselines(
-        tested[(tested["kind"] == "baseline") & tested["run_dir"].isin(pen_runs["run_dir"])])
+    pen_baselines = results.dedupe_baselines(tested_baselines[tested_baselines["run_dir"].isin(pen_runs["run_dir"])])
     penetration = results.summarize(pd.concat([pen_runs, pen_baselines], ignore_index=True),
                                     by=("model", "av_penetration")).sort_values(["model", "av_penetration"])
     out.table(penetration, "av_penetration", title="RMSE (m) against the AV penetration rate (SUMO), " + plots.ci_phrase(penetration),

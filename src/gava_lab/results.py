@@ -118,7 +118,8 @@ def split_settings(frame: pd.DataFrame, by: Sequence[str] = ("dataset", "model")
     if frame.empty or "run_dir" not in frame:
         return frame
     out = frame.copy()
-    out["setting"] = [RunDir(d).setting() for d in out["run_dir"]]
+    setting_of = {d: RunDir(d).setting() for d in out["run_dir"].unique()}
+    out["setting"] = out["run_dir"].map(setting_of)
     for _, group in out.groupby(list(by), dropna=False, sort=False):
         settings = group["setting"].drop_duplicates().tolist()
         if len(settings) < 2:
