@@ -35,6 +35,14 @@ def test_runs_are_fixed_directories_seeds_outermost(tmp_path) -> None:
     assert all(run_state(r) == ("pending", None) for r in runs)
 
 
+def test_only_narrows_the_campaign_to_some_experiments(tmp_path) -> None:
+    spec = load_campaign(str(write_campaign(tmp_path / "c.yaml", tmp_path / "out", [], seeds=(1, 2, 3))))
+    assert [r.label for r in campaign_runs(spec, ["no_*"])] == ["no_vm/seed1", "no_vm/seed2", "no_vm/seed3"]
+    assert len(campaign_runs(spec, ["gava", "no_vm"])) == 6
+    with pytest.raises(ValueError, match="--only 'pairwise' matches no experiment; experiments: gava, no_vm"):
+        campaign_runs(spec, ["pairwise"])
+
+
 def test_bad_campaign_files_are_named(tmp_path) -> None:
     with pytest.raises(FileNotFoundError, match="known campaigns: .*recipe_screen"):
         load_campaign("no_such_campaign")

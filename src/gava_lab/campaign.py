@@ -1,5 +1,5 @@
-"""``gava-lab campaign <name> [--workers 2] [--status] [--dry-run] [--portable]``: many training runs over
-several sittings, resumable by re-running the same command.
+"""``gava-lab campaign <name> [--workers 2] [--status] [--dry-run] [--portable] [--only PATTERN ...]``:
+many training runs over several sittings, resumable by re-running the same command.
 
 A campaign is ``conf/campaign/<name>.yaml``::
 
@@ -18,13 +18,16 @@ afresh. A run a worker holds has a lock (``.campaign.lock``) so that a second in
 start it again. When a run's process ends, its records are rewritten to name paths relative
 to the checkout (:func:`gava_lab.runs.make_portable`), so committed runs hold no path of the
 machine that trained them. ``joblib`` runs up to ``--workers`` runs at a time, seeds outermost so that a
-cut-off campaign has every experiment at its first seeds.
+cut-off campaign has every experiment at its first seeds; ``--only`` (fnmatch patterns on the
+experiment names) narrows the command to some experiments, e.g. to finish every seed of a row
+of a campaign run "as the budget allows" before the next row starts.
 """
 
 from __future__ import annotations
 
 import argparse
 import fcntl
+import fnmatch
 import json
 import os
 import subprocess
@@ -110,12 +113,21 @@ def load_campaign(name: str) -> dict[str, Any]:
     return spec
 
 
-def campaign_runs(spec: dict[str, Any]) -> list[CampaignRun]:
+def campaign_runs(spec: dict[str, Any], only: list[str] | None = None) -> list[CampaignRun]:
+    """The campaign's runs, seeds outermost; with ``only``, those of the experiments that match one
+    of its fnmatch patterns (a pattern that matches none is an error naming the experiments)."""
+    experiments = spec["experiments"]
+    if only:
+        for pattern in only:
+            if not fnmatch.filter(experiments, pattern):
+                raise ValueError(f"{spec.get('path', 'campaign')}: --only {pattern!r} matches no experiment; "
+                                 f"experiments: {', '.join(experiments)}")
+        experiments = {e: o for e, o in experiments.items() if any(fnmatch.fnmatchcase(e, p) for p in only)}
     root = Path(spec["root"])
     root = root if root.is_absolute() else REPO_ROOT / root
     runs = []
     for seed in spec["seeds"]:
-        for exp, own in spec["experiments"].items():
+        for exp, own in experiments.items():
             run_dir = root / exp / f"seed{seed}"
             overrides = (*spec.get("overrides", []), *own, f"seed={seed}", f"hydra.run.dir={run_dir}",
                          "ckpt_path=auto")
@@ -261,11 +273,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--portable", action="store_true",
                         help="rewrite the records of every run not running now so that they name no path of this "
                              "machine (done after each run anyway; for the logs of runs stopped by hand, before a commit)")
+    parser.add_argument("--only", nargs="+", metavar="PATTERN",
+                        help="only the experiments whose name matches one of these fnmatch patterns (e.g. no_pairwise)")
     args = parser.parse_args(argv)
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     spec = load_campaign(args.name)
-    runs = campaign_runs(spec)
+    runs = campaign_runs(spec, args.only)
     if args.status:
         print(status_table(spec, runs, args.workers))
         return
