@@ -72,8 +72,13 @@ def test_the_committed_ledger_is_what_the_command_computes():
 
 def test_the_ledger_reads_one_setting_of_the_committed_runs():
     """Issue 18's GAVA runs at the demo budget (results/time_stride) are GAVA too, but of another
-    budget: the ledger reads the campaigns' runs only, every one of them."""
-    frame = claims.default_runs(ROOT / "results")
-    campaigns = {Path(d).relative_to(ROOT / "results").parts[0] for d in frame["run_dir"]}
-    assert campaigns == {"table1_core", "table2_core"}
-    assert len(frame) == 21
+    budget, and the mixed-autonomy runs are of other data: the ledger reads every finished run of
+    the Table I and II campaigns (and of the extra rows at their setting), and none of those."""
+    def finished(campaign: str) -> set[Path]:
+        return {p.parent.resolve() for p in (ROOT / "results" / campaign).rglob("metrics.json")}
+
+    read = {(ROOT / d).resolve() for d in claims.default_runs(ROOT / "results")["run_dir"]}
+    assert finished("table1_core") and finished("table2_core")
+    assert finished("table1_core") | finished("table2_core") <= read
+    assert read <= finished("table1_core") | finished("table2_core") | finished("tables_extra")
+    assert not read & (finished("time_stride") | finished("mixed_autonomy"))
