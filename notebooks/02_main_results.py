@@ -34,6 +34,7 @@ HORIZON_S = 5  # horizon of the improvement (the paper: 5 s)
 INCLUDE_CONSTANT_VELOCITY = True  # the constant-velocity baseline tested inside every run
 IMPROVEMENT_EXCLUDE = []  # models left out of the best baseline of OUR runs (none by default)
 REPORTED_EXCLUDE = []  # models left out of the best baseline when recomputing the PAPER's numbers
+PUBLISHED_FORM = "model/output_form=published"  # the override of the "as published" runs
 
 # %%
 from pathlib import Path
@@ -58,9 +59,12 @@ runs = compare.select_runs(runinfo.collect_runs(root, out, experiments.table_com
                                                 include_baselines=INCLUDE_CONSTANT_VELOCITY), EXPERIMENTS, kinds=kinds)
 # one setting only: runs that differ from the others in more than experiment, seed and
 # model-specific overrides (the rows are different models) are left out, and so are the runs
-# of a row's variants (GAVA at other speed thresholds: experiment table1_gava plus model.net.*)
-runs, left_out = runinfo.comparable_runs(runs, ignore_prefixes=(*runinfo.NOT_A_SETTING_PREFIXES, "model."))
-runs, variants = runinfo.one_setting_per_row(runs)
+# of a row's variants (GAVA at other speed thresholds: experiment table1_gava plus model.net.*);
+# the "as published" runs (the same setting plus PUBLISHED_FORM) get their own table below
+runs, left_out, variants = runinfo.table1_runs(runs)
+table_setting = runs["setting"].iloc[0] if len(runs) else ""
+published = runinfo.runs_of_variant(left_out, table_setting, PUBLISHED_FORM)
+left_out = left_out[~left_out["run_dir"].isin(published["run_dir"])]
 runinfo.say_left_out(left_out)
 runinfo.say_left_out(variants, "of variants of a row's model")
 # (the registry already keeps one row per deterministic baseline and test split, and leaves
@@ -97,6 +101,35 @@ else:
         if paper_name not in have:
             out.missing(f"Table I runs on {paper_name}", experiments.table_command(1, dataset=paper_name),
                         f"No measured {paper_name} rows; the paper's numbers are shown alone.")
+
+# %% [markdown]
+# ## Table I "as published": the models predicting positions themselves
+#
+# Our learned models predict offsets from a constant-velocity rollout of the target's own
+# history (`docs/model.md`, "Output parametrisation"); the papers' models predict the positions
+# themselves. `model/output_form=published` trains them that way, with the same data, budget and
+# seeds (`conf/multirun/table1_published.yaml`; on the simulated data, the `tables_extra`
+# campaign's `*_published` rows). Each model beside its "as published" form; a form without
+# runs is listed as "not run".
+
+# %%
+published_experiments = experiments.preset_params("table1_published")["experiment"].split(",")
+published_rows = [m for m, e in TABLE1.items() if e in published_experiments]
+as_published = published[published["kind"] == "trained"].assign(model=lambda f: f["model"] + " (as published)")
+forms = pd.concat([runs[(runs["kind"] == "trained") & runs["model"].isin(published_rows)], as_published],
+                  ignore_index=True)
+forms_summary = results.summarize(forms) if len(forms) else pd.DataFrame()
+if as_published.empty:
+    out.missing('Table I "as published" runs', experiments.preset_command("table1_published"),
+                f"No run of {published_experiments} with {PUBLISHED_FORM} in the setting of the Table I runs.")
+if not forms_summary.empty:
+    forms_title = ('Table I, our output form beside "as published" (no constant-velocity prior): '
+                   + results.ci_title(forms_summary))
+    forms_layout = compare.table1_layout(forms_summary, [n for m in published_rows for n in (m, f"{m} (as published)")],
+                                         absent="not run")
+    out.table(forms_summary, "table1_published", title=forms_title, display=forms_layout)
+    display(Markdown(f"**{forms_title}**"))
+    display(forms_layout)
 
 # %% [markdown]
 # ## Beside the paper (reported: Liao et al., ICRA 2024, Table I)

@@ -57,6 +57,11 @@ root = Path(RESULTS_ROOT)
 kinds = ("trained", "baseline") if INCLUDE_CONSTANT_VELOCITY else ("trained",)
 runs = (compare.select_runs(results.collect(root, include_baselines=INCLUDE_CONSTANT_VELOCITY), EXPERIMENTS, kinds=kinds)
         if root.exists() else pd.DataFrame(columns=[*results.ID_COLUMNS]))
+# the runs of notebook 02's Table I: one setting (not GAVA at other AV penetrations, budgets or
+# output forms, nor a row's variants)
+runs, left_out, variants = runinfo.table1_runs(runs)
+runinfo.say_left_out(left_out)
+runinfo.say_left_out(variants, "of variants of a row's model")
 runs = runs[runs.get("calibration/coverage_1sigma_1s", pd.Series(dtype=float)).notna()] if len(runs) else runs
 summary = results.summarize(runs, metrics=results.CALIBRATION_COLUMNS) if len(runs) else pd.DataFrame()
 if summary.empty:

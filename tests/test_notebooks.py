@@ -14,6 +14,7 @@ import pytest
 from gava_lab import results
 from gava_lab.reporting import claims, compare, experiments
 from gava_lab.reporting.notebooks import run_notebook
+from gava_lab.runs import RunDir
 from helpers import TINY, TINY_GAVA, run_cli
 
 pytestmark = pytest.mark.slow
@@ -25,6 +26,7 @@ HORIZON = 4
 RMSE = list(results.RMSE_COLUMNS)
 TABLE1 = list(experiments.table_experiments(1).values())  # experiment names, from conf/experiment/
 TABLE2 = list(experiments.table_experiments(2).values())
+PUBLISHED = "model/output_form=published"
 
 
 def _cli(*args, timeout=600):
@@ -37,6 +39,7 @@ def tiny_results(tmp_path_factory):
     paths = f"paths.root_dir={home}"
     _cli("train", "-m", "experiment=table1_gava,table2_no_vm", "seed=1,2", paths, *TINY_GAVA)
     _cli("train", "-m", "experiment=table1_cslstm", "seed=1,2", paths, *TINY)
+    _cli("train", "experiment=table1_cslstm", PUBLISHED, "seed=1", paths, *TINY)  # Table I "as published"
     _cli("sweep", str(SWEEP_SPEC), paths, "--sweep-dir", str(home / "logs" / "sweeps" / "tiny_sweep_test"))
     return home
 
@@ -77,8 +80,11 @@ def expect(manifest, *files):
     assert not missing, f"{manifest['notebook']} did not write {missing}; missing pieces: {manifest['missing']}"
 
 
-def _summary(home, patterns, **kw):
+def _summary(home, patterns, published=False, **kw):
+    """The registry's summary of the runs of ``patterns`` in the default output form (or, with
+    ``published``, in the "as published" one)."""
     frame = compare.select_runs(results.collect(home / "logs"), patterns)
+    frame = frame[[(PUBLISHED in (RunDir(d).overrides or [])) == published for d in frame["run_dir"]]]
     return results.summarize(frame, **kw)
 
 
@@ -116,6 +122,15 @@ def test_02_main_results_match_the_registry(tiny_results):
     assert mine["best_baseline"] == baselines.idxmin()
     assert mine["improvement"] == pytest.approx((baselines.min() - gava) / baselines.min())
     assert len(pd.read_csv(out / "table1_reported.csv")) == 42
+
+    # the "as published" CS-LSTM run is not a seed of Table I's CS-LSTM: it has its own row
+    forms = pd.read_csv(out / "table1_published.csv").set_index("model")
+    assert sorted(forms.index) == ["CS-LSTM", "CS-LSTM (as published)", "GAVA"]
+    as_published = _summary(tiny_results, ["table1_cslstm"], published=True).set_index("model").loc["CS-LSTM"]
+    assert forms.loc["CS-LSTM (as published)", "n"] == 1 == as_published["n"]
+    assert forms.loc["CS-LSTM (as published)", column] == pytest.approx(as_published[column])
+    assert forms.loc["CS-LSTM", column] == pytest.approx(table.set_index("model").loc["CS-LSTM", column])
+    assert not any("as published" in m["piece"] for m in manifest["missing"])
     assert any("NGSIM" in m["piece"] for m in manifest["missing"])
 
 

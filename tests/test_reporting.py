@@ -194,6 +194,27 @@ def test_a_table1_row_keeps_its_model_and_leaves_its_variants_out(tmp_path):
     assert set(variants["setting"]) == {variant}
 
 
+def test_table1_runs_set_the_published_form_and_other_rates_apart(tmp_path):
+    """Table I keeps the default runs; the "as published" ones are found beside them by their one
+    extra override; GAVA at another AV penetration is neither."""
+    published, rate = "model/output_form=published", "simulation.vehicles.av_penetration=0.6"
+    rows = [("g1", "GAVA", ["experiment=table1_gava", "seed=1", "+budget=campaign", "model.net.d_model=16"]),
+            ("c1", "CS-LSTM", ["experiment=table1_cslstm", "seed=1", "+budget=campaign"]),
+            ("p1", "CS-LSTM", ["experiment=table1_cslstm", "seed=1", "+budget=campaign", published]),
+            ("p2", "CS-LSTM", ["experiment=table1_cslstm", "seed=2", published]),  # another budget
+            ("m1", "GAVA", ["experiment=table1_gava", "seed=1", "+budget=campaign", rate])]
+    frame = pd.DataFrame({"run_dir": [_run(tmp_path, name, overrides, {}) for name, _, overrides in rows],
+                          "model": [model for _, model, _ in rows],
+                          "experiment": [overrides[0].partition("=")[2] for _, _, overrides in rows]})
+    runs, left_out, variants = runinfo.table1_runs(frame)
+    assert [Path(d).name for d in runs["run_dir"]] == ["g1", "c1"] and variants.empty
+    assert sorted(Path(d).name for d in left_out["run_dir"]) == ["m1", "p1", "p2"]
+    assert set(runs["setting"]) == {"+budget=campaign"}  # GAVA's model override is not the table's setting
+    found = runinfo.runs_of_variant(left_out, runs["setting"].iloc[0], published)
+    assert [Path(d).name for d in found["run_dir"]] == ["p1"]
+    assert runinfo.runs_of_variant(left_out.iloc[0:0], "", published).empty
+
+
 # --- Fig. 1 and Fig. 3 helpers -------------------------------------------------------------
 
 

@@ -134,6 +134,29 @@ def one_setting_per_row(frame: pd.DataFrame, row: str = "model",
     return tagged[keep].reset_index(drop=True), tagged[~keep].reset_index(drop=True)
 
 
+def table1_runs(frame: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
+    """The runs of one Table I from a ``collect`` frame of its experiments: ``(runs, left_out,
+    variants)``. ``runs`` share one setting across the rows (the rows are different models, so
+    model overrides are not compared across them) and, within each row, the setting of the
+    model as its experiment defines it; ``left_out``: runs of another setting (another budget,
+    AV penetration or output form); ``variants``: a row's model with other model overrides
+    (GAVA at other speed thresholds). Each frame has a ``setting`` column: for ``runs`` and
+    ``left_out`` with model overrides not counted (what :func:`runs_of_variant` compares), for
+    ``variants`` with them (what sets each apart)."""
+    across, left_out = comparable_runs(frame, ignore_prefixes=(*NOT_A_SETTING_PREFIXES, "model."))
+    runs, variants = one_setting_per_row(across)
+    runs["setting"] = runs["run_dir"].map(dict(zip(across["run_dir"], across["setting"]))) if len(runs) else []
+    return runs, left_out, variants
+
+
+def runs_of_variant(frame: pd.DataFrame, setting: str | None, override: str) -> pd.DataFrame:
+    """The runs of a :func:`with_setting` frame whose setting is ``setting`` plus ``override``:
+    e.g. Table I "as published" (``model/output_form=published``) beside the Table I runs."""
+    wanted = set((setting or "").split()) | {override}
+    keep = frame["setting"].map(lambda s: isinstance(s, str) and set(s.split()) == wanted) if len(frame) else []
+    return frame[keep].reset_index(drop=True) if len(frame) else frame
+
+
 LEARNED_VISUAL_MATRIX = "gava_lab.modules.vision.LearnedVisualMatrix"
 
 
