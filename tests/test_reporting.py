@@ -215,6 +215,28 @@ def test_table1_runs_set_the_published_form_and_other_rates_apart(tmp_path):
     assert runinfo.runs_of_variant(left_out.iloc[0:0], "", published).empty
 
 
+def test_a_figures_default_run_comes_from_the_main_setting(tmp_path):
+    """GAVA at 60% AVs has the lowest 5 s RMSE, but Fig. 3 and the explorer default to the best
+    GAVA run of the setting the Table I and II runs share; another setting only when that is all."""
+    from gava_lab.reporting import explorer
+
+    rate = "simulation.vehicles.av_penetration=0.6"
+    rows = [("g1", "GAVA", "table1_gava", [], 5.5), ("g2", "GAVA", "table1_gava", [], 5.4),
+            ("s1", "STDAN", "table1_stdan", [], 5.6), ("v1", "GAVA (-VM)", "table2_no_vm", [], 5.45),
+            ("m1", "GAVA", "table1_gava", [rate], 5.2), ("m2", "GAVA (-VM)", "table2_no_vm", [rate], 5.3),
+            ("n1", "GAVA (+NVM)", "table2_nvm", [rate], 5.3)]
+    frame = pd.DataFrame({
+        "run_dir": [_run(tmp_path, name, [f"experiment={exp}", "seed=1", "+budget=campaign", *extra], {})
+                    for name, _, exp, extra, _ in rows],
+        "model": [r[1] for r in rows], "experiment": [r[2] for r in rows], "rmse_5s": [r[4] for r in rows]})
+    main = runinfo.in_main_setting(frame)
+    assert [Path(d).name for d in frame["run_dir"][main]] == ["g1", "g2", "s1", "v1"]
+    candidates = frame.assign(main_setting=main).sort_values(["model", "rmse_5s"])
+    best = explorer.best_runs(candidates, ["GAVA", "GAVA (-VM)", "GAVA (+NVM)", "S-LSTM"])
+    assert [Path(d).name if d else None for d in best] == ["g2", "v1", "n1", None]
+    assert not runinfo.in_main_setting(frame.iloc[0:0]).any()
+
+
 # --- Fig. 1 and Fig. 3 helpers -------------------------------------------------------------
 
 

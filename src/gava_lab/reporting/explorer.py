@@ -96,17 +96,21 @@ def label_of(run_dir: str | Path) -> str:
 def find_runs(roots: Sequence[str | Path], models: Sequence[str] | None = None,
               experiments: Sequence[str] | None = None) -> pd.DataFrame:
     """Training runs with a checkpoint under the existing ``roots``: columns model, experiment,
-    seed, run_dir, rmse_5s, ade, label; the best (lowest 5 s RMSE, then ADE) of each model first."""
+    seed, run_dir, rmse_5s, ade, label and ``main_setting`` (the run is of the setting most of
+    the roots' experiments share, :func:`gava_lab.reporting.runinfo.in_main_setting`); the best
+    (lowest 5 s RMSE, then ADE) of each model first."""
     from gava_lab import results
     from gava_lab.reporting.compare import select_runs
+    from gava_lab.reporting.runinfo import in_main_setting
     from gava_lab.runs import RunDir
 
     frames = [results.collect(r) for r in map(Path, roots) if r.is_dir()]
     frames = [f for f in frames if len(f)]
-    columns = ["model", "experiment", "seed", "run_dir", "rmse_5s", "ade", "label"]
+    columns = ["model", "experiment", "seed", "run_dir", "rmse_5s", "ade", "label", "main_setting"]
     if not frames:
         return pd.DataFrame(columns=columns)
-    frame = select_runs(pd.concat(frames, ignore_index=True), experiments, models)
+    every = pd.concat(frames, ignore_index=True)
+    frame = select_runs(every.assign(main_setting=in_main_setting(every)), experiments, models)
     frame = frame[[RunDir(d).has_checkpoint for d in frame["run_dir"]]] if len(frame) else frame
     if frame.empty:
         return pd.DataFrame(columns=columns)
@@ -142,9 +146,16 @@ def labelled_runs(candidates: pd.DataFrame, extra: Sequence[str | Path | None] =
 
 
 def best_runs(candidates: pd.DataFrame, models: Sequence[str]) -> list[str | None]:
-    """The best run directory of each model of ``models`` (None where there is none)."""
-    first = candidates.groupby("model", sort=False).head(1).set_index("model")["run_dir"]
-    return [str(first[m]) if m in first.index else None for m in models]
+    """The best run directory of each model of ``models`` among the :func:`find_runs`
+    ``candidates`` of the main setting, or of any setting where the model has none there (None
+    where it has no run)."""
+    def best(model: str) -> str | None:
+        of_model = candidates[candidates["model"] == model]
+        main = of_model[of_model["main_setting"].astype(bool)] if "main_setting" in of_model else of_model
+        chosen = main if len(main) else of_model
+        return str(chosen["run_dir"].iloc[0]) if len(chosen) else None
+
+    return [best(m) for m in models]
 
 
 @torch.inference_mode()

@@ -149,6 +149,17 @@ def table1_runs(frame: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame, pd.Dat
     return runs, left_out, variants
 
 
+def in_main_setting(frame: pd.DataFrame) -> pd.Series:
+    """Per row of a ``collect`` frame, whether its run is among :func:`table1_runs`' runs of the
+    whole frame (the setting most experiments share, each model as its experiment defines it):
+    where a figure's default run is chosen, so that it never silently comes from another AV
+    penetration, budget or output form, or from a variant of the model."""
+    if frame.empty:
+        return pd.Series(False, index=frame.index, dtype=bool)
+    kept = set(table1_runs(frame)[0]["run_dir"])
+    return frame["run_dir"].isin(kept)
+
+
 def runs_of_variant(frame: pd.DataFrame, setting: str | None, override: str) -> pd.DataFrame:
     """The runs of a :func:`with_setting` frame whose setting is ``setting`` plus ``override``:
     e.g. Table I "as published" (``model/output_form=published``) beside the Table I runs."""
@@ -181,16 +192,22 @@ def learned_visual_matrix(run_dir):
 
 def best_run_with_checkpoint(root: str | Path, experiments, model: str) -> str | None:
     """The run of ``model`` among ``experiments`` (fnmatch patterns) under ``root`` with the
-    lowest test 5 s RMSE (then ADE) that still holds its best checkpoint; None when there is none."""
+    lowest test 5 s RMSE (then ADE) that still holds its best checkpoint, among the runs of the
+    main setting (:func:`in_main_setting`) when one of those has a checkpoint, else among all;
+    None when there is none."""
     from gava_lab import results
     from gava_lab.reporting.compare import select_runs
 
     if not Path(root).exists():
         return None
-    runs = select_runs(results.collect(root), experiments, models=[model])
+    every = results.collect(root)
+    if every.empty:
+        return None
+    runs = select_runs(every.assign(main=in_main_setting(every)), experiments, models=[model])
     runs = runs[[RunDir(d).has_checkpoint for d in runs["run_dir"]]] if len(runs) else runs
     if runs.empty:
         return None
+    runs = runs[runs["main"]] if runs["main"].any() else runs
     return str(runs.sort_values(["rmse_5s", "ade"], na_position="last").iloc[0]["run_dir"])
 
 
