@@ -1,0 +1,5 @@
+- +budget=campaign
+- experiment=table1_gava
+- simulation.vehicles.av_penetration=0.6
+- seed=3
+- ckpt_path=auto
