@@ -1,0 +1,5 @@
+- +budget=campaign
+- experiment=table2_no_vm
+- simulation.vehicles.av_penetration=0.6
+- seed=3
+- ckpt_path=auto
