@@ -140,6 +140,8 @@ def test_paired_gain_per_group_and_overall():
     assert overall["gain"].iloc[0] == pytest.approx(0.5) and overall["group"].iloc[0] == "all"
     with pytest.raises(ValueError, match="several 'GAVA' runs"):
         groups.paired_gain(pd.concat([frame, frame.iloc[:1]]), None, metric="rmse_5s")
+    rates = pd.concat([frame.assign(av_penetration=0.6), frame.assign(av_penetration=0.0)], ignore_index=True)
+    assert groups.paired_gain(rates, None, metric="rmse_5s")["av_penetration"].tolist() == [0.0, 0.6]
 
 
 # --- run directories -----------------------------------------------------------------------

@@ -124,8 +124,8 @@ def paired_gain(
         rows.append({**dict(zip(by, key)), "gain": mean, "gain_ci95": half,
                      "relative_gain": float(part["relative"].mean()), "pairs": n})
     out = pd.DataFrame(rows, columns=[*by, "gain", "gain_ci95", "relative_gain", "pairs"])
-    if prefix == SPEED and not out.empty:
-        order = out.assign(_key=out["group"].map(speed_label_key))
+    if not out.empty:  # rates in order; speed bins in speed order, other groups as found
+        order = out.assign(_key=out["group"].map(speed_label_key) if prefix == SPEED else 0)
         out = order.sort_values([*by[:-1], "_key"], kind="stable").drop(columns="_key").reset_index(drop=True)
     return out
 
