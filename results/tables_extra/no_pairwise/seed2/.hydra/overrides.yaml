@@ -1,0 +1,4 @@
+- +budget=campaign
+- experiment=table2_no_pairwise
+- seed=2
+- ckpt_path=auto
