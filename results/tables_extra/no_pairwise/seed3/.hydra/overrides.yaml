@@ -1,0 +1,4 @@
+- +budget=campaign
+- experiment=table2_no_pairwise
+- seed=3
+- ckpt_path=auto
