@@ -95,31 +95,19 @@ def label_of(run_dir: str | Path) -> str:
 
 def find_runs(roots: Sequence[str | Path], models: Sequence[str] | None = None,
               experiments: Sequence[str] | None = None) -> pd.DataFrame:
-    """Training runs with a checkpoint under the existing ``roots``: columns model, experiment,
-    seed, run_dir, rmse_5s, ade, label and ``main_setting`` (the run is of the setting most of
-    the roots' experiments share, :func:`gava_lab.reporting.runinfo.in_main_setting`); the best
-    (lowest 5 s RMSE, then ADE) of each model first."""
-    from gava_lab import results
-    from gava_lab.reporting.compare import select_runs
-    from gava_lab.reporting.runinfo import in_main_setting
-    from gava_lab.runs import RunDir
+    """:func:`gava_lab.reporting.runinfo.runs_with_checkpoint` of ``roots`` (the best run of each
+    model first, ``main_setting`` whether it is of the setting most experiments share) with
+    columns model, experiment, seed, run_dir, rmse_5s, ade, label and main_setting."""
+    from gava_lab.reporting.runinfo import runs_with_checkpoint
 
-    frames = [results.collect(r) for r in map(Path, roots) if r.is_dir()]
-    frames = [f for f in frames if len(f)]
     columns = ["model", "experiment", "seed", "run_dir", "rmse_5s", "ade", "label", "main_setting"]
-    if not frames:
-        return pd.DataFrame(columns=columns)
-    every = pd.concat(frames, ignore_index=True)
-    frame = select_runs(every.assign(main_setting=in_main_setting(every)), experiments, models)
-    frame = frame[[RunDir(d).has_checkpoint for d in frame["run_dir"]]] if len(frame) else frame
+    frame = runs_with_checkpoint(roots, experiments, models)
     if frame.empty:
         return pd.DataFrame(columns=columns)
-    frame = frame.assign(rmse_5s=frame.get("rmse_5s", np.nan), ade=frame.get("ade", np.nan))
-    frame = frame.drop_duplicates("run_dir").sort_values(["model", "rmse_5s", "ade"], na_position="last")
     frame["label"] = [run_label(m, e, s if pd.isna(s) else int(s))
                       for m, e, s in zip(frame["model"], frame["experiment"], frame["seed"])]
     frame["label"] = _distinct(list(frame["label"]), list(frame["run_dir"]))
-    return frame[columns].reset_index(drop=True)
+    return frame[columns]
 
 
 def _distinct(labels: list[str], run_dirs: list) -> list[str]:
@@ -146,16 +134,10 @@ def labelled_runs(candidates: pd.DataFrame, extra: Sequence[str | Path | None] =
 
 
 def best_runs(candidates: pd.DataFrame, models: Sequence[str]) -> list[str | None]:
-    """The best run directory of each model of ``models`` among the :func:`find_runs`
-    ``candidates`` of the main setting, or of any setting where the model has none there (None
-    where it has no run)."""
-    def best(model: str) -> str | None:
-        of_model = candidates[candidates["model"] == model]
-        main = of_model[of_model["main_setting"].astype(bool)] if "main_setting" in of_model else of_model
-        chosen = main if len(main) else of_model
-        return str(chosen["run_dir"].iloc[0]) if len(chosen) else None
+    """:func:`gava_lab.reporting.runinfo.best_run` of each model of ``models``."""
+    from gava_lab.reporting.runinfo import best_run
 
-    return [best(m) for m in models]
+    return [best_run(candidates, m) for m in models]
 
 
 @torch.inference_mode()

@@ -7,6 +7,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from gava_lab.runs import NOT_A_SETTING, NOT_A_SETTING_PREFIXES, RunDir
@@ -163,9 +164,10 @@ def in_main_setting(frame: pd.DataFrame) -> pd.Series:
 def runs_of_variant(frame: pd.DataFrame, setting: str | None, override: str) -> pd.DataFrame:
     """The runs of a :func:`with_setting` frame whose setting is ``setting`` plus ``override``:
     e.g. Table I "as published" (``model/output_form=published``) beside the Table I runs."""
+    if frame.empty:
+        return frame
     wanted = set((setting or "").split()) | {override}
-    keep = frame["setting"].map(lambda s: isinstance(s, str) and set(s.split()) == wanted) if len(frame) else []
-    return frame[keep].reset_index(drop=True) if len(frame) else frame
+    return frame[frame["setting"].map(lambda s: isinstance(s, str) and set(s.split()) == wanted)].reset_index(drop=True)
 
 
 LEARNED_VISUAL_MATRIX = "gava_lab.modules.vision.LearnedVisualMatrix"
@@ -190,25 +192,36 @@ def learned_visual_matrix(run_dir):
     return vm if isinstance(vm, LearnedVisualMatrix) else None
 
 
-def best_run_with_checkpoint(root: str | Path, experiments, model: str) -> str | None:
-    """The run of ``model`` among ``experiments`` (fnmatch patterns) under ``root`` with the
-    lowest test 5 s RMSE (then ADE) that still holds its best checkpoint, among the runs of the
-    main setting (:func:`in_main_setting`) when one of those has a checkpoint, else among all;
-    None when there is none."""
+def runs_with_checkpoint(roots, experiments=None, models=None) -> pd.DataFrame:
+    """The training runs under the existing ``roots`` (one ``collect`` frame) of ``experiments``
+    (fnmatch patterns) and ``models`` (None: any) that still hold their best checkpoint, with
+    ``main_setting`` (:func:`in_main_setting` over every run of the roots); the best (lowest
+    5 s RMSE, then ADE) of each model first."""
     from gava_lab import results
     from gava_lab.reporting.compare import select_runs
 
-    if not Path(root).exists():
-        return None
-    every = results.collect(root)
-    if every.empty:
-        return None
-    runs = select_runs(every.assign(main=in_main_setting(every)), experiments, models=[model])
-    runs = runs[[RunDir(d).has_checkpoint for d in runs["run_dir"]]] if len(runs) else runs
-    if runs.empty:
-        return None
-    runs = runs[runs["main"]] if runs["main"].any() else runs
-    return str(runs.sort_values(["rmse_5s", "ade"], na_position="last").iloc[0]["run_dir"])
+    frames = [f for f in (results.collect(r) for r in map(Path, roots) if r.is_dir()) if len(f)]
+    if not frames:
+        return pd.DataFrame(columns=["model", "experiment", "seed", "run_dir", "rmse_5s", "ade", "main_setting"])
+    every = pd.concat(frames, ignore_index=True)
+    frame = select_runs(every.assign(main_setting=in_main_setting(every)), experiments, models)
+    frame = frame[[RunDir(d).has_checkpoint for d in frame["run_dir"]]] if len(frame) else frame
+    frame = frame.assign(rmse_5s=frame.get("rmse_5s", np.nan), ade=frame.get("ade", np.nan)).drop_duplicates("run_dir")
+    return frame.sort_values(["model", "rmse_5s", "ade"], na_position="last").reset_index(drop=True)
+
+
+def best_run(candidates: pd.DataFrame, model: str) -> str | None:
+    """The first run of ``model`` in :func:`runs_with_checkpoint` ``candidates`` of the main
+    setting, or of any setting where the model has none there; None where it has no run."""
+    of_model = candidates[candidates["model"] == model]
+    main = of_model[of_model["main_setting"].astype(bool)]
+    chosen = main if len(main) else of_model
+    return str(chosen["run_dir"].iloc[0]) if len(chosen) else None
+
+
+def best_run_with_checkpoint(root: str | Path, experiments, model: str) -> str | None:
+    """:func:`best_run` of ``model`` among the ``experiments``' runs under ``root`` with a checkpoint."""
+    return best_run(runs_with_checkpoint([root], experiments, [model]), model)
 
 
 def collect_runs(root: str | Path, out, command: str, **collect_kw) -> pd.DataFrame:
