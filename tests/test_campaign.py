@@ -102,6 +102,7 @@ def test_campaign_trains_skips_and_refuses_changed_runs(tmp_path) -> None:
         assert metrics["global_step"] == 3 and metrics["compute"]["threads"] == 1
         assert metrics["models"] == {} and metrics["tested"] is None  # test=false: no test split read
         assert metrics["validation_history"] and "val/lat_bacc" in metrics["validation_history"][-1]
+    assert re.search(r"^# .* exit 0 after [0-9.]+ min$", (tmp_path / "out" / "gava" / "seed1" / "campaign.log").read_text(), re.M)
     again = run()
     assert again.returncode == 0 and "0 of 2 runs to do" in again.stdout
     status = run("--status")

@@ -119,7 +119,7 @@ def campaign_runs(spec: dict[str, Any], only: list[str] | None = None) -> list[C
     experiments = spec["experiments"]
     if only:
         for pattern in only:
-            if not fnmatch.filter(experiments, pattern):
+            if not any(fnmatch.fnmatchcase(e, pattern) for e in experiments):
                 raise ValueError(f"{spec.get('path', 'campaign')}: --only {pattern!r} matches no experiment; "
                                  f"experiments: {', '.join(experiments)}")
         experiments = {e: o for e, o in experiments.items() if any(fnmatch.fnmatchcase(e, p) for p in only)}
@@ -259,8 +259,10 @@ def execute(run: CampaignRun) -> int:
             log.write(f"# {time.strftime('%Y-%m-%d %H:%M:%S')} {' '.join(run.command()[3:])}\n")
             log.flush()
             code = subprocess.run(run.command(), cwd=REPO_ROOT, env=env, stdout=log, stderr=subprocess.STDOUT).returncode
+            ended = f"exit {code} after {(time.time() - start) / 60:.1f} min"  # training and test, wall time
+            log.write(f"# {time.strftime('%Y-%m-%d %H:%M:%S')} {ended}\n")
         make_portable(run.run_dir, REPO_ROOT)
-        print(f"{run.label}: exit {code} after {(time.time() - start) / 60:.1f} min", flush=True)
+        print(f"{run.label}: {ended}", flush=True)
         return code
 
 
