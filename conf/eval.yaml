@@ -9,3 +9,7 @@ task_name: eval
 run_dir: null
 # true: test on the run's own dataset/preprocessing/data configs; false: on this invocation's
 use_run_data: true
+# with use_run_data=false the files given here are scored whole: every vehicle in test (the run's
+# own data keeps its split; preprocessing.split=vehicle_id or rows to cut these files instead)
+preprocessing:
+  split: test_only

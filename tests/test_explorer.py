@@ -108,6 +108,7 @@ def gava_run():
 
 def test_view_scene_reads_v_and_the_targets_attention_without_changing_the_prediction(gava_run):
     batch = synthetic_batch(3, area=DETECTION_AREAS["wide"], seed=2)
+    batch["hist"][:, -1, :2] = 0.0  # relative to the present, as Predictor checks
     scene = {k: v[1:2] for k, v in batch.items()}
     view = ex.view_scene(gava_run, scene)
     plain = gava_run.predictor.predict(scene)  # no hooks

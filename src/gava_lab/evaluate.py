@@ -3,20 +3,24 @@
 ``cfg.run_dir`` (best checkpoint unless ``cfg.ckpt_path`` names one) or ``cfg.ckpt_path`` alone.
 With ``use_run_data`` (default) the test split is the run's own (its ``dataset``,
 ``preprocessing`` and ``data`` configs, with this invocation's ``paths``); otherwise the
-data configs of this invocation are used. The baselines of ``cfg.baselines`` are tested on the
-same split with the run's own ``metrics`` settings (speed bins), so that every model of one
-``metrics.json`` is cut the same way. Writes ``metrics.json`` into this invocation's output
-directory: ``kind: eval``, the evaluated run (absolute path), its experiment and training seed,
-the dataset tested on.
+data configs of this invocation are used, and files given at eval time are scored whole: the
+eval config's ``preprocessing.split`` is ``test_only`` (every vehicle in test), refused for files
+the evaluated run trained on (their training vehicles would be scored). The baselines of
+``cfg.baselines`` are tested on the same split with the run's own ``metrics`` settings (speed
+bins), so that every model of one ``metrics.json`` is cut the same way. Writes ``metrics.json``
+into this invocation's output directory: ``kind: eval``, the evaluated run (absolute path), its
+experiment and training seed, the dataset tested on and its split convention (``split``).
 """
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
 from omegaconf import DictConfig, open_dict
 
+from gava_lab.data.store import META_FILE
 from gava_lab.record import git_state, run_record, trainer_budget
 from gava_lab.runs import EVAL, RunDir, find_checkpoint, load_run, save_config, save_metrics
 from gava_lab.tasks import build_datamodule, eval_trainer, report, route_lightning_logs_to_root, test_baselines
@@ -42,6 +46,9 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
             if key in run_cfg:
                 data_cfg[key] = run_cfg[key]
     datamodule = build_datamodule(data_cfg)
+    datamodule.prepare_data()
+    evaluated = RunDir(run_dir) if run_dir is not None and RunDir.is_run_dir(run_dir) else None
+    split = refuse_seen_files(Path(datamodule.store_dir), evaluated)
 
     trainer = eval_trainer(data_cfg)
     trainer.test(model, datamodule=datamodule, verbose=False)
@@ -49,7 +56,6 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     test_baselines(data_cfg, datamodule, results)
 
     out_dir = Path(cfg.paths.output_dir)
-    evaluated = RunDir(run_dir) if run_dir is not None and RunDir.is_run_dir(run_dir) else None
     budget = {**(evaluated.budget if evaluated is not None else trainer_budget(run_cfg.get("trainer"))),
               "limit_test_batches": data_cfg.trainer.get("limit_test_batches"),
               "test_samples": (model.test_results or {}).get("num_samples")}
@@ -58,7 +64,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
         seed=evaluated.seed if evaluated is not None else run_cfg.get("seed"), git=git_state(), budget=budget,
         model=model.name, datamodule=datamodule, results=results,
         evaluated_run=str(Path(run_dir).resolve()) if run_dir is not None else None,
-        dataset=data_cfg.dataset.get("name"),
+        dataset=data_cfg.dataset.get("name"), split=split,
         checkpoint=which,
         checkpoint_file=str(used.resolve()) if used is not None else None,
     )
@@ -68,3 +74,20 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
         save_metrics(summary, out_dir)
         report(results)
     return summary
+
+
+def refuse_seen_files(store_dir: Path, evaluated: RunDir | None) -> str | None:
+    """The split convention of the store tested on; a ``test_only`` store (every vehicle scored)
+    is refused when one of its input files is one the evaluated run's store was built from."""
+    meta = json.loads((store_dir / META_FILE).read_text())
+    split = meta.get("split", {}).get("convention")
+    trained_store = evaluated.store_dir if evaluated is not None else None
+    if split != "test_only" or trained_store is None or not (trained_store / META_FILE).is_file():
+        return split
+    trained = {entry["sha256"] for entry in json.loads((trained_store / META_FILE).read_text()).get("inputs", [])}
+    seen = [entry["file"] for entry in meta.get("inputs", []) if entry["sha256"] in trained]
+    if seen:
+        raise ValueError(f"evaluate: preprocessing.split=test_only would score every vehicle of {seen}, which run "
+                         f"{evaluated.path} trained on (store {trained_store}); expected files the run never saw, or "
+                         "use_run_data=true for its own test split (or preprocessing.split=vehicle_id)")
+    return split

@@ -21,7 +21,12 @@ automation          () long           optional: target automation type (0 human,
 nbrs_automation     (G,) long         optional: neighbours' automation types, -1 for none
 ==================  ================  =====================================================
 
-Future, labels and indices are never read. Example::
+Future, labels and indices are never read. Every scene is checked first
+(:func:`gava_lab.data.scene_checks.check_scene`): float64 arrays and 0/1 masks are converted,
+anything the model cannot answer meaningfully (NaN, inf or absurd values at a valid step, an
+invalid present step, positions not relative to the present, a speed outside [0, 90] m/s,
+integer positions, lengths other than the run's) raises a one-line
+:class:`~gava_lab.data.scene_checks.SceneError`. Example::
 
     predictor = Predictor.from_run("outputs/2026-01-01/12-00-00")
     prediction = predictor.predict(scene)   # prediction.traj (6, 25, 5), prediction.mode_prob (6,)
@@ -32,14 +37,13 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-import numpy as np
 import torch
 from torch import nn
 
 from gava_lab.data.prediction import mode_name, mode_probabilities
+from gava_lab.data.scene_checks import OPTIONAL_KEYS, SCENE_KEYS, SceneError, SceneSpec, check_scene
 
-SCENE_KEYS = ("hist", "hist_mask", "nbrs", "nbrs_mask", "nbrs_cell_mask", "speed")
-OPTIONAL_KEYS = ("automation", "nbrs_automation")
+__all__ = ["OPTIONAL_KEYS", "SCENE_KEYS", "Prediction", "Predictor", "SceneError", "SceneSpec"]
 
 
 @dataclass
@@ -61,38 +65,32 @@ class Prediction:
 
 class Predictor:
     """A model (the run's LightningModule or a bare network following the batch contract) in
-    eval mode, called under ``torch.inference_mode``."""
+    eval mode, called under ``torch.inference_mode``; ``spec``: the scene it takes (T_h, F, G),
+    checked on every scene (without it, a scene's keys need only agree with each other)."""
 
-    def __init__(self, model: nn.Module) -> None:
+    def __init__(self, model: nn.Module, spec: SceneSpec | None = None) -> None:
         self.model = model.eval()
+        self.spec = spec
 
     @classmethod
     def from_run(cls, run_dir: str | os.PathLike, checkpoint: str | os.PathLike = "best") -> "Predictor":
         """The model of a run directory (``gava_lab.runs.load_run``: config + checkpoint)."""
         from gava_lab.runs import load_run
 
-        model, _ = load_run(run_dir, checkpoint)
-        return cls(model)
+        model, cfg = load_run(run_dir, checkpoint)
+        return cls(model, SceneSpec.from_config(cfg))
 
     @staticmethod
-    def as_batch(scene: dict) -> dict[str, torch.Tensor]:
-        """A scene (tensors or numpy arrays, with or without a batch axis of 1) as a batch of one."""
-        missing = [k for k in SCENE_KEYS if k not in scene]
-        if missing:
-            raise KeyError(f"scene: missing {missing}; a scene needs {list(SCENE_KEYS)} (see gava_lab.predict)")
-        unbatched = np.ndim(scene["hist"]) == 2
-        batch = {}
-        for key in SCENE_KEYS + OPTIONAL_KEYS:
-            if key in scene:
-                value = torch.as_tensor(scene[key])
-                batch[key] = value[None] if unbatched else value
-        if batch["hist"].shape[0] != 1:
-            raise ValueError(f"scene: hist has shape {tuple(batch['hist'].shape)}; give one scene, (T_h, F) or (1, T_h, F)")
-        return batch
+    def as_batch(scene: dict, spec: SceneSpec | None = None) -> dict[str, torch.Tensor]:
+        """A scene (tensors, numpy arrays or lists, with or without a batch axis of 1) checked and
+        converted into a batch of one (:func:`~gava_lab.data.scene_checks.check_scene`)."""
+        return check_scene(scene, spec)
 
     def predict(self, scene: dict) -> Prediction:
-        """All modes of one scene with their probabilities."""
+        """All modes of one scene with their probabilities; a :class:`SceneError` (one line
+        naming the key) for a scene the model must not answer."""
+        batch = self.as_batch(scene, self.spec)
         with torch.inference_mode():
-            output = self.model(self.as_batch(scene))
+            output = self.model(batch)
             probs = mode_probabilities(output)
         return Prediction(output["traj"][0], probs[0], output["lat_prob"][0], output["lon_prob"][0])

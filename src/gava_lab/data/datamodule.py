@@ -346,7 +346,9 @@ class TrajectoryDataModule(L.LightningDataModule):
     def _loader(self, split: str, shuffle: bool) -> DataLoader:
         ds = self.dataset(split)
         if len(ds) == 0:
-            raise ValueError(f"{self.store_dir}: the {split} split has no samples")
+            why = ("; preprocessing.split=test_only puts every vehicle in test, for gava-lab eval only"
+                   if self.store.meta.get("split", {}).get("convention") == "test_only" else "")
+            raise ValueError(f"{self.store_dir}: the {split} split has no samples{why}")
         if shuffle:
             if len(ds) < self.batch_size:
                 raise ValueError(f"data.batch_size={self.batch_size}: the train split has only {len(ds)} samples")

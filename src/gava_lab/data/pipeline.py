@@ -22,7 +22,7 @@ from filelock import FileLock, Timeout
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
-from gava_lab.data.preprocess import build_store
+from gava_lab.data.preprocess import build_store, matlab_round
 from gava_lab.data.errors import DataFormatError
 from gava_lab.data.settings import PREPROCESS_VERSION, PreprocessSettings
 from gava_lab.data.store import SPLITS, SampleStore, incomplete_reason, leftover_dirs
@@ -143,10 +143,13 @@ def missing_files(source) -> list[str]:
 
 
 def check_usable(store: SampleStore, files: list[Path], missing: list[str] = ()) -> None:
-    """Refuse a store without train, validation or test samples, saying why, before it is cached
-    (a run on it would train and then fail at its test; ``missing``: splits without a file)."""
+    """Refuse a store without train, validation or test samples (test only, for the
+    ``test_only`` split), saying why, before it is cached (a run on it would train and then fail
+    at its test; ``missing``: splits without a file)."""
     counts = np.bincount(np.asarray(store.sample_split()), minlength=len(SPLITS))
-    empty = [split for split, n in zip(SPLITS, counts) if n == 0]
+    convention = store.meta.get("split", {}).get("convention")
+    needed = ("test",) if convention == "test_only" else SPLITS
+    empty = [split for split, n in zip(SPLITS, counts) if n == 0 and split in needed]
     if not empty:
         return
     if missing:
@@ -157,6 +160,15 @@ def check_usable(store: SampleStore, files: list[Path], missing: list[str] = ())
             f"{' or '.join(names[s] for s in missing)} given; expected a file for each of train, val and test",
         )
     s = store.meta.get("settings", {})
+    band = empty_id_band(store, s.get("split_fractions")) if convention == "vehicle_id" else None
+    if band is not None:
+        raise DataFormatError(
+            ", ".join(str(f) for f in files),
+            f"no {' / '.join(empty)} samples ({counts[0]} train, {counts[1]} val, {counts[2]} test): {band}; expected "
+            "vehicle ids spread over each recording's range: give preprocessing.split=rows (consecutive sample rows), "
+            "or score a trained model on every vehicle with gava-lab eval use_run_data=false (preprocessing.split="
+            "test_only)",
+        )
     need = s.get("t_h", 30) + s.get("d_s", 2)
     longest = int(np.max(store.veh_num_frames, initial=0))
     raise DataFormatError(
@@ -165,6 +177,25 @@ def check_usable(store: SampleStore, files: list[Path], missing: list[str] = ())
         f"{store.num_vehicles} vehicles; a sample needs a track of at least {need} frames at 10 Hz and the "
         f"longest has {longest}); expected enough vehicles and frames for every split",
     )
+
+
+def empty_id_band(store: SampleStore, fractions: list[float] | None) -> str | None:
+    """Why the vehicle-id split left a split without vehicles, for the first recording where it
+    did (sparse ids: the bands are fractions of the largest id, not of the vehicles); None if
+    every recording has vehicles in every band."""
+    rec, ids, split = (np.asarray(a) for a in (store.veh_recording, store.veh_id, store.veh_split))
+    for r in np.unique(rec):
+        sel = rec == r
+        vehicles = [np.unique(ids[sel & (split == k)]).size for k in range(len(SPLITS))]
+        if min(vehicles) > 0:
+            continue
+        top = int(ids[sel].max())
+        cuts = " and ".join(f"round({f:g} * {top}) = {int(matlab_round(f * top))}"
+                            for f in np.cumsum(fractions or (0.7, 0.1))[:2])
+        return (f"the vehicle-id split (CS-LSTM) cuts recording {int(r)}'s ids {int(ids[sel].min())}-{top} "
+                f"({np.unique(ids[sel]).size} vehicles) at {cuts} into {vehicles[0]} train, {vehicles[1]} val and "
+                f"{vehicles[2]} test vehicles: sparse ids leave a band empty")
+    return None
 
 
 def load_summary(store_dir: Path) -> str:

@@ -27,6 +27,9 @@ and GAVA inherit, so that results can sit beside the published ones (settings:
   from that split's vehicles only). ``rows`` (STDAN): consecutive 70/10/20 of the sample rows of
   each recording in (vehicle id, frame) order, tracks shared by all splits (neighbours of any
   split stay visible); a vehicle whose rows straddle a boundary appears once per split.
+  ``test_only``: every vehicle in test, for evaluation only (``gava-lab eval use_run_data=false``
+  on files the model never saw: a small file or one with sparse vehicle ids, whose id bands
+  would leave a split empty, is scored whole).
 
 A track with missing frames is split at each gap into pieces that are preprocessed as tracks
 of their own (same vehicle id, so the same split): a sample's history, future and labels never
@@ -289,7 +292,10 @@ def build_store(tracks: pd.DataFrame, settings: PreprocessSettings | None = None
 
     veh_rec = rec[start].astype(np.int16)
     veh_id = v["vid"][start].astype(np.int64)
-    veh_split = _vehicle_splits(veh_rec, veh_id, s.split_fractions)
+    if s.split == "test_only":
+        veh_split = np.full(veh_id.size, SPLITS.index("test"), dtype=np.int8)
+    else:
+        veh_split = _vehicle_splits(veh_rec, veh_id, s.split_fractions)
 
     store = SampleStore(
         veh_recording=veh_rec,

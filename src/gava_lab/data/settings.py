@@ -18,6 +18,8 @@ SPLIT_CONVENTIONS = {
     "<= round(0.8 max) val, else test; neighbours restricted to the sample's own split",
     "rows": "consecutive 70/10/20 of each recording's sample rows in (vehicle id, frame) order (STDAN); "
     "tracks shared by all splits; vehicles straddling a boundary appear once per split",
+    "test_only": "every vehicle in test, no train or validation samples: for scoring a trained model on files "
+    "given at evaluation time (gava-lab eval use_run_data=false)",
 }
 
 
