@@ -27,6 +27,7 @@ from gava_lab.data.ngsim_format import (
     INTEGER_COLUMNS,
     NGSIM_COLUMNS,
 )
+from gava_lab.data.sumo.measurement import measure
 from gava_lab.data.sumo.network import TypeInfo
 from gava_lab.data.sumo.scenario import Scenario
 from gava_lab.files import atomic_path
@@ -125,6 +126,8 @@ def fcd_to_ngsim(fcd: pd.DataFrame, sc: Scenario, types: dict[str, TypeInfo]) ->
     if dropped:
         out = out.loc[run == 0].reset_index(drop=True)
 
+    if sc.measurement.enabled:
+        out = _measured(out, sc)
     out["Total_Frames"] = out.groupby("Vehicle_ID", sort=False)["Frame_ID"].transform("size").astype(np.int64)
     out = _add_neighbours(out)
     out = out[list(OUTPUT_COLUMNS)]
@@ -134,6 +137,22 @@ def fcd_to_ngsim(fcd: pd.DataFrame, sc: Scenario, types: dict[str, TypeInfo]) ->
         else:  # the file's precision, so that the table is exactly what write_ngsim writes
             out[column] = np.round(out[column].to_numpy(np.float64), FLOAT_DECIMALS) + 0.0  # no -0.0
     return out, dropped
+
+
+def _measured(out: pd.DataFrame, sc: Scenario) -> pd.DataFrame:
+    """The table as a video-tracking data set records it (:mod:`gava_lab.data.sumo.measurement`):
+    noisy, smoothed positions, speeds and accelerations derived from them, lanes from the
+    measured lateral position."""
+    vehicle = out["Vehicle_ID"].to_numpy()
+    lon, lat, speed, accel = measure(
+        vehicle, out["Local_Y"].to_numpy() / FEET_PER_METRE, out["Local_X"].to_numpy() / FEET_PER_METRE, sc.measurement
+    )
+    lane = np.clip(np.floor(lat / sc.road.lane_width_m).astype(np.int64), 0, sc.road.study_lanes - 1) + 1
+    return out.assign(
+        Local_X=lat * FEET_PER_METRE, Local_Y=lon * FEET_PER_METRE,
+        Global_X=(lon + sc.x_study_start) * FEET_PER_METRE, Global_Y=-lat * FEET_PER_METRE,
+        v_Vel=speed * FEET_PER_METRE, v_Acc=accel * FEET_PER_METRE, Lane_ID=lane,
+    )
 
 
 def _add_neighbours(out: pd.DataFrame) -> pd.DataFrame:

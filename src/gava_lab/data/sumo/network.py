@@ -14,6 +14,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
+from gava_lab.data.ngsim_format import AUTOMATION_HUMAN
 from gava_lab.data.sumo.scenario import (
     AUTOMATION_OF_KIND,
     NGSIM_CLASS_OF_KIND,
@@ -250,7 +251,14 @@ def write_routes(sc: Scenario, layout: Layout, path: Path) -> dict[str, TypeInfo
             "carFollowModel": t.car_follow_model,
         }
         attrib.update({k: str(v).lower() if isinstance(v, bool) else str(v) for k, v in t.attributes.items()})
-        ET.SubElement(root, "vType", attrib=attrib)
+        human = AUTOMATION_OF_KIND[kind] == AUTOMATION_HUMAN
+        if human and sc.humans.lateral_wander.enabled:
+            attrib["lcSigma"] = _fmt(sc.humans.lateral_wander.lc_sigma)
+        vtype = ET.SubElement(root, "vType", attrib=attrib)
+        if human and sc.humans.perception.enabled:
+            ET.SubElement(vtype, "param", key="has.driverstate.device", value="true")
+            for name, value in sc.humans.perception.driverstate.items():
+                ET.SubElement(vtype, "param", key=f"device.driverstate.{name}", value=_fmt(float(value)))
     ET.SubElement(
         root, "vTypeDistribution", id=VEHICLE_MIX,
         vTypes=" ".join(mix), probabilities=" ".join(f"{p:.9f}" for p in mix.values()),

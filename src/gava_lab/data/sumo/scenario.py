@@ -20,6 +20,9 @@ from gava_lab.data.ngsim_format import AUTOMATION_ACC, AUTOMATION_CACC, AUTOMATI
 
 # Bump when the network, demand or FCD -> NGSIM conversion changes what a config produces.
 GENERATOR_VERSION = 1
+# Bump when gava_lab.data.sumo.measurement changes what an enabled measurement writes (counted in
+# the file name only where the measurement is on, so that the other files keep their names).
+MEASUREMENT_VERSION = 1
 
 VEHICLE_KINDS = ("car", "truck", "motorcycle", "acc", "cacc")
 AUTOMATION_OF_KIND = {
@@ -152,6 +155,78 @@ class LaneChange:
     lateral_resolution_m: float | None = None
 
 
+# SUMO's driver state device (sumo.dlr.de/docs/Driver_State.html): parameter -> SUMO's default.
+# At the defaults the device models a perfectly aware driver (no error); initialAwareness < 1
+# turns the perception errors on.
+DRIVERSTATE_DEFAULTS = {
+    "initialAwareness": 1.0,
+    "minAwareness": 0.1,
+    "errorTimeScaleCoefficient": 100.0,
+    "errorNoiseIntensityCoefficient": 0.2,
+    "speedDifferenceErrorCoefficient": 0.15,
+    "headwayErrorCoefficient": 0.75,
+    "freeSpeedErrorCoefficient": 0.0,
+    "speedDifferenceChangePerceptionThreshold": 0.1,
+    "headwayChangePerceptionThreshold": 0.1,
+    "maximalReactionTime": -1.0,
+}
+
+
+@dataclass(frozen=True)
+class LateralWander:
+    """Lane-keeping imperfection of human drivers: SL2015's ``lcSigma`` (m) on their vTypes;
+    needs the sublane model (``lane_change.lateral_resolution_m``)."""
+
+    enabled: bool = False
+    lc_sigma: float = 0.0
+
+
+@dataclass(frozen=True)
+class Perception:
+    """Perception errors of human drivers: SUMO's driver state device on their vTypes, with
+    ``driverstate`` parameters (names of :data:`DRIVERSTATE_DEFAULTS`; the rest at SUMO's defaults)."""
+
+    enabled: bool = False
+    driverstate: Mapping[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class HumanDrivers:
+    """Imperfections of the human-driven kinds (car, truck, motorcycle); automated vehicles
+    stay exact. Each part has its own switch."""
+
+    lateral_wander: LateralWander = field(default_factory=LateralWander)
+    perception: Perception = field(default_factory=Perception)
+
+
+@dataclass(frozen=True)
+class PositionNoise:
+    longitudinal_m: float = 0.0
+    lateral_m: float = 0.0
+
+
+@dataclass(frozen=True)
+class Smoothing:
+    """Widths (s) of the symmetric exponential moving average (Thiemann, Treiber & Kesting 2008)
+    applied to positions, then to the speeds derived from them, then to the accelerations."""
+
+    position_s: float = 0.5
+    speed_s: float = 1.0
+    acceleration_s: float = 1.0
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What a video-tracking data set does to the true trajectories before they are written:
+    Gaussian position noise per frame (its own ``seed``), smoothing, and speeds and accelerations
+    derived from the smoothed positions (:mod:`gava_lab.data.sumo.measurement`)."""
+
+    enabled: bool = False
+    seed: int = 0
+    position_noise: PositionNoise = field(default_factory=PositionNoise)
+    smoothing: Smoothing = field(default_factory=Smoothing)
+
+
 @dataclass(frozen=True)
 class Scenario:
     name: str
@@ -165,6 +240,8 @@ class Scenario:
     demand: Demand
     vehicles: Vehicles
     lane_change: LaneChange = field(default_factory=LaneChange)
+    humans: HumanDrivers = field(default_factory=HumanDrivers)
+    measurement: Measurement = field(default_factory=Measurement)
 
     @property
     def x_study_start(self) -> float:
@@ -228,7 +305,7 @@ def load_scenario(cfg: DictConfig | Mapping[str, Any]) -> Scenario:
         raw = raw["simulation"]
     s = "simulation"
     top = dict(raw)
-    for key in ("road", "demand", "vehicles", "lane_change"):
+    for key in ("road", "demand", "vehicles", "lane_change", "humans", "measurement"):
         if key in top and not isinstance(top[key], Mapping):
             raise SimulationConfigError(f"{s}.{key}: expected a mapping")
 
@@ -270,9 +347,33 @@ def load_scenario(cfg: DictConfig | Mapping[str, Any]) -> Scenario:
     top["vehicles"] = _build(Vehicles, veh_raw, f"{s}.vehicles")
 
     top["lane_change"] = _build(LaneChange, top.get("lane_change", {}), f"{s}.lane_change")
+    top["humans"] = _build_humans(top.get("humans") or {}, f"{s}.humans")
+    top["measurement"] = _build_measurement(top.get("measurement") or {}, f"{s}.measurement")
     scenario = _build(Scenario, top, s)
     _validate(scenario)
     return scenario
+
+
+def _mapping(node: Any, where: str) -> dict[str, Any]:
+    if not isinstance(node, Mapping):
+        raise SimulationConfigError(f"{where}: expected a mapping, got {node!r}")
+    return dict(node)
+
+
+def _build_humans(node: Any, where: str) -> HumanDrivers:
+    raw = _mapping(node, where)
+    raw["lateral_wander"] = _build(LateralWander, raw.get("lateral_wander") or {}, f"{where}.lateral_wander")
+    perception = _mapping(raw.get("perception") or {}, f"{where}.perception")
+    perception["driverstate"] = _mapping(perception.get("driverstate") or {}, f"{where}.perception.driverstate")
+    raw["perception"] = _build(Perception, perception, f"{where}.perception")
+    return _build(HumanDrivers, raw, where)
+
+
+def _build_measurement(node: Any, where: str) -> Measurement:
+    raw = _mapping(node, where)
+    raw["position_noise"] = _build(PositionNoise, raw.get("position_noise") or {}, f"{where}.position_noise")
+    raw["smoothing"] = _build(Smoothing, raw.get("smoothing") or {}, f"{where}.smoothing")
+    return _build(Measurement, raw, where)
 
 
 def _validate(sc: Scenario) -> None:
@@ -283,6 +384,53 @@ def _validate(sc: Scenario) -> None:
     _validate_demand(sc.demand, sc.road, f"{s}.demand")
     _validate_vehicles(sc.vehicles, f"{s}.vehicles")
     _validate_lane_change(sc.lane_change, sc.road, f"{s}.lane_change")
+    _validate_humans(sc.humans, sc, f"{s}.humans")
+    _validate_measurement(sc.measurement, f"{s}.measurement")
+
+
+def _boolean(value: Any, where: str) -> bool:
+    if not isinstance(value, bool):
+        raise SimulationConfigError(f"{where}: expected true or false, got {value!r}")
+    return value
+
+
+def _validate_humans(h: HumanDrivers, sc: Scenario, w: str) -> None:
+    """The switches; lcSigma only with the sublane model; driver state names and ranges."""
+    if _boolean(h.lateral_wander.enabled, f"{w}.lateral_wander.enabled"):
+        _number(h.lateral_wander.lc_sigma, f"{w}.lateral_wander.lc_sigma", 0.0, 2.0)
+        if sc.lane_change.lateral_resolution_m is None:
+            raise SimulationConfigError(
+                f"{w}.lateral_wander.enabled: lcSigma acts only in SUMO's sublane model; set "
+                f"simulation.lane_change.lateral_resolution_m (e.g. 0.4)"
+            )
+        for kind in VEHICLE_KINDS:
+            if AUTOMATION_OF_KIND[kind] == AUTOMATION_HUMAN and "lcSigma" in sc.vehicles.types[kind].attributes:
+                raise SimulationConfigError(
+                    f"simulation.vehicles.types.{kind}.attributes.lcSigma: set by {w}.lateral_wander.lc_sigma; remove it"
+                )
+    if _boolean(h.perception.enabled, f"{w}.perception.enabled"):
+        for name, value in h.perception.driverstate.items():
+            where = f"{w}.perception.driverstate.{name}"
+            if name not in DRIVERSTATE_DEFAULTS:
+                raise SimulationConfigError(f"{where}: unknown driver state parameter; expected some of "
+                                            f"{sorted(DRIVERSTATE_DEFAULTS)}")
+            if name in ("initialAwareness", "minAwareness"):
+                _number(value, where, 0.0, 1.0, strict_low=True)
+            elif name != "maximalReactionTime":
+                _number(value, where, 0.0)
+            else:
+                _number(value, where)
+
+
+def _validate_measurement(m: Measurement, w: str) -> None:
+    """Seed, noise sigmas and smoothing widths when the measurement is on."""
+    if not _boolean(m.enabled, f"{w}.enabled"):
+        return
+    _integer(m.seed, f"{w}.seed", 0)
+    _number(m.position_noise.longitudinal_m, f"{w}.position_noise.longitudinal_m", 0.0, 5.0)
+    _number(m.position_noise.lateral_m, f"{w}.position_noise.lateral_m", 0.0, 2.0)
+    for name in ("position_s", "speed_s", "acceleration_s"):
+        _number(getattr(m.smoothing, name), f"{w}.smoothing.{name}", 0.0, 5.0)
 
 
 def _validate_run(sc: Scenario, s: str) -> None:
@@ -395,9 +543,19 @@ def _validate_lane_change(lc: LaneChange, r: Road, w: str) -> None:
 
 
 def scenario_hash(scenario: Scenario, sumo_version: str, length: int = 10) -> str:
-    """Short fingerprint of the resolved config, the SUMO version and the generator version."""
+    """Short fingerprint of the resolved config, the SUMO version and the generator version.
+
+    The human-driver and measurement sections count only where they differ from their defaults
+    (all off), so that a scenario written before they existed keeps its file name."""
+    fingerprint = scenario.to_dict()
+    for key, default in (("humans", HumanDrivers()), ("measurement", Measurement())):
+        if getattr(scenario, key) == default:
+            del fingerprint[key]
+    versions = {"sumo": sumo_version, "generator": GENERATOR_VERSION}
+    if scenario.measurement.enabled:
+        versions["measurement"] = MEASUREMENT_VERSION
     payload = json.dumps(
-        {"scenario": scenario.to_dict(), "sumo": sumo_version, "generator": GENERATOR_VERSION},
+        {"scenario": fingerprint, **versions},
         sort_keys=True,
         separators=(",", ":"),
     )

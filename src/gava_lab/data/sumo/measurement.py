@@ -1,0 +1,78 @@
+"""What a video-tracking data set does to true trajectories (``simulation.measurement``).
+
+1. Gaussian position noise, independent per frame, longitudinal and lateral sigmas of their own,
+   drawn from ``measurement.seed`` (not SUMO's seed) in the order of the sorted table.
+2. The symmetric exponential moving average of Thiemann, Treiber & Kesting (2008, "Estimating
+   acceleration and lane-changing dynamics from Next Generation Simulation trajectory data",
+   TRR 2088) on the positions: weights ``exp(-|k| / D)`` for offsets ``|k| <= 3 D`` frames (D the
+   width in frames), normalised over the offsets inside the track (where Thiemann et al. shrink
+   the window symmetrically at a track's ends, which leaves its first and last rows unsmoothed
+   and their derived speeds as noisy as the raw positions).
+3. Speed and acceleration derived from the smoothed positions as such data sets derive them:
+   speed = path length per frame (central differences), smoothed; acceleration = its central
+   difference, smoothed.
+
+The smoothing is two-sided, as the published data's is: a written position at frame t carries
+information of up to 3 D frames later (1.5 s at D = 0.5 s), exactly as a real NGSIM row does.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gava_lab.data.ngsim_format import FRAME_RATE_HZ
+from gava_lab.data.sumo.scenario import Measurement
+
+
+def track_bounds(vehicle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per row of a table sorted by vehicle: index of its track's first row and row count."""
+    starts = np.flatnonzero(np.r_[True, vehicle[1:] != vehicle[:-1]])
+    lengths = np.diff(np.r_[starts, len(vehicle)])
+    return np.repeat(starts, lengths), np.repeat(lengths, lengths)
+
+
+def symmetric_ema(values: np.ndarray, vehicle: np.ndarray, width_s: float) -> np.ndarray:
+    """The symmetric exponential moving average of ``values`` [N] within each vehicle's track
+    (rows sorted by vehicle, then frame, one per frame); width 0 = unchanged."""
+    width = width_s * FRAME_RATE_HZ
+    if width <= 0:
+        return values.astype(np.float64, copy=True)
+    first, length = track_bounds(vehicle)
+    index = np.arange(len(values)) - first
+    reach = int(np.ceil(3 * width))
+    total = np.zeros(len(values))
+    weight = np.zeros(len(values))
+    for k in range(-reach, reach + 1):
+        inside = (index + k >= 0) & (index + k < length)
+        w = np.exp(-abs(k) / width)
+        total[inside] += w * values[np.flatnonzero(inside) + k]
+        weight[inside] += w
+    return total / weight
+
+
+def central_difference(values: np.ndarray, vehicle: np.ndarray) -> np.ndarray:
+    """d values / dt per vehicle [N]: central differences inside a track, one-sided at its ends
+    (0 for a one-row track)."""
+    first, length = track_bounds(vehicle)
+    index = np.arange(len(values)) - first
+    ahead = np.where(index < length - 1, np.arange(len(values)) + 1, np.arange(len(values)))
+    behind = np.where(index > 0, np.arange(len(values)) - 1, np.arange(len(values)))
+    span = (ahead - behind) / FRAME_RATE_HZ
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(span > 0, (values[ahead] - values[behind]) / np.where(span > 0, span, 1.0), 0.0)
+
+
+def measure(
+    vehicle: np.ndarray, longitudinal: np.ndarray, lateral: np.ndarray, m: Measurement
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Measured (longitudinal, lateral, speed, acceleration) [N] each, in metres and seconds, of
+    true positions (rows sorted by vehicle, then frame, consecutive frames)."""
+    rng = np.random.default_rng(m.seed)
+    noisy_lon = longitudinal + rng.normal(0.0, 1.0, len(longitudinal)) * m.position_noise.longitudinal_m
+    noisy_lat = lateral + rng.normal(0.0, 1.0, len(lateral)) * m.position_noise.lateral_m
+    lon = symmetric_ema(noisy_lon, vehicle, m.smoothing.position_s)
+    lat = symmetric_ema(noisy_lat, vehicle, m.smoothing.position_s)
+    speed = symmetric_ema(np.hypot(central_difference(lon, vehicle), central_difference(lat, vehicle)),
+                          vehicle, m.smoothing.speed_s)
+    accel = symmetric_ema(central_difference(speed, vehicle), vehicle, m.smoothing.acceleration_s)
+    return lon, lat, speed, accel
