@@ -5,9 +5,10 @@
 2. The symmetric exponential moving average of Thiemann, Treiber & Kesting (2008, "Estimating
    acceleration and lane-changing dynamics from Next Generation Simulation trajectory data",
    TRR 2088) on the positions: weights ``exp(-|k| / D)`` for offsets ``|k| <= 3 D`` frames (D the
-   width in frames), normalised over the offsets inside the track (where Thiemann et al. shrink
-   the window symmetrically at a track's ends, which leaves its first and last rows unsmoothed
-   and their derived speeds as noisy as the raw positions).
+   width in frames). Near a track's ends, where the window is cut, a local linear fit with the
+   same weights replaces the average (Thiemann et al. shrink the window symmetrically there,
+   which leaves the first and last rows unsmoothed and their derived speeds as noisy as the raw
+   positions; a plain average over the cut window would bias the ends of every moving track).
 3. Speed and acceleration derived from the smoothed positions as such data sets derive them:
    speed = path length per frame (central differences), smoothed; acceleration = its central
    difference, smoothed.
@@ -33,21 +34,29 @@ def track_bounds(vehicle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def symmetric_ema(values: np.ndarray, vehicle: np.ndarray, width_s: float) -> np.ndarray:
     """The symmetric exponential moving average of ``values`` [N] within each vehicle's track
-    (rows sorted by vehicle, then frame, one per frame); width 0 = unchanged."""
+    (rows sorted by vehicle, then frame, one per frame), as a kernel-weighted local linear fit:
+    where the whole window fits in the track this is exactly the moving average, and near a
+    track's ends it stays unbiased for a straight-line trajectory. Width 0 = unchanged."""
     width = width_s * FRAME_RATE_HZ
     if width <= 0:
         return values.astype(np.float64, copy=True)
     first, length = track_bounds(vehicle)
     index = np.arange(len(values)) - first
     reach = int(np.ceil(3 * width))
-    total = np.zeros(len(values))
-    weight = np.zeros(len(values))
+    s0, s1, s2, t0, t1 = (np.zeros(len(values)) for _ in range(5))
     for k in range(-reach, reach + 1):
-        inside = (index + k >= 0) & (index + k < length)
+        inside = np.flatnonzero((index + k >= 0) & (index + k < length))
         w = np.exp(-abs(k) / width)
-        total[inside] += w * values[np.flatnonzero(inside) + k]
-        weight[inside] += w
-    return total / weight
+        s0[inside] += w
+        s1[inside] += w * k
+        s2[inside] += w * k * k
+        t0[inside] += w * values[inside + k]
+        t1[inside] += w * k * values[inside + k]
+    det = s0 * s2 - s1 * s1
+    flat = det <= 1e-12 * np.maximum(s0 * s2, 1e-300)  # a one-row track: the value itself
+    with np.errstate(invalid="ignore", divide="ignore"):
+        fitted = (s2 * t0 - s1 * t1) / np.where(flat, 1.0, det)
+    return np.where(flat, t0 / s0, fitted)
 
 
 def central_difference(values: np.ndarray, vehicle: np.ndarray) -> np.ndarray:
