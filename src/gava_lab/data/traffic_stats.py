@@ -115,11 +115,19 @@ def time_headways(tracks: pd.DataFrame, humans_only: bool = False) -> np.ndarray
     return gap[keep] / speed[keep]
 
 
-def trajectory_statistics(tracks: pd.DataFrame, rate_hz: float = 2.0, humans_only: bool = False) -> dict[str, float]:
-    """The statistics of the module docstring for a 10 Hz track table (one recording or more).
+STATISTICS = ("lateral_spread", "lateral_speed", "speed", "accel", "jerk", "time_headway", "lane_change_duration")
+UNITS = {"lateral_spread": "m", "lateral_speed": "m/s", "speed": "m/s", "accel": "m/s²", "jerk": "m/s³",
+         "time_headway": "s", "lane_change_duration": "s"}
 
-    ``humans_only`` restricts the targets (not the leaders of the headways) to human-driven
-    vehicles (``automation == 0``)."""
+
+def statistic_samples(
+    tracks: pd.DataFrame, rate_hz: float = 2.0, humans_only: bool = False, max_speed_mps: float | None = None
+) -> dict[str, np.ndarray]:
+    """The samples of each of :data:`STATISTICS` (module docstring) of a 10 Hz track table.
+
+    ``humans_only`` keeps human-driven targets (``automation == 0``; headway leaders of any
+    kind); ``max_speed_mps`` keeps the samples whose vehicle is slower than it (e.g.
+    :data:`CONGESTED_MPS`, to compare with congested real traffic), on the whole tracks."""
     full = tracks.sort_values(["recording", "vehicle_id", "frame"], kind="stable").reset_index(drop=True)
     full = full.assign(vehicle_id=full["recording"].astype(np.int64) * 10**9 + full["vehicle_id"])
     subject = full.loc[full["automation"] == 0] if humans_only else full
@@ -127,16 +135,41 @@ def trajectory_statistics(tracks: pd.DataFrame, rate_hz: float = 2.0, humans_onl
     dt = 1.0 / rate_hz
     vehicle, frame = coarse["vehicle_id"].to_numpy(), coarse["frame"].to_numpy()
     lane, x = coarse["lane"].to_numpy(), coarse["x"].to_numpy()
+    speed = coarse["speed"].to_numpy().astype(float)
+    slow = speed < max_speed_mps if max_speed_mps is not None else np.ones(len(speed), dtype=bool)
     near = _near_lane_change(lane, vehicle, frame, int(LANE_CHANGE_MARGIN_S * FRAME_RATE_HZ))
     lateral_speed = np.abs(_per_vehicle_diff(x, vehicle, frame, dt))
     accel = coarse["accel"].to_numpy().astype(float)
     jerk = _per_vehicle_diff(accel, vehicle, frame, dt)
 
-    stint = np.cumsum(np.r_[True, (vehicle[1:] != vehicle[:-1]) | (lane[1:] != lane[:-1]) | near[1:] != near[:-1]])
-    keeping = pd.DataFrame({"stint": stint[~near], "x": x[~near]}).groupby("stint")["x"]
-    long_enough = keeping.size() * dt >= MIN_STINT_S
-    spreads = keeping.std(ddof=0)[long_enough].to_numpy()
+    boundary = np.r_[True, (vehicle[1:] != vehicle[:-1]) | (lane[1:] != lane[:-1]) | (near[1:] != near[:-1])]
+    keeping = pd.DataFrame({"stint": np.cumsum(boundary)[~near], "x": x[~near], "slow": slow[~near]}).groupby("stint")
+    stints = pd.DataFrame({"rows": keeping.size(), "spread": keeping["x"].std(ddof=0), "slow": keeping["slow"].mean()})
+    stints = stints[(stints["rows"] * dt >= MIN_STINT_S) & (stints["slow"] > 0.5)]
 
+    slow_full = full["speed"].to_numpy() < max_speed_mps if max_speed_mps is not None else None
+    headway_rows = full if slow_full is None else full.assign(speed=np.where(slow_full, full["speed"], 0.0))
+    changes = subject if max_speed_mps is None else subject.loc[subject["speed"] < max_speed_mps]
+    samples = {
+        "lateral_spread": stints["spread"].to_numpy(),
+        "lateral_speed": lateral_speed[~near & slow],
+        "speed": speed[slow],
+        "accel": accel[slow],
+        "jerk": jerk[slow],
+        "time_headway": time_headways(headway_rows, humans_only),
+        "lane_change_duration": lane_change_durations(changes),
+    }
+    return {name: values[np.isfinite(values)] for name, values in samples.items()}
+
+
+def trajectory_statistics(
+    tracks: pd.DataFrame, rate_hz: float = 2.0, humans_only: bool = False, max_speed_mps: float | None = None
+) -> dict[str, float]:
+    """Counts and a summary (n, mean, std, p05, p50, p95) of each of :data:`STATISTICS` of
+    :func:`statistic_samples`; ``lateral_spread_m`` is the median stint's spread."""
+    subject = tracks.loc[tracks["automation"] == 0] if humans_only else tracks
+    samples = statistic_samples(tracks, rate_hz, humans_only, max_speed_mps)
+    spreads = samples["lateral_spread"]
     out: dict[str, float] = {
         "rows": int(len(subject)),
         "vehicles": int(subject["vehicle_id"].nunique()),
@@ -144,10 +177,6 @@ def trajectory_statistics(tracks: pd.DataFrame, rate_hz: float = 2.0, humans_onl
         "lateral_spread_m": float(np.median(spreads)) if spreads.size else float("nan"),
         "lateral_spread_stints": int(spreads.size),
     }
-    out.update(_summary(lateral_speed[~near], "lateral_speed"))
-    out.update(_summary(coarse["speed"].to_numpy().astype(float), "speed"))
-    out.update(_summary(accel, "accel"))
-    out.update(_summary(jerk, "jerk"))
-    out.update(_summary(time_headways(full, humans_only), "time_headway"))
-    out.update(_summary(lane_change_durations(subject), "lane_change_duration"))
+    for name, values in samples.items():
+        out.update(_summary(values, name))
     return out

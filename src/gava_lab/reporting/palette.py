@@ -40,6 +40,8 @@ for _lat, _shades in zip(LAT_NAMES, _MODE_SHADES):
     for _lon, _shade in zip(LON_NAMES, _shades):
         FIXED[f"{_lat}/{_lon}"] = _shade
 FIXED["single"] = _TAB10[0]
+# data sources of the realism comparison (notebook 09)
+FIXED.update({"SUMO default": _TAB10[0], "SUMO imperfect": _TAB10[1], "NGSIM I-80 (real minute)": (0.0, 0.0, 0.0, 1.0)})
 
 
 def colour(name) -> tuple:

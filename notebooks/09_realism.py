@@ -1,0 +1,75 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.7
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Do the simulated humans drive like real ones? The scenarios beside a real NGSIM minute
+#
+# Issue 33. The default SUMO scenario's human drivers keep their lane exactly, sense perfectly and
+# are recorded without noise; `simulation=imperfect` adds SL2015 lane-keeping wander (`lcSigma`),
+# SUMO's driver state device (perception errors) and a video-tracking measurement (position noise,
+# then smoothing; speeds and accelerations derived from the smoothed positions). Here both
+# scenarios' human drivers stand beside every vehicle of one real minute of NGSIM I-80
+# (`../shared/data/ngsim-i80-first-minute/`, 77 vehicles, 97% of rows below 10 m/s), with every
+# statistic computed the same way at 2 Hz, the real minute's measured rate
+# (`gava_lab.data.traffic_stats`). The congested rows (< 10 m/s) are the like-for-like
+# comparison. Distances to the real samples: 1-Wasserstein (W1, in the statistic's unit) and the
+# Kolmogorov-Smirnov statistic (KS). The numbers are committed under `results/realism/`
+# (`gava-lab realism` recomputes them where `../shared` exists); this notebook only reads them.
+#
+# One real minute is a small sample (8 lane changes, 72 lane-keeping stints in the congested
+# rows): the comparison says which scenario is nearer, not that either matches NGSIM as a whole.
+
+# %% tags=["parameters"]
+REALISM_DIR = "../results/realism"  # statistics.csv, histograms.json, provenance.json (gava-lab realism)
+QUICK = False  # smaller figures
+OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
+
+# %%
+from pathlib import Path
+
+from IPython.display import Markdown, display
+
+from gava_lab.reporting import realism
+from gava_lab.reporting.outputs import NotebookOutputs
+
+out = NotebookOutputs("09_realism", Path(OUT_DIR), dpi=80 if QUICK else 150)
+table, hist, provenance = realism.read_realism(REALISM_DIR)
+sources = ", ".join(f"{name}: `{f['file']}`" for name, f in provenance["files"].items())
+display(Markdown(f"Sources: {sources}; computed at commit `{(provenance['git'] or {}).get('commit', '?')[:7]}`."))
+
+# %% [markdown]
+# ## The congested rows: medians, spreads and distances to the real minute
+
+# %%
+for regime in realism.REGIMES:
+    for value in ("p50", "std"):
+        shown = realism.comparison(table, regime, value)
+        display(Markdown(f"*{regime}: {value} per source, and distances to the real minute*"), shown.round(3))
+        out.table(shown, f"realism_{value}_{'congested' if 'congested' in regime else 'all'}",
+                  title=f"{regime}: {value} per source and distance to the real minute")
+nearer = {regime: realism.nearer_than(table, "SUMO imperfect", "SUMO default", regime) for regime in realism.REGIMES}
+display(Markdown("**Where `imperfect` is nearer the real minute than `default` (W1):** " + "; ".join(
+    f"{regime}: " + ", ".join(s for s, yes in flags.items() if yes) for regime, flags in nearer.items())))
+
+# %% [markdown]
+# ## The distributions
+
+# %%
+for regime in realism.REGIMES:
+    fig = realism.plot_histograms(hist, regime)
+    out.figure(fig, f"realism_{'congested' if 'congested' in regime else 'all'}")
+
+# %%
+manifest = out.finish()
