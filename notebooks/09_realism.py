@@ -50,15 +50,14 @@ sources = ", ".join(f"{name}: `{f['file']}`" for name, f in provenance["files"].
 display(Markdown(f"Sources: {sources}; computed at commit `{(provenance['git'] or {}).get('commit', '?')[:7]}`."))
 
 # %% [markdown]
-# ## The congested rows: medians, spreads and distances to the real minute
+# ## Medians, spreads and distances to the real minute (every row; congested rows)
 
 # %%
 for regime in realism.REGIMES:
-    for value in ("p50", "std"):
-        shown = realism.comparison(table, regime, value)
-        display(Markdown(f"*{regime}: {value} per source, and distances to the real minute*"), shown.round(3))
-        out.table(shown, f"realism_{value}_{'congested' if 'congested' in regime else 'all'}",
-                  title=f"{regime}: {value} per source and distance to the real minute")
+    shown = realism.summary_table(table, regime)
+    display(Markdown(f"*{regime}: median (standard deviation) per source, and distances to the real minute*"), shown)
+    out.table(shown, f"realism_{'congested' if 'congested' in regime else 'all'}",
+              title=f"{regime}: median (std) per source and distances to the real minute")
 nearer = {regime: realism.nearer_than(table, "SUMO imperfect", "SUMO default", regime) for regime in realism.REGIMES}
 display(Markdown("**Where `imperfect` is nearer the real minute than `default` (W1):** " + "; ".join(
     f"{regime}: " + ", ".join(s for s, yes in flags.items() if yes) for regime, flags in nearer.items())))

@@ -184,3 +184,32 @@ def test_real_minute_statistics_are_those_of_human_traffic():
     assert stats["vehicles"] == 77 and stats["congested_share"] > 0.9
     assert 0.05 < stats["lateral_spread_m"] < 0.5
     assert stats["lane_change_duration_n"] >= 3
+
+
+def test_realism_table_distances():
+    """W1 and KS are 0 for a copy of the real samples and grow with a shift of 1 unit to 1."""
+    from gava_lab.data.traffic_stats import STATISTICS
+    from gava_lab.reporting.realism import REAL_SOURCE, nearer_than, statistics_table
+
+    rng = np.random.default_rng(0)
+    real = {s: rng.normal(size=2000) for s in STATISTICS}
+    samples = {"all rows": {REAL_SOURCE: real, "copy": real, "shifted": {s: v + 1.0 for s, v in real.items()}}}
+    table = statistics_table(samples).set_index(["source", "statistic"])
+    assert (table.loc["copy", "w1_to_real"] == 0).all() and (table.loc["copy", "ks_to_real"] == 0).all()
+    np.testing.assert_allclose(table.loc["shifted", "w1_to_real"], 1.0, atol=1e-9)
+    assert table.loc[REAL_SOURCE, "w1_to_real"].isna().all()
+    assert nearer_than(table.reset_index().assign(regime="all rows"), "copy", "shifted", "all rows").all()
+
+
+def test_committed_realism_numbers_are_complete():
+    """results/realism holds every regime x statistic x source, and the docs table's claim that
+    the imperfect scenario is nearer the real minute on lateral spread, acceleration and jerk."""
+    from gava_lab.data.traffic_stats import STATISTICS
+    from gava_lab.reporting.realism import REGIMES, nearer_than, read_realism
+
+    table, hist, provenance = read_realism(REPO / "results" / "realism")
+    assert len(table) == len(REGIMES) * len(STATISTICS) * 3 and set(hist) == set(REGIMES)
+    congested = [r for r in REGIMES if "congested" in r][0]
+    nearer = nearer_than(table, "SUMO imperfect", "SUMO default", congested)
+    assert nearer[["lateral_spread", "accel", "jerk"]].all()
+    assert provenance["git"]["dirty"] is False

@@ -195,3 +195,18 @@ def plot_histograms(hist: dict, regime: str, title: str | None = None):
     fig.suptitle(title or f"Simulated human drivers beside the real I-80 minute: {regime}", fontsize=13)
     fig.tight_layout()
     return fig
+
+
+def summary_table(table: pd.DataFrame, regime: str) -> pd.DataFrame:
+    """One row per statistic of ``regime``: "median (std)" of each source, then W1 and KS of each
+    simulated source to the real minute (the table of docs/simulation.md)."""
+    t = table[table["regime"] == regime]
+    cells = t.assign(cell=[f"{m:.3g} ({s:.3g})" for m, s in zip(t["p50"], t["std"])])
+    out = cells.pivot(index="statistic", columns="source", values="cell")
+    sources = [REAL_SOURCE, *[s for s in t["source"].unique() if s != REAL_SOURCE]]
+    out = out[sources].rename(columns=lambda c: f"{c}: median (std)")
+    for measure, label in (("w1_to_real", "W1"), ("ks_to_real", "KS")):
+        for source in sources[1:]:
+            out[f"{label} {source}"] = t[t["source"] == source].set_index("statistic")[measure].round(3)
+    units = t.drop_duplicates("statistic").set_index("statistic")["unit"]
+    return pd.concat([units, out], axis=1).reindex(list(STATISTICS)).reset_index().rename(columns={"index": "statistic"})
