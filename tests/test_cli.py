@@ -79,13 +79,14 @@ def test_user_mistake_is_one_message_without_traceback_and_in_the_run_log(tmp_pa
     assert full.returncode != 0 and "Traceback" in full.stderr and "DataFormatError" in full.stderr
 
 
-def test_unknown_experiment_is_an_error_listing_the_available_ones(tmp_path):
+def test_unknown_experiment_is_one_line_listing_the_available_ones(tmp_path):
     result = cli("train", "experiment=table2_no_vmm", f"paths.root_dir={tmp_path}")
-    assert result.returncode != 0
-    assert "Could not find 'experiment/table2_no_vmm'" in result.stderr
-    assert "table2_no_vm\n" in result.stderr and "gava_sumo" in result.stderr
-    assert "Traceback" not in result.stderr
-    assert not (tmp_path / "data").exists(), "nothing was trained"
+    assert result.returncode == 1
+    (line,) = result.stderr.strip().splitlines()
+    assert line.startswith("gava-lab train: error: experiment=table2_no_vmm: no such config in experiment/; "
+                           "available: gava_sumo, "), line
+    assert "table2_no_vm, table2_nvm" in line
+    assert not (tmp_path / "data").exists() and not (tmp_path / "logs").exists(), "something ran"
 
 
 @pytest.mark.slow

@@ -1,7 +1,9 @@
-"""Optuna studies: spec checks, conditional spaces, kill-and-resume (finished trials recorded,
+"""Optuna studies: spec checks (every bad sweep file of tests/data/bad/sweeps/ refused in one line
+before the first trial), conditional spaces, kill-and-resume (finished trials recorded,
 interrupted ones retried once), a sweep without a completed trial, two workers, best export."""
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -14,9 +16,11 @@ from optuna.trial import TrialState
 
 from gava_lab.config import CONF_DIR, compose
 from gava_lab.results import collect
-from gava_lab.sweep import SweepSpec, suggest_overrides
+from gava_lab.sweep import SweepSpec, check_sweep, run_sweep, suggest_overrides
 
 SPEC = Path(__file__).parent / "data" / "tiny_sweep.yaml"
+# each file's first line: "# refused: <regex of the error>"
+BAD_SWEEPS = sorted((Path(__file__).parent / "data" / "bad" / "sweeps").glob("*.yaml"))
 IN_SOURCE = CONF_DIR / "experiment" / "best"
 
 
@@ -47,6 +51,40 @@ def test_spec_errors(tmp_path):
     bad.write_text("study_name: x\nsearch_space: {}\ntrials: 3\n")
     with pytest.raises(ValueError, match=r"unknown keys \['trials'\]"):
         SweepSpec.load(bad)
+
+
+@pytest.mark.parametrize("path", BAD_SWEEPS, ids=[p.stem for p in BAD_SWEEPS])
+def test_bad_sweep_file_is_refused_before_the_first_trial(path, tmp_path):
+    expected = path.read_text().splitlines()[0].removeprefix("# refused: ")
+    with pytest.raises(ValueError) as err:
+        spec = SweepSpec.load(path)
+        spec.sweep_dir = str(tmp_path / "sweep")
+        run_sweep(spec)
+    message = str(err.value)
+    assert message.startswith(f"{path}: ") and "\n" not in message, message
+    assert re.search(expected, message), message
+    assert not (tmp_path / "sweep").exists(), "the study started"
+
+
+def test_a_file_that_is_not_text_is_no_sweep_file(tmp_path):
+    binary = tmp_path / "weights.yaml"
+    binary.write_bytes(bytes(range(256)))
+    with pytest.raises(ValueError, match=rf"^{re.escape(str(binary))}: not a YAML sweep file \(not UTF-8 text\)$"):
+        SweepSpec.load(binary)
+
+
+def test_n_trials_from_the_command_line_is_checked(tmp_path):
+    from gava_lab.sweep import main
+
+    with pytest.raises(ValueError, match=r"n_trials: expected an integer >= 1, got 0"):
+        main([str(SPEC), "--n-trials", "0", "--sweep-dir", str(tmp_path / "sweep")])
+    assert not (tmp_path / "sweep").exists()
+
+
+@pytest.mark.parametrize("path", [SPEC, *sorted(Path(CONF_DIR.parent / "sweeps").glob("*.yaml"))],
+                         ids=lambda p: p.stem)
+def test_committed_sweeps_pass_the_checks(path):
+    check_sweep(SweepSpec.load(path))
 
 
 def test_conditional_space_and_overrides_compose():

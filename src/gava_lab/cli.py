@@ -22,8 +22,10 @@ multiruns.
 A user's mistake (malformed input, a bad setting, a missing file) prints one line,
 ``gava-lab <command>: error: <message>``, to stderr, is written to the run's log file (e.g.
 ``preprocess.log``) and exits with status 1, without a traceback; ``HYDRA_FULL_ERROR=1`` shows
-the full one. Errors in composing the config (unknown override keys, ``experiment=<unknown>``,
-which lists the available experiments) are reported by Hydra the same way.
+the full one. So do errors in composing the config (an unknown key, ``experiment=<unknown>``,
+which lists the available experiments), overrides whose value does not fit the setting
+(``test=maybe``) and a ``+key`` that nothing reads, all before anything runs
+(:func:`gava_lab.settings.check_overrides`).
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ from typing import Callable
 
 from omegaconf import DictConfig
 
-from gava_lab.config import conf_dir, is_terminal, register_resolvers
+from gava_lab.config import composition_error, conf_dir, is_terminal, register_resolvers
 
 
 FULL_ERROR_ENV = "HYDRA_FULL_ERROR"
@@ -51,7 +53,7 @@ def user_error_message(err: BaseException) -> str | None:
 
     if isinstance(err, InstantiationException) and err.__cause__ is not None:
         return user_error_message(err.__cause__)
-    if isinstance(err, (ValueError, FileNotFoundError, NotADirectoryError, OmegaConfBaseException)):
+    if isinstance(err, (ValueError, FileNotFoundError, NotADirectoryError, IsADirectoryError, OmegaConfBaseException)):
         return str(err)
     return None
 
@@ -99,7 +101,7 @@ def _simulate(cfg: DictConfig) -> None:
 def _preprocess(cfg: DictConfig) -> None:
     from gava_lab.data.pipeline import load_summary, prepare_store
 
-    store_dir = prepare_store(cfg, force=cfg.get("force", False), progress=is_terminal())
+    store_dir = prepare_store(cfg, force=cfg.get("force", COMMAND_OPTIONS["demo"]["force"]), progress=is_terminal())
     print(f"sample store: {store_dir}")
     print(load_summary(store_dir))
 
@@ -122,7 +124,10 @@ def _sector_stats(cfg: DictConfig) -> None:
     from gava_lab.data.datamodule import TrajectoryDataModule
     from gava_lab.data.pipeline import prepare_store
     from gava_lab.data.speed import DEFAULT_SPEED_THRESHOLDS_KMH
-    from gava_lab.reporting.sector_stats import sector_statistics
+    from gava_lab.reporting.sector_stats import check_sample_options, sector_statistics
+
+    options = {key: cfg.get(key, default) for key, default in COMMAND_OPTIONS["sector-stats"].items()}
+    check_sample_options(**options)
 
     vm_cfg = cfg.model.get("net", {}).get("visual_matrix")
     if vm_cfg is None:
@@ -131,11 +136,10 @@ def _sector_stats(cfg: DictConfig) -> None:
     if not hasattr(vm, "fields"):
         raise SystemExit(f"gava-lab sector-stats: {type(vm).__name__} has no visual sector (e.g. -VM)")
     store_dir = prepare_store(cfg)
-    split = cfg.get("split", "test")
+    split = options["split"]
     dataset = TrajectoryDataModule(store_dir, features=list(cfg.data.features)).dataset(split)
     thresholds = cfg.metrics.speed_thresholds_kmh or list(DEFAULT_SPEED_THRESHOLDS_KMH)
-    stats = sector_statistics(dataset, vm, thresholds, max_samples=int(cfg.get("samples", 20000)),
-                              seed=int(cfg.get("sample_seed", 0)))
+    stats = sector_statistics(dataset, vm, thresholds, max_samples=options["samples"], seed=options["sample_seed"])
     area = dataset.detection_area
     print(stats.format(
         f"store {store_dir.name}, {split} split; detection area {area.name}: {area.n_lanes} lanes x "
@@ -149,6 +153,13 @@ def _demo(cfg: DictConfig):
     return _train(cfg)
 
 
+# The +key=value settings a command reads beyond its config, with their defaults.
+COMMAND_OPTIONS: dict[str, dict[str, object]] = {
+    "demo": {"force": False},
+    "sector-stats": {"split": "test", "samples": 20000, "sample_seed": 0},
+}
+
+
 COMMANDS: dict[str, tuple[str, Callable[[DictConfig], object], str]] = {
     "simulate": ("simulate", _simulate, "run the SUMO scenario and write NGSIM-format trajectories"),
     "preprocess": ("preprocess", _preprocess, "build (or reuse) the cached sample store and print a summary"),
@@ -157,7 +168,7 @@ COMMANDS: dict[str, tuple[str, Callable[[DictConfig], object], str]] = {
     "demo": ("train", _demo, "the main job: simulate, preprocess, train and evaluate on the default data"),
     "sector-stats": ("train", _sector_stats,
                      "how the visual sector acts on a store's neighbours: fields per speed bin, speed sensitivity "
-                     "[+split=test +samples=20000 +sample_seed=0]"),
+                     f"[{' '.join(f'+{key}={value}' for key, value in COMMAND_OPTIONS['sector-stats'].items())}]"),
 }
 
 
@@ -171,6 +182,28 @@ PLAIN_COMMANDS: dict[str, tuple[str, str]] = {
     "mode-gap": ("gava_lab.reporting.modes", "where the predicted mode's error comes from: gava-lab mode-gap <run> [--split val]"),
     "results": ("gava_lab.results", "summarise run directories: gava-lab results <root> [--table 1|2] [--calibration]"),
 }
+
+
+def _with_checked_overrides(command: str, task: Callable[[DictConfig], object]) -> Callable[[DictConfig], object]:
+    """``task`` after :func:`gava_lab.settings.check_overrides` on this job's overrides."""
+    import functools
+
+    @functools.wraps(task)
+    def checked(cfg: DictConfig):
+        from hydra import compose
+        from hydra.core.hydra_config import HydraConfig
+
+        from gava_lab.settings import check_overrides
+
+        hydra_cfg = HydraConfig.get()
+
+        def defaults(structural: list[str]) -> DictConfig:  # inside the app: Hydra's own compose
+            return compose(hydra_cfg.job.config_name, structural)
+
+        check_overrides(cfg, list(hydra_cfg.overrides.task), defaults, COMMAND_OPTIONS.get(command))
+        return task(cfg)
+
+    return checked
 
 
 def usage() -> str:
@@ -210,10 +243,14 @@ def main(argv: list[str] | None = None) -> None:
         raise SystemExit(2)
     config_name, task, _ = COMMANDS[command]
     register_resolvers()
+    problem = None if os.environ.get(FULL_ERROR_ENV) == "1" else composition_error(config_name, argv[1:])
+    if problem is not None:
+        print(f"gava-lab {command}: error: {problem}", file=sys.stderr, flush=True)
+        raise SystemExit(1)
     os.environ[COMMAND_ENV] = command
     sys.argv = [sys.argv[0], *argv[1:]]
     app = hydra.main(config_path=str(conf_dir()), config_name=config_name, version_base="1.3")(
-        report_user_errors(command, task)
+        report_user_errors(command, _with_checked_overrides(command, task))
     )
     app()
 

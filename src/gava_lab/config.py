@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import sys
 from pathlib import Path
 
@@ -67,6 +68,55 @@ def compose(config_name: str, overrides: list[str] | None = None, config_dir: st
     directory = Path(config_dir).resolve() if config_dir is not None else conf_dir()
     with initialize_config_dir(config_dir=str(directory), version_base="1.3"):
         return hydra_compose(config_name=config_name, overrides=overrides or [], return_hydra_config=False)
+
+
+def composition_message(err: Exception) -> str:
+    """One line for a Hydra composition error: an unknown group choice lists the available ones."""
+    from hydra.errors import MissingConfigException
+
+    if isinstance(err, MissingConfigException) and err.options and err.missing_cfg_file:
+        listed = re.search(r"Available options in '([^']+)'", str(err))  # the group (a choice may hold a /)
+        group = listed.group(1) if listed else err.missing_cfg_file.rpartition("/")[0]
+        choice = err.missing_cfg_file[len(group) + 1:]
+        return f"{group}={choice}: no such config in {group}/; available: {', '.join(err.options)}"
+    missing = getattr(err.__cause__, "full_key", None)
+    if str(err).startswith("Could not override") and missing:
+        return f"{missing}: no such setting; check the spelling (--cfg job prints every setting)"
+    return " ".join(line.strip() for line in str(err).splitlines() if line.strip())
+
+
+def composition_error(config_name: str, args: list[str]) -> str | None:
+    """The error, in one line, of composing ``config_name`` with a command line's Hydra overrides
+    (an unknown key or group choice, a malformed override); None when it composes, or when the
+    command line asks Hydra for help or another config folder (Hydra then reports)."""
+    from hydra._internal.utils import get_args_parser
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+
+    parsed = get_args_parser().parse_args(args)
+    if (parsed.help or parsed.hydra_help or parsed.info or parsed.shell_completion or parsed.config_path
+            or parsed.config_dir or parsed.experimental_rerun):
+        return None
+    parser, overrides, choices = OverridesParser.create(), [], []
+    for line in parsed.overrides:
+        try:
+            (override,) = parser.parse_overrides([line])
+        except HydraException as err:
+            return f"{line}: not a valid override ({str(err).splitlines()[0]})"
+        if not (parsed.multirun and override.is_sweep_override()):
+            overrides.append(line)
+        elif override.is_choice_sweep() and (conf_dir() / override.key_or_group).is_dir():  # -m model=a,b
+            choices += [(override.key_or_group, choice, f"{override.get_key_element()}={choice}")
+                        for choice in override.sweep_string_iterator()]
+    name = parsed.config_name or config_name
+    try:
+        compose(name, overrides)
+        for group, choice, line in choices:  # each in its own job; one that is not in conf/ is composed
+            if not (conf_dir() / group / f"{choice}.yaml").is_file():
+                compose(name, [*overrides, line])
+    except HydraException as err:
+        return composition_message(err)
+    return None
 
 
 register_resolvers()

@@ -23,13 +23,20 @@ Search space entries, keyed by a config key (``model.optimizer.lr``) or a config
     {type: int, low: 1, high: 3, step: 1}
     {type: categorical, choices: [adaptive, uniform]}   # list values as strings: "[20,50,80]"
     {type: float, low: 0.2, high: 1.0, when: {model/net/visual_matrix: adaptive}}
+
+The whole file is checked before the first trial (:func:`check_sweep`): every entry's bounds,
+types and conditions, ``n_trials >= 1``, a space in which some entry takes two values, and the
+training config of every bound and choice (composed and checked as ``gava-lab train`` would),
+each refused in one line naming the entry.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import logging
+import math
 import multiprocessing as mp
 import os
 import shutil
@@ -39,16 +46,77 @@ from typing import Any
 
 import optuna
 import yaml
+from hydra.errors import HydraException
 from hydra.utils import instantiate
 from optuna.trial import TrialState
 
-from gava_lab.config import CONF_DIR, compose
+from gava_lab.config import CONF_DIR, compose, composition_message
 from gava_lab.files import write_atomic
 from gava_lab.runs import METRICS_FILE
 
 log = logging.getLogger(__name__)
 FINISHED = (TrialState.COMPLETE, TrialState.PRUNED)
-_TYPES = ("float", "int", "categorical")
+_ENTRY_KEYS = {
+    "float": ("type", "low", "high", "log", "step", "when"),
+    "int": ("type", "low", "high", "log", "step", "when"),
+    "categorical": ("type", "choices", "when"),
+}
+_TYPES = tuple(_ENTRY_KEYS)
+
+
+def _number(value: Any, integer: bool = False) -> bool:
+    kinds = int if integer else (int, float)
+    return isinstance(value, kinds) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _check_entry(name: str, dist: Any, earlier: dict[str, dict[str, Any]]) -> None:
+    """Refuse a search-space entry Optuna could not sample, or whose ``when`` names no earlier
+    categorical entry and one of its choices (``earlier``: the entries before it)."""
+    where = f"search_space.{name}"
+    if not isinstance(dist, dict) or dist.get("type") not in _TYPES:
+        raise ValueError(f"{where}: expected a mapping with type one of {_TYPES}")
+    kind = dist["type"]
+    unknown = sorted(set(dist) - set(_ENTRY_KEYS[kind]))
+    if unknown:
+        raise ValueError(f"{where}: unknown keys {unknown}; a {kind} entry takes {list(_ENTRY_KEYS[kind])}")
+    if kind == "categorical":
+        choices = dist.get("choices")
+        if not isinstance(choices, list) or not choices:
+            raise ValueError(f"{where}: categorical needs a non-empty 'choices' list")
+        if not all(c is None or isinstance(c, (bool, int, float, str)) for c in choices):
+            raise ValueError(f"{where}: choices must be strings, numbers, booleans or null (a list as a string: "
+                             f"\"[20,50,80]\"), got {choices}")
+    else:
+        if not {"low", "high"} <= set(dist):
+            raise ValueError(f"{where}: {kind} needs 'low' and 'high'")
+        low, high, log_scale, step = dist["low"], dist["high"], dist.get("log", False), dist.get("step")
+        what = "an integer" if kind == "int" else "a finite number"
+        for key, value in (("low", low), ("high", high)):
+            if not _number(value, integer=kind == "int"):
+                raise ValueError(f"{where}: {key} must be {what}, got {value!r}")
+        if low > high:
+            raise ValueError(f"{where}: low={low} is above high={high}")
+        if not isinstance(log_scale, bool):
+            raise ValueError(f"{where}: log must be true or false, got {log_scale!r}")
+        if log_scale and low <= 0:
+            raise ValueError(f"{where}: log: true needs low > 0, got low={low}")
+        if step is not None and (not _number(step, integer=kind == "int") or step <= 0):
+            raise ValueError(f"{where}: step must be {what} > 0, got {step!r}")
+        if log_scale and step is not None and (kind == "float" or step != 1):
+            raise ValueError(f"{where}: Optuna samples a log scale without a step; drop one of log and step")
+    when = dist.get("when") or {}
+    if not isinstance(when, dict):
+        raise ValueError(f"{where}: when must map earlier entries to a value, got {when!r}")
+    for key, value in when.items():
+        if key not in earlier or earlier[key]["type"] != "categorical":
+            raise ValueError(f"{where}: when: {key} is no earlier categorical entry of the search space")
+        if value not in earlier[key]["choices"]:
+            raise ValueError(f"{where}: when: {key}={value!r} is none of its choices {earlier[key]['choices']}")
+
+
+def _values(dist: dict[str, Any]) -> list[Any]:
+    """The values of an entry that bound what its trials can take: its bounds or its choices."""
+    return list(dist["choices"]) if dist["type"] == "categorical" else [dist["low"], dist["high"]]
 
 
 @dataclass
@@ -71,7 +139,18 @@ class SweepSpec:
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"{path}: no such sweep file")
-        raw = yaml.safe_load(path.read_text()) or {}
+        try:
+            raw = yaml.safe_load(path.read_text()) or {}
+        except UnicodeDecodeError:
+            raise ValueError(f"{path}: not a YAML sweep file (not UTF-8 text)") from None
+        except yaml.YAMLError as err:
+            mark = getattr(err, "problem_mark", None)
+            where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+            problem = getattr(err, "problem", None) or str(err).splitlines()[0]
+            raise ValueError(f"{path}: not a YAML sweep file ({where}{problem})") from None
+        if not isinstance(raw, dict):
+            raise ValueError(f"{path}: expected a mapping of sweep settings (study_name, search_space, ...), "
+                             f"got {type(raw).__name__}")
         known = set(cls.__dataclass_fields__) - {"source"}
         unknown = sorted(set(raw) - known)
         if unknown:
@@ -79,15 +158,23 @@ class SweepSpec:
         for key in ("study_name", "search_space"):
             if key not in raw:
                 raise ValueError(f"{path}: missing key {key!r}")
-        for name, dist in raw["search_space"].items():
-            if not isinstance(dist, dict) or dist.get("type") not in _TYPES:
-                raise ValueError(f"{path}: search_space.{name}: expected a mapping with type one of {_TYPES}")
-            if dist["type"] == "categorical" and not dist.get("choices"):
-                raise ValueError(f"{path}: search_space.{name}: categorical needs a non-empty 'choices' list")
-            if dist["type"] != "categorical" and not {"low", "high"} <= set(dist):
-                raise ValueError(f"{path}: search_space.{name}: {dist['type']} needs 'low' and 'high'")
+        space = raw["search_space"]
+        if not isinstance(space, dict):
+            raise ValueError(f"{path}: search_space must map config keys to entries, got {space!r}")
+        earlier: dict[str, dict[str, Any]] = {}
+        for name, dist in space.items():
+            try:
+                _check_entry(name, dist, earlier)
+            except ValueError as err:
+                raise ValueError(f"{path}: {err}") from None
+            earlier[name] = dist
+        if not any(len({repr(v) for v in _values(dist)}) > 1 for dist in space.values()):
+            raise ValueError(f"{path}: search_space: no entry takes two values (empty, one choice or low = high); "
+                             f"every trial would train the same settings")
         if raw.get("direction", "minimize") not in ("minimize", "maximize"):
             raise ValueError(f"{path}: direction must be 'minimize' or 'maximize'")
+        if not isinstance(raw.get("base_overrides", []), list):
+            raise ValueError(f"{path}: base_overrides must be a list of Hydra overrides")
         spec = cls(**raw, source=str(path))
         spec.base_overrides = list(spec.base_overrides) + list(extra_overrides or [])
         return spec
@@ -106,6 +193,36 @@ class SweepSpec:
 
         directory.mkdir(parents=True, exist_ok=True)
         return optuna.storages.JournalStorage(JournalFileBackend(str(directory / "study.journal")))
+
+
+def check_sweep(spec: SweepSpec) -> None:
+    """Refuse, before the first trial, a study that cannot run: ``n_trials < 1``, or overrides
+    (the base ones, or any bound or choice of an entry with the choices its ``when`` needs) that
+    do not compose or that ``gava-lab train`` would refuse."""
+    from gava_lab.settings import check_overrides, check_train_settings
+
+    if not isinstance(spec.n_trials, int) or isinstance(spec.n_trials, bool) or spec.n_trials < 1:
+        raise ValueError(f"{spec.source}: n_trials: expected an integer >= 1, got {spec.n_trials!r}")
+
+    @functools.cache
+    def defaults(structural: tuple[str, ...]):
+        return compose(spec.config_name, list(structural))
+
+    def check(overrides: list[str], where: str) -> None:
+        try:
+            cfg = compose(spec.config_name, overrides + ["paths.output_dir=."])
+            check_overrides(cfg, overrides, lambda structural: defaults(tuple(structural)))
+            check_train_settings(cfg)
+        except HydraException as err:
+            raise ValueError(f"{spec.source}: {where}: {composition_message(err)}") from None
+        except ValueError as err:
+            raise ValueError(f"{spec.source}: {where}: {err}") from None
+
+    check(list(spec.base_overrides), "overrides")
+    for name, dist in spec.search_space.items():
+        conditions = [f"{key}={value}" for key, value in (dist.get("when") or {}).items()]
+        for value in _values(dist):
+            check(list(spec.base_overrides) + conditions + [f"{name}={value}"], f"search_space.{name}={value}")
 
 
 def suggest_overrides(trial: optuna.Trial, space: dict[str, dict[str, Any]]) -> list[str]:
@@ -231,6 +348,7 @@ def recover_interrupted_trials(study: optuna.Study, objective: str) -> tuple[int
 
 
 def run_sweep(spec: SweepSpec, workers: int = 1) -> optuna.Study:
+    check_sweep(spec)
     directory = spec.directory
     directory.mkdir(parents=True, exist_ok=True)
     storage = spec.storage_object(directory)
@@ -331,7 +449,7 @@ def main(argv: list[str] | None = None) -> None:
     spec = SweepSpec.load(args.sweep_file, args.overrides)
     if args.storage:
         spec.storage = args.storage
-    if args.n_trials:
+    if args.n_trials is not None:
         spec.n_trials = args.n_trials
     if args.sweep_dir:
         spec.sweep_dir = args.sweep_dir

@@ -38,6 +38,8 @@ def resolve_ckpt_path(ckpt_path: str | None, run_dir: Path) -> str | None:
         if ckpt_path is None:
             return None
     path = last_checkpoint(run_dir) if ckpt_path == "last" else Path(ckpt_path)
+    if path.is_dir():
+        raise IsADirectoryError(f"ckpt_path={ckpt_path}: {path} is a directory; expected a checkpoint file (.ckpt)")
     if not path.is_file():
         hint = " (set hydra.run.dir to the run to resume)" if ckpt_path == "last" else ""
         raise FileNotFoundError(f"ckpt_path={ckpt_path}: checkpoint {path} does not exist{hint}")

@@ -12,6 +12,7 @@ import torch
 
 from gava_lab.data.batch import neighbours_present
 from gava_lab.data.speed import speed_bin, speed_bin_labels
+from gava_lab.data.store import SPLITS
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,16 @@ class SectorStatistics:
                f"speed sensitivity: {100 * self.speed_sensitivity:.1f}% of neighbours change V between the lowest "
                "and highest speed bin"]
         )
+
+
+def check_sample_options(split: object, samples: object, sample_seed: object) -> None:
+    """Refuse a split, sample count or sampling seed (``gava-lab sector-stats +split=...
+    +samples=... +sample_seed=...``) that cannot give statistics, naming the setting."""
+    if split not in SPLITS:
+        raise ValueError(f"split: expected one of {', '.join(SPLITS)}, got {split!r}")
+    for key, value, low in (("samples", samples, 1), ("sample_seed", sample_seed, 0)):
+        if not isinstance(value, int) or isinstance(value, bool) or value < low:
+            raise ValueError(f"{key}: expected an integer >= {low}, got {value!r}")
 
 
 @torch.no_grad()

@@ -9,6 +9,8 @@ Each case is a small valid file of one source (NGSIM text, NGSIM CSV export, hig
 must name where the defect has them, and ``path``, the file it must name where several are
 read). ``tests/test_bad_inputs.py`` runs every case. The output is deterministic but for the
 ``.mat`` headers' timestamps; rerun this script after changing it and commit what it writes.
+``sweeps/`` is not written here: hand-written sweep files, each refused before its first trial
+with the error its first line gives (``# refused: <regex>``; ``tests/test_sweep.py``).
 """
 
 from __future__ import annotations
