@@ -22,8 +22,13 @@ defaults:
 task_name: train   # set by every experiment: the run's experiment in the results registry
 seed: 42
 # null: fresh run; "last": <run_dir>/checkpoints/last.ckpt; "auto": last when it exists, else
-# fresh (gava-lab campaign); or a checkpoint path
+# fresh (gava-lab campaign); or a checkpoint path. A resume with other settings than the
+# checkpoint's is refused before anything is written (gava_lab.resume)
 ckpt_path: null
+hydra:
+  callbacks:
+    check_resume:
+      _target_: gava_lab.cli.CheckResume
 # false: fit and validate only, no test split (the recipe study); metrics.json has no test metrics
 test: true
 

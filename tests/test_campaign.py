@@ -12,10 +12,10 @@ from pathlib import Path
 import pytest
 import yaml
 
-from gava_lab.campaign import LOCK_FILE, campaign_runs, load_campaign, run_state
+from gava_lab.campaign import LOCK_FILE, CampaignRun, campaign_runs, changed_keys, load_campaign, run_state
 from gava_lab.data.synthetic import synthetic_ngsim, write_ngsim_txt
+from gava_lab.resume import resolve_ckpt_path
 from gava_lab.runs import LAST_CHECKPOINT
-from gava_lab.train import resolve_ckpt_path
 from helpers import run_cli
 
 
@@ -66,12 +66,91 @@ def test_a_locked_run_is_running_and_not_started_twice(tmp_path) -> None:
 
 
 def test_config_differences_name_the_keys() -> None:
-    from gava_lab.campaign import config_differences
+    from gava_lab.run_settings import config_differences
 
     saved = {"model": {"lr": 1, "loss": {"a": 1}}, "seed": 1}
     assert config_differences(saved, saved) == []
-    assert config_differences(saved, {"model": {"lr": 2, "loss": {"a": 1, "b": 0}}, "seed": 1}) == \
+    assert [d.key for d in config_differences(saved, {"model": {"lr": 2, "loss": {"a": 1, "b": 0}}, "seed": 1})] == \
         ["model.loss.b", "model.lr"]
+
+
+def finished_gava_run(tmp_path: Path, overrides: list[str]) -> CampaignRun:
+    """The gava run of a one-seed campaign with ``overrides``, recorded as finished: the resolved
+    config that ``gava-lab train`` writes for it (ckpt_path=auto, its directory as output) and a
+    metrics.json."""
+    from omegaconf import OmegaConf
+
+    from gava_lab.config import compose
+
+    spec = load_campaign(str(write_campaign(tmp_path / "c.yaml", tmp_path / "out", overrides, seeds=[1])))
+    run = campaign_runs(spec)[0]
+    setting = [o for o in run.overrides if not o.startswith(("hydra.", "ckpt_path="))]
+    cfg = compose("train", [*setting, f"paths.output_dir={run.run_dir}", "ckpt_path=auto"])
+    run.run_dir.mkdir(parents=True)
+    (run.run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    (run.run_dir / "metrics.json").write_text(json.dumps({"global_step": 2}))
+    return run
+
+
+def campaign_now(tmp_path: Path, overrides: list[str]) -> CampaignRun:
+    spec = load_campaign(str(write_campaign(tmp_path / "c.yaml", tmp_path / "out", overrides, seeds=[1])))
+    return campaign_runs(spec)[0]
+
+
+BASE = ["+debug=tiny", "model.net.d_model=16"]
+
+
+# one change per section that shapes a run, and the key it is reported under
+SECTION_CHANGES = [
+    ("trainer.max_epochs=3", "trainer.max_epochs"),
+    ("trainer.limit_test_batches=5", "trainer.limit_test_batches"),
+    ("model.net.d_model=32", "model.net.d_model"),
+    ("data.batch_size=8", "data.batch_size"),
+    ("dataset.name=sumo_b", "dataset.name"),
+    ("preprocessing.t_h=20", "preprocessing.t_h"),
+    ("simulation.vehicles.av_penetration=0.6", "simulation.vehicles.av_penetration"),
+    ("test=false", "test"),
+    ("metrics.min_k=3", "metrics.min_k"),
+    ("baselines.constant_velocity.net.window=3", "baselines.constant_velocity.net.window"),
+    ("callbacks.early_stopping.patience=2", "callbacks.early_stopping.patience"),
+    ("callbacks.model_checkpoint.monitor=val/nll", "callbacks.model_checkpoint.monitor"),
+    ("task_name=other", "task_name"),
+]
+
+
+@pytest.mark.parametrize(("change", "key"), SECTION_CHANGES, ids=[key for _, key in SECTION_CHANGES])
+def test_a_change_of_any_section_marks_a_finished_run_changed(tmp_path, change, key) -> None:
+    run = finished_gava_run(tmp_path, [*BASE, f"paths.root_dir={tmp_path}"])
+    assert run_state(run) == ("done", 2)
+    now = campaign_now(tmp_path, [*BASE, f"paths.root_dir={tmp_path}", change])
+    assert run_state(now)[0] == "changed"
+    assert changed_keys(now) == [key]  # a copy of it elsewhere (dataset.simulation, model.metrics) not named
+
+
+def test_a_changed_seed_in_the_record_is_changed(tmp_path) -> None:
+    run = finished_gava_run(tmp_path, BASE)
+    record = run.run_dir / "config.yaml"
+    record.write_text(record.read_text().replace("\nseed: 1\n", "\nseed: 2\n"))
+    assert changed_keys(run) == ["seed"]
+
+
+@pytest.mark.parametrize("change", ["paths.log_dir=elsewhere", "callbacks.progress_bar.refresh_rate=5",
+                                    "callbacks.last_checkpoint.every_n_train_steps=50", "report.row=other",
+                                    "logger.csv.name=other"])
+def test_paths_logs_and_resume_points_are_no_change(tmp_path, change) -> None:
+    finished_gava_run(tmp_path, [*BASE, f"paths.root_dir={tmp_path}"])
+    assert run_state(campaign_now(tmp_path, [*BASE, f"paths.root_dir={tmp_path}", change]))[0] == "done"
+
+
+def test_a_run_made_portable_is_still_done(tmp_path) -> None:
+    from gava_lab.runs import make_portable
+
+    run = finished_gava_run(tmp_path, [*BASE, f"paths.root_dir={tmp_path}"])
+    assert make_portable(run.run_dir, tmp_path) == [run.run_dir / "config.yaml"]
+    assert str(tmp_path) not in (run.run_dir / "config.yaml").read_text()
+    assert run_state(run)[0] == "done"
+    assert changed_keys(campaign_now(tmp_path, [*BASE, f"paths.root_dir={tmp_path}", "trainer.max_epochs=2"])) == \
+        ["trainer.max_epochs"]
 
 
 def test_ckpt_path_auto(tmp_path) -> None:

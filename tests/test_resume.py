@@ -4,8 +4,11 @@ A training process is SIGKILLed between two step checkpoints (and at a random st
 with ``ckpt_path=last``: it re-trains at most the steps since the last checkpoint and its final
 metrics, validation block included, equal those of an uninterrupted run, as do a second
 uninterrupted run's (same seed, one thread). best.ckpt always holds the weights its score belongs to.
+A resume with other data, model or experiment settings is refused in one line and leaves the run
+directory byte-identical; one with a longer budget trains on.
 """
 
+import hashlib
 import json
 import os
 import random
@@ -152,3 +155,66 @@ def test_eval_of_a_run_trained_on_ngsim(home, uninterrupted):
     assert evaluated["checkpoint"] == "best"
     assert evaluated["checkpoint_file"] == str((home / "uninterrupted" / "checkpoints" / "best.ckpt").resolve())
     assert evaluated["compute"]["threads"] == 1
+
+
+def digest(run_dir: Path) -> dict[str, str]:
+    """Every file under ``run_dir`` and its SHA-256."""
+    return {str(p.relative_to(run_dir)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(run_dir.rglob("*")) if p.is_file()}
+
+
+REFUSED = [
+    (["data.batch_size=8"], "data.batch_size: checkpoint 16, now 8"),
+    (["preprocessing.t_h=20"], "preprocessing.t_h: checkpoint 30, now 20"),
+    (["model.net.d_model=32"], "model.net.d_model: checkpoint 16, now 32"),
+    (["experiment=table2_no_vm"], "task_name: checkpoint table1_gava, now table2_no_vm"),
+    (["trainer.max_epochs=2"], "trainer.max_epochs: checkpoint 3, now 2 (a resume may lengthen the fit, never shorten it)"),
+]
+
+
+@pytest.mark.parametrize(("changed", "message"), REFUSED, ids=["data", "preprocessing", "model", "experiment", "budget"])
+def test_a_resume_with_other_settings_is_refused_in_one_line_and_touches_nothing(home, uninterrupted, changed, message):
+    run_dir = home / "uninterrupted"
+    before = digest(run_dir)
+    result = subprocess.run(command(home, run_dir, *changed, "ckpt_path=last"), capture_output=True, text=True,
+                            timeout=300, env=environment())
+    assert result.returncode == 1, result.stderr[-3000:]
+    assert "Traceback" not in result.stdout + result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(
+        f"gava-lab train: error: ckpt_path=last: {run_dir / 'checkpoints' / 'last.ckpt'} was trained with other "
+        f"settings: "), result.stderr
+    assert message in lines[0]
+    assert digest(run_dir) == before  # config.yaml, .hydra/, train.log, metrics and checkpoints as they were
+
+
+def test_a_bare_resume_is_refused_before_any_data_is_made(home, uninterrupted):
+    """Without the run's overrides (the default simulated data): refused before simulating it."""
+    run_dir, root = home / "uninterrupted", home / "bare"
+    before = digest(run_dir)
+    result = subprocess.run([sys.executable, "-m", "gava_lab.cli", "train", f"hydra.run.dir={run_dir}", "ckpt_path=last",
+                             f"paths.root_dir={root}"], capture_output=True, text=True, timeout=300, env=environment())
+    assert result.returncode == 1 and "seed: checkpoint 5, now 42" in result.stderr, result.stderr[-3000:]
+    assert len(result.stderr.strip().splitlines()) == 1
+    assert not root.exists() and digest(run_dir) == before
+
+
+def test_a_refused_resume_in_process_leaves_the_config_as_it_was(home, uninterrupted):
+    """``train(cfg)`` without the command line (sweeps, notebooks) refuses before writing too."""
+    from gava_lab.config import compose
+    from gava_lab.train import train as train_in_process
+
+    run_dir = home / "uninterrupted"
+    before = digest(run_dir)
+    overrides = [o for o in command(home, run_dir)[4:] if not o.startswith("hydra.")]
+    cfg = compose("train", [*overrides, f"paths.output_dir={run_dir}", "ckpt_path=last", "model.net.d_model=32"])
+    with pytest.raises(ValueError, match=r"was trained with other settings: model\.net\.d_model: checkpoint 16, now 32;"):
+        train_in_process(cfg)
+    assert digest(run_dir) == before
+
+
+def test_a_resume_with_a_longer_budget_trains_on(home, uninterrupted):
+    run_dir = home / "longer"
+    first = train(home, run_dir)
+    longer = train(home, run_dir, "ckpt_path=last", "trainer.max_epochs=4")
+    assert (longer["resumed_from_step"], longer["global_step"]) == (first["global_step"], 4 * BATCHES)

@@ -12,12 +12,14 @@ A campaign is ``conf/campaign/<name>.yaml``::
 Each run (experiment x seed) is ``gava-lab train`` in its own single-thread process
 (``OMP_NUM_THREADS=1``), in the fixed directory ``<root>/<experiment>/seed<k>/`` with
 ``ckpt_path=auto``: a run whose ``metrics.json`` exists is done and skipped (when its resolved
-config differs from what the campaign now composes it is reported as ``changed`` and left
-alone, never overwritten), one with a ``last.ckpt`` resumes exactly from it, any other starts
-afresh. A run a worker holds has a lock (``.campaign.lock``) so that a second invocation does not
-start it again. When a run's process ends, its records are rewritten to name paths relative
-to the checkout (:func:`gava_lab.runs.make_portable`), so committed runs hold no path of the
-machine that trained them. ``joblib`` runs up to ``--workers`` runs at a time, seeds outermost so that a
+config differs from what the campaign now composes, in any key that shapes a run, the trainer's
+budget included, :mod:`gava_lab.run_settings`, it is reported as ``changed`` and left alone,
+never overwritten), one with a ``last.ckpt`` resumes exactly from it (refused when its settings
+changed, :mod:`gava_lab.resume`), any other starts afresh. A run a worker holds has a lock
+(``.campaign.lock``) so that a second invocation does not start it again. When a run's process
+ends, its records are rewritten to name paths relative to the checkout
+(:func:`gava_lab.runs.make_portable`), so committed runs hold no path of the machine that
+trained them. ``joblib`` runs up to ``--workers`` runs at a time, seeds outermost so that a
 cut-off campaign has every experiment at its first seeds; ``--only`` (fnmatch patterns on the
 experiment names) narrows the command to some experiments, e.g. to finish every seed of a row
 of a campaign run "as the budget allows" before the next row starts.
@@ -39,17 +41,15 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from omegaconf import OmegaConf
 
 from gava_lab.config import CONF_DIR, compose
+from gava_lab.run_settings import setting_differences
 from gava_lab.runs import CONFIG_FILE, METRICS_FILE, last_checkpoint, make_portable, read_checkpoint
 
 CAMPAIGN_DIR = CONF_DIR / "campaign"
 REPO_ROOT = CONF_DIR.parent
 LOCK_FILE = ".campaign.lock"
 LOG_FILE = "campaign.log"
-# the sections of the resolved config that define what a run computes
-COMPARED_SECTIONS = ("model", "data", "trainer", "dataset", "preprocessing", "simulation", "seed", "test")
 SINGLE_THREAD = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
@@ -71,9 +71,6 @@ class CampaignRun:
         """The run's training config as the campaign composes it now (composed once per run)."""
         return _compose_run(tuple(o for o in self.overrides if not o.startswith(("hydra.", "ckpt_path="))))
 
-    def composed(self) -> dict[str, Any]:
-        return _sections(self.config())
-
     def planned_steps(self) -> int | None:
         trainer = self.config().trainer
         epochs, batches = trainer.get("max_epochs"), trainer.get("limit_train_batches")
@@ -83,18 +80,6 @@ class CampaignRun:
 @lru_cache(maxsize=256)
 def _compose_run(overrides: tuple[str, ...]):
     return compose("train", list(overrides))
-
-
-def _sections(cfg) -> dict[str, Any]:
-    out = {}
-    for key in COMPARED_SECTIONS:
-        if key in cfg:
-            value = cfg[key]
-            try:
-                out[key] = OmegaConf.to_container(value, resolve=True) if OmegaConf.is_config(value) else value
-            except Exception:  # interpolations into hydra: or paths: that only a running app resolves
-                out[key] = None
-    return out
 
 
 def load_campaign(name: str) -> dict[str, Any]:
@@ -148,23 +133,12 @@ def is_locked(run_dir: Path) -> bool:
     return False
 
 
-def config_differences(saved: Any, composed: Any, prefix: str = "") -> list[str]:
-    """Dotted keys whose values differ between two nested configs (a key on one side only
-    included)."""
-    if isinstance(saved, dict) and isinstance(composed, dict):
-        out = []
-        for key in sorted(set(saved) | set(composed), key=str):
-            out += config_differences(saved.get(key), composed.get(key), f"{prefix}{key}.")
-        return out
-    return [] if saved == composed else [prefix.rstrip(".")]
-
-
 def changed_keys(run: CampaignRun) -> list[str]:
-    """The config keys of a finished run that differ from what the campaign composes now."""
+    """The config keys of a finished run that differ from what the campaign composes now,
+    resolved with the run's own paths (:func:`gava_lab.run_settings.setting_differences`)."""
     path = run.run_dir / CONFIG_FILE
     saved = (yaml.safe_load(path.read_text()) or {}) if path.is_file() else {}
-    return [key for section, value in run.composed().items() if value is not None
-            for key in config_differences({section: saved.get(section)}, {section: value})]
+    return [d.key for d in setting_differences(saved, run.config(), run_dir=run.run_dir)]
 
 
 def run_state(run: CampaignRun) -> tuple[str, int | None]:

@@ -33,6 +33,7 @@ from __future__ import annotations
 import sys
 from typing import Callable
 
+from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
 from gava_lab.config import composition_error, conf_dir, is_terminal, register_resolvers
@@ -89,6 +90,26 @@ def report_user_errors(command: str, task: Callable[..., object]) -> Callable[..
             raise SystemExit(1) from None
 
     return wrapper
+
+
+RESUMING_COMMANDS = ("train", "demo")  # their tasks call gava_lab.train.train, which resumes
+
+
+class CheckResume(Callback):
+    """Hydra callback of ``conf/train.yaml``: a resume of ``train`` or ``demo`` that is not valid
+    (:func:`gava_lab.resume.check_run_resume`) is refused in one line before the run starts, so
+    before Hydra writes ``.hydra/`` or the log into the run directory."""
+
+    def on_run_start(self, config: DictConfig, **kwargs) -> None:
+        import os
+
+        from gava_lab.resume import check_run_resume
+
+        command = os.environ.get(COMMAND_ENV)
+        if command in RESUMING_COMMANDS and config.get("ckpt_path") is not None:
+            # a user's mistake leaves as SystemExit: Hydra turns other exceptions of a callback into
+            # warnings (gava_lab.train.train then checks again)
+            report_user_errors(command, check_run_resume)(config)
 
 
 def _simulate(cfg: DictConfig) -> None:

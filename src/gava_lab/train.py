@@ -3,7 +3,8 @@
 Everything lands in the Hydra run directory ``cfg.paths.output_dir`` (see :mod:`gava_lab.runs`).
 ``ckpt_path=last`` resumes from ``<run_dir>/checkpoints/last.ckpt`` (point ``hydra.run.dir`` at
 the run to continue); ``ckpt_path=auto`` resumes from it when it exists and starts afresh
-otherwise (what ``gava-lab campaign`` runs); any other value is a checkpoint path.
+otherwise (what ``gava-lab campaign`` runs); any other value is a checkpoint path. A resume with
+other settings than the checkpoint's is refused first (:mod:`gava_lab.resume`).
 ``test=false`` skips testing (a study on the validation split: ``metrics.json`` then holds no
 test metrics, and ``tested`` is null).
 """
@@ -23,28 +24,12 @@ from omegaconf import DictConfig, OmegaConf
 from gava_lab.callbacks import RandomStateInCheckpoint, RunConfigInCheckpoint, ValidationHistory
 from gava_lab.models.lit import TrajectoryPredictor
 from gava_lab.record import git_state, run_record, trainer_budget
-from gava_lab.runs import TRAIN, last_checkpoint, read_checkpoint, save_config, save_metrics
+from gava_lab.resume import check_resume, resolve_ckpt_path
+from gava_lab.runs import TRAIN, read_checkpoint, save_config, save_metrics
 from gava_lab.settings import check_train_settings, check_training_budget
 from gava_lab.tasks import build_datamodule, instantiate_group, report, route_lightning_logs_to_root, test_baselines
 
 log = logging.getLogger(__name__)
-
-
-def resolve_ckpt_path(ckpt_path: str | None, run_dir: Path) -> str | None:
-    if ckpt_path is None:
-        return None
-    if ckpt_path == "auto":
-        ckpt_path = "last" if last_checkpoint(run_dir).is_file() else None
-        if ckpt_path is None:
-            return None
-    path = last_checkpoint(run_dir) if ckpt_path == "last" else Path(ckpt_path)
-    if path.is_dir():
-        raise IsADirectoryError(f"ckpt_path={ckpt_path}: {path} is a directory; expected a checkpoint file (.ckpt)")
-    if not path.is_file():
-        hint = " (set hydra.run.dir to the run to resume)" if ckpt_path == "last" else ""
-        raise FileNotFoundError(f"ckpt_path={ckpt_path}: checkpoint {path} does not exist{hint}")
-    read_checkpoint(path)  # a truncated or foreign file: one line now, not a traceback from fit
-    return str(path)
 
 
 def has_trainable_parameters(model: L.LightningModule) -> bool:
@@ -86,10 +71,12 @@ def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None, kind: str =
     """
     route_lightning_logs_to_root()
     check_train_settings(cfg)
-    L.seed_everything(cfg.seed, workers=True)
     run_dir = Path(cfg.paths.output_dir)
-    code = git_state()  # the code this invocation runs, before anyone can commit during the fit
     ckpt_path = resolve_ckpt_path(cfg.get("ckpt_path"), run_dir)
+    if ckpt_path:
+        check_resume(cfg, ckpt_path)  # before the run's config.yaml is rewritten or any data is made
+    L.seed_everything(cfg.seed, workers=True)
+    code = git_state()  # the code this invocation runs, before anyone can commit during the fit
     resumed_step = int(read_checkpoint(ckpt_path).get("global_step", 0)) if ckpt_path else 0
     model: TrajectoryPredictor = instantiate(cfg.model)
     trainable = has_trainable_parameters(model)
