@@ -1,4 +1,4 @@
-"""``gava-lab realism [--out results/realism]``: the simulated scenarios beside real NGSIM rows.
+"""``gava-lab realism [--out results/realism]``: simulated drivers beside real NGSIM rows.
 
 Simulates (or reuses) each scenario of ``--simulations`` (default: ``default`` and ``imperfect``),
 reads the real minute of NGSIM I-80 (``../shared/data/ngsim-i80-first-minute/``, never copied
