@@ -35,13 +35,17 @@
 REALISM_DIR = "../results/realism"  # statistics.csv, histograms.json, provenance.json (gava-lab realism)
 QUICK = False  # smaller figures
 OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
+SCENARIO_ROOTS = {"default": ["../results/table1_core", "../results/table2_core"], "imperfect": ["../results/imperfect"]}
+MODELS = ["GAVA", "GAVA (-VM)", "STDAN"]  # the models of campaign imperfect
+ZERO_SHOT_ROOT = "../results/zero_shot"  # gava-lab eval ... use_run_data=false on the real minute
 
 # %%
 from pathlib import Path
 
 from IPython.display import Markdown, display
 
-from gava_lab.reporting import realism
+from gava_lab import results
+from gava_lab.reporting import experiments, realism, scenarios
 from gava_lab.reporting.outputs import NotebookOutputs
 
 out = NotebookOutputs("09_realism", Path(OUT_DIR), dpi=80 if QUICK else 150)
@@ -69,6 +73,43 @@ display(Markdown("**Where `imperfect` is nearer the real minute than `default` (
 for regime in realism.REGIMES:
     fig = realism.plot_histograms(hist, regime)
     out.figure(fig, f"realism_{'congested' if 'congested' in regime else 'all'}")
+
+# %% [markdown]
+# ## The models trained on each scenario, tested on its own test split
+#
+# RMSE (m) and the share of true positions inside the evaluated mode's 1- and 2-sigma ellipses
+# (a calibrated Gaussian: 39.3% and 86.5%), mean over training seeds with its 95% CI (`n` seeds;
+# one seed has no interval). The two settings have different test sets, so a difference in RMSE
+# between them is a difference of data as much as of models; the coverage is comparable.
+
+# %%
+summary = scenarios.scenario_summary(SCENARIO_ROOTS, MODELS)
+if summary.empty or "imperfect" not in set(summary["setting"]):
+    out.missing("runs of campaign imperfect", experiments.campaign_command("imperfect")[0] or "gava-lab campaign imperfect",
+                "No finished run under results/imperfect yet.")
+if not summary.empty:
+    display(Markdown(f"*{results.ci_title(summary)}*"), summary.round(3))
+    out.table(summary, "scenarios_summary", title="Trained and tested on each scenario: RMSE and coverage")
+    gap = scenarios.coverage_gap(summary)
+    display(gap.round(1))
+    out.table(gap, "scenarios_coverage_gap", title="Largest distance of the coverage from nominal over 1-5 s")
+
+# %% [markdown]
+# ## Zero-shot on the real minute
+#
+# Each model scored on every vehicle of the real I-80 minute (`preprocessing.split=test_only`,
+# 18,578 samples of the 72 vehicles with a 3 s history), beside constant velocity on the same
+# samples. One minute of congested traffic on another road: a check of transfer, not a benchmark.
+
+# %%
+zero_shot = scenarios.zero_shot_summary(ZERO_SHOT_ROOT) if Path(ZERO_SHOT_ROOT).is_dir() else None
+if zero_shot is None or zero_shot.empty:
+    out.missing("zero-shot evaluations", "gava-lab eval run_dir=<run> use_run_data=false dataset=ngsim "
+                "'dataset.paths=[../shared/data/ngsim-i80-first-minute/i80-0400-first-minute-interp10hz.txt]'",
+                f"No evaluation under {ZERO_SHOT_ROOT}.")
+else:
+    display(zero_shot.round(3))
+    out.table(zero_shot, "zero_shot_real_minute", title="Zero-shot on the real I-80 minute")
 
 # %%
 manifest = out.finish()

@@ -1,0 +1,67 @@
+"""The same models trained on two simulated scenarios (``default``, ``imperfect``; issue 33), each
+tested on its own test split, and scored zero-shot on the real NGSIM minute (notebook 09).
+
+Every figure is a mean over training seeds with its 95% t-interval (:func:`gava_lab.results.summarize`);
+``n`` says how many seeds a row has, and a row with one seed has no interval."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from gava_lab import results
+from gava_lab.data.prediction import RMSE_COLUMNS
+
+COVERAGE_COLUMNS = tuple(f"calibration/coverage_{k}sigma_{h}s" for k in (1, 2) for h in (1, 2, 3, 4, 5))
+NOMINAL = {1: 0.393, 2: 0.865}  # a calibrated bivariate Gaussian's share inside its 1- and 2-sigma ellipses
+
+
+def _collect(roots, include_evals: bool = False) -> pd.DataFrame:
+    frames = [results.collect(root, include_baselines=True, include_evals=include_evals)
+              for root in map(Path, roots) if root.is_dir()]
+    frames = [f for f in frames if len(f)]
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+
+def scenario_summary(roots_by_setting: dict[str, list], models: list[str] | None = None) -> pd.DataFrame:
+    """One row per setting x model (the constant-velocity baseline of each test split included):
+    RMSE at 1-5 s and 1-/2-sigma coverage at 1-5 s, mean and CI over seeds, ``n`` seeds."""
+    rows = []
+    for setting, roots in roots_by_setting.items():
+        frame = _collect(roots)
+        if frame.empty:
+            continue
+        frame = frame[frame["run_kind"] != "eval"]
+        if models is not None:
+            frame = frame[frame["model"].isin([*models, "Constant velocity"])]
+        summary = results.summarize(frame, metrics=[*RMSE_COLUMNS, *COVERAGE_COLUMNS], by=("model",))
+        rows.append(summary.assign(setting=setting))
+    if not rows:
+        return pd.DataFrame()
+    out = pd.concat(rows, ignore_index=True)
+    return out[["setting", "model", "n", *[c for c in out.columns if c not in ("setting", "model", "n")]]]
+
+
+def zero_shot_summary(root: str | Path) -> pd.DataFrame:
+    """One row per evaluation under ``root`` (``gava-lab eval ... use_run_data=false``) and model:
+    the evaluated run, the samples, RMSE and coverage at 1-5 s."""
+    frame = _collect([root], include_evals=True)
+    if frame.empty:
+        return frame
+    frame = frame[frame["run_kind"] == "eval"]
+    checkout = Path(root).resolve().parent.parent
+    frame = frame.assign(evaluated_run=[str(Path(p).relative_to(checkout)) if Path(p).is_relative_to(checkout) else p
+                                        for p in frame["evaluated_run"]])
+    columns = ["evaluated_run", "model", "test_samples", *RMSE_COLUMNS, *COVERAGE_COLUMNS]
+    return frame[[c for c in columns if c in frame.columns]].reset_index(drop=True)
+
+
+def coverage_gap(summary: pd.DataFrame) -> pd.DataFrame:
+    """Per row of a summary: the largest distance (points) of the 1- and 2-sigma coverage from
+    nominal over 1-5 s."""
+    out = summary[[c for c in ("setting", "model", "evaluated_run") if c in summary]].copy()
+    for k, nominal in NOMINAL.items():
+        columns = [f"calibration/coverage_{k}sigma_{h}s" for h in (1, 2, 3, 4, 5)]
+        out[f"max |{k}-sigma - {nominal:.1%}| (points)"] = (summary[columns] - nominal).abs().max(axis=1) * 100
+    return out
