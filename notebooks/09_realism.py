@@ -35,9 +35,10 @@
 REALISM_DIR = "../results/realism"  # statistics.csv, histograms.json, provenance.json (gava-lab realism)
 QUICK = False  # smaller figures
 OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
-SCENARIO_ROOTS = {"default": ["../results/table1_core", "../results/table2_core"], "imperfect": ["../results/imperfect"]}
+RESULTS_ROOT = "../results"  # holds the campaigns of SCENARIO_ROOTS and ZERO_SHOT_ROOT
+SCENARIO_ROOTS = {"default": ["table1_core", "table2_core"], "imperfect": ["imperfect"]}  # campaigns under RESULTS_ROOT
 MODELS = ["GAVA", "GAVA (-VM)", "STDAN"]  # the models of campaign imperfect
-ZERO_SHOT_ROOT = "../results/zero_shot"  # gava-lab eval ... use_run_data=false on the real minute
+ZERO_SHOT_ROOT = "zero_shot"  # under RESULTS_ROOT: gava-lab eval ... use_run_data=false on the real minute
 
 # %%
 from pathlib import Path
@@ -83,10 +84,11 @@ for regime in realism.REGIMES:
 # between them is a difference of data as much as of models; the coverage is comparable.
 
 # %%
-summary = scenarios.scenario_summary(SCENARIO_ROOTS, MODELS)
+summary = scenarios.scenario_summary(
+    {setting: [Path(RESULTS_ROOT) / r for r in roots] for setting, roots in SCENARIO_ROOTS.items()}, MODELS)
 if summary.empty or "imperfect" not in set(summary["setting"]):
     out.missing("runs of campaign imperfect", experiments.campaign_command("imperfect")[0] or "gava-lab campaign imperfect",
-                "No finished run under results/imperfect yet.")
+                f"No finished run under {Path(RESULTS_ROOT) / SCENARIO_ROOTS['imperfect'][0]} yet.")
 if not summary.empty:
     display(Markdown(f"*{results.ci_title(summary)}*"), summary.round(3))
     out.table(summary, "scenarios_summary", title="Trained and tested on each scenario: RMSE and coverage")
@@ -102,7 +104,8 @@ if not summary.empty:
 # samples. One minute of congested traffic on another road: a check of transfer, not a benchmark.
 
 # %%
-zero_shot = scenarios.zero_shot_summary(ZERO_SHOT_ROOT) if Path(ZERO_SHOT_ROOT).is_dir() else None
+ZERO_SHOT_ROOT = Path(RESULTS_ROOT) / ZERO_SHOT_ROOT
+zero_shot = scenarios.zero_shot_summary(ZERO_SHOT_ROOT) if ZERO_SHOT_ROOT.is_dir() else None
 if zero_shot is None or zero_shot.empty:
     out.missing("zero-shot evaluations", "gava-lab eval run_dir=<run> use_run_data=false dataset=ngsim "
                 "'dataset.paths=[../shared/data/ngsim-i80-first-minute/i80-0400-first-minute-interp10hz.txt]'",

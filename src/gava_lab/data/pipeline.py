@@ -160,7 +160,8 @@ def check_usable(store: SampleStore, files: list[Path], missing: list[str] = ())
             f"{' or '.join(names[s] for s in missing)} given; expected a file for each of train, val and test",
         )
     s = store.meta.get("settings", {})
-    band = empty_id_band(store, s.get("split_fractions")) if convention == "vehicle_id" else None
+    # the split explains empty splits only where there are samples to split
+    band = empty_id_band(store, s.get("split_fractions")) if convention == "vehicle_id" and sum(counts) else None
     if band is not None:
         raise DataFormatError(
             ", ".join(str(f) for f in files),

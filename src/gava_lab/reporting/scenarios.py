@@ -11,9 +11,9 @@ from pathlib import Path
 import pandas as pd
 
 from gava_lab import results
-from gava_lab.data.prediction import RMSE_COLUMNS
+from gava_lab.data.prediction import HORIZONS_S, RMSE_COLUMNS, horizon_column
 
-COVERAGE_COLUMNS = tuple(f"calibration/coverage_{k}sigma_{h}s" for k in (1, 2) for h in (1, 2, 3, 4, 5))
+COVERAGE_COLUMNS = tuple(horizon_column(h, f"calibration/coverage_{k}sigma") for k in (1, 2) for h in HORIZONS_S)
 NOMINAL = {1: 0.393, 2: 0.865}  # a calibrated bivariate Gaussian's share inside its 1- and 2-sigma ellipses
 
 
@@ -62,6 +62,6 @@ def coverage_gap(summary: pd.DataFrame) -> pd.DataFrame:
     nominal over 1-5 s."""
     out = summary[[c for c in ("setting", "model", "evaluated_run") if c in summary]].copy()
     for k, nominal in NOMINAL.items():
-        columns = [f"calibration/coverage_{k}sigma_{h}s" for h in (1, 2, 3, 4, 5)]
+        columns = [horizon_column(h, f"calibration/coverage_{k}sigma") for h in HORIZONS_S]
         out[f"max |{k}-sigma - {nominal:.1%}| (points)"] = (summary[columns] - nominal).abs().max(axis=1) * 100
     return out
