@@ -1,0 +1,5 @@
+- +budget=campaign
+- simulation=imperfect
+- experiment=table1_gava
+- seed=1
+- ckpt_path=auto
