@@ -101,6 +101,9 @@ ACCEPTED = [  # documented or used forms: group appends, new constructor argumen
     ["+model@baselines.cslstm=cslstm"], ["trainer.deterministic=warn"], ["callbacks.model_checkpoint.save_last=link"],
     ["data.val_subset=null"], ["seed=${oc.env:NO_SUCH_VARIABLE,3}"], ["trainer.limit_train_batches=0.5"], ["++seed=3"],
     ["model/net/visual_matrix=adaptive", "model.net.visual_matrix.speed_thresholds_kmh=[20,50,80]"],
+    # free names that gava_lab.data.sumo.load_scenario validates itself: SUMO vType attributes, driver state
+    ["+simulation.vehicles.types.car.attributes.lcAssertive=1.5"],
+    ["simulation=imperfect", "+simulation.humans.perception.driverstate.minAwareness=0.2"],
 ]
 
 

@@ -162,9 +162,16 @@ def _parameters(target: str) -> set[str] | None:
     return {p.name for p in parameters}
 
 
+# nodes read by a validator of their own that names every unknown key in one line, and whose
+# mappings take free names (SUMO vType attributes, driver state parameters): gava_lab.data.sumo.load_scenario
+SELF_VALIDATED_PREFIXES = ("simulation.",)
+
+
 def _check_added(cfg: DictConfig, key: str, line: str) -> None:
     """Refuse ``+key=value`` when nothing reads ``key``: neither the constructor of the node it
     joins nor a group whose entries are built (a ``_target_`` key adds its node)."""
+    if key.startswith(SELF_VALIDATED_PREFIXES):
+        return
     parts = key.split(".")
     if parts[-1] in INSTANTIATE_KEYS and len(parts) > 1:
         parts = parts[:-1]
