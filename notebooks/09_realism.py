@@ -92,9 +92,10 @@ if summary.empty or "imperfect" not in set(summary["setting"]):
 if not summary.empty:
     display(Markdown(f"*{results.ci_title(summary)}*"), summary.round(3))
     out.table(summary, "scenarios_summary", title="Trained and tested on each scenario: RMSE and coverage")
-    gap = scenarios.coverage_gap(summary)
+    gap = scenarios.coverage_gap(scenarios.scenario_runs(
+        {setting: [Path(RESULTS_ROOT) / r for r in roots] for setting, roots in SCENARIO_ROOTS.items()}, MODELS))
     display(gap.round(1))
-    out.table(gap, "scenarios_coverage_gap", title="Largest distance of the coverage from nominal over 1-5 s")
+    out.table(gap, "scenarios_coverage_gap", title="Per run: the largest distance of the coverage from nominal over 1-5 s")
 
 # %% [markdown]
 # ## Zero-shot on the real minute

@@ -24,10 +24,10 @@ def _collect(roots, include_evals: bool = False) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
 
-def scenario_summary(roots_by_setting: dict[str, list], models: list[str] | None = None) -> pd.DataFrame:
-    """One row per setting x model (the constant-velocity baseline of each test split included):
-    RMSE at 1-5 s and 1-/2-sigma coverage at 1-5 s, mean and CI over seeds, ``n`` seeds."""
-    rows = []
+def scenario_runs(roots_by_setting: dict[str, list], models: list[str] | None = None) -> pd.DataFrame:
+    """One row per training run (and per test split's constant-velocity baseline) of ``models``
+    under each setting's roots, with a ``setting`` column."""
+    frames = []
     for setting, roots in roots_by_setting.items():
         frame = _collect(roots)
         if frame.empty:
@@ -35,11 +35,17 @@ def scenario_summary(roots_by_setting: dict[str, list], models: list[str] | None
         frame = frame[frame["run_kind"] != "eval"]
         if models is not None:
             frame = frame[frame["model"].isin([*models, "Constant velocity"])]
-        summary = results.summarize(frame, metrics=[*RMSE_COLUMNS, *COVERAGE_COLUMNS], by=("model",))
-        rows.append(summary.assign(setting=setting))
-    if not rows:
+        frames.append(frame.assign(setting=setting))
+    return results.dedupe_baselines(pd.concat(frames, ignore_index=True)) if frames else pd.DataFrame()
+
+
+def scenario_summary(roots_by_setting: dict[str, list], models: list[str] | None = None) -> pd.DataFrame:
+    """One row per setting x model (the constant-velocity baseline of each test split included):
+    RMSE at 1-5 s and 1-/2-sigma coverage at 1-5 s, mean and CI over seeds, ``n`` seeds."""
+    runs = scenario_runs(roots_by_setting, models)
+    if runs.empty:
         return pd.DataFrame()
-    out = pd.concat(rows, ignore_index=True)
+    out = results.summarize(runs, metrics=[*RMSE_COLUMNS, *COVERAGE_COLUMNS], by=("setting", "model"))
     return out[["setting", "model", "n", *[c for c in out.columns if c not in ("setting", "model", "n")]]]
 
 
@@ -58,9 +64,11 @@ def zero_shot_summary(root: str | Path) -> pd.DataFrame:
 
 
 def coverage_gap(summary: pd.DataFrame) -> pd.DataFrame:
-    """Per row of a summary: the largest distance (points) of the 1- and 2-sigma coverage from
-    nominal over 1-5 s."""
-    out = summary[[c for c in ("setting", "model", "evaluated_run") if c in summary]].copy()
+    """Per row (a run: :func:`scenario_runs`, :func:`zero_shot_summary`): the largest distance
+    (points) of its 1- and 2-sigma coverage from nominal over 1-5 s. Per run, not of a mean over
+    seeds, whose miscalibrations of opposite sign would cancel."""
+    out = summary[[c for c in ("setting", "model", "seed", "evaluated_run")
+                   if c in summary and summary[c].notna().any()]].copy()
     for k, nominal in NOMINAL.items():
         columns = [horizon_column(h, f"calibration/coverage_{k}sigma") for h in HORIZONS_S]
         out[f"max |{k}-sigma - {nominal:.1%}| (points)"] = (summary[columns] - nominal).abs().max(axis=1) * 100
