@@ -15,7 +15,6 @@ SHA-256, the commit)."""
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 from pathlib import Path
 
@@ -23,6 +22,7 @@ import numpy as np
 import pandas as pd
 from scipy.stats import ks_2samp, wasserstein_distance
 
+from gava_lab.data.pipeline import file_digest
 from gava_lab.data.traffic_stats import CONGESTED_MPS, STATISTICS, UNITS, statistic_samples
 from gava_lab.files import write_atomic
 
@@ -98,14 +98,6 @@ def nearer_than(table: pd.DataFrame, candidate: str, baseline: str, regime: str,
     return (t[candidate] < t[baseline]).reindex(list(STATISTICS))
 
 
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with path.open("rb") as handle:
-        for chunk in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(chunk)
-    return digest.hexdigest()
-
-
 def simulated_files(names: list[str], data_dir: Path) -> dict[str, Path]:
     """``simulation=<name>`` of each name, simulated into ``data_dir`` (or reused from it)."""
     from gava_lab.config import compose
@@ -124,7 +116,7 @@ def write_realism(out: Path, files: dict[str, Path]) -> pd.DataFrame:
     write_atomic(out / "statistics.csv", table.to_csv(index=False, float_format="%.4f"))
     write_atomic(out / "histograms.json", json.dumps(histograms(samples)))
     provenance = {"git": git_state(), "rate_hz": 2.0, "simulated_sources_keep": "human-driven vehicles",
-                  "files": {name: {"file": path.name, "sha256": _sha256(path)} for name, path in files.items()}}
+                  "files": {name: {"file": path.name, "sha256": file_digest(path)} for name, path in files.items()}}
     write_atomic(out / "provenance.json", json.dumps(provenance, indent=2))
     return table
 
