@@ -19,7 +19,7 @@ from omegaconf import OmegaConf
 from gava_lab.config import CONF_DIR
 from gava_lab.data.readers.ngsim import ngsim_to_tracks, read_ngsim_raw
 from gava_lab.data.sumo import SimulationConfigError, load_scenario, read_ngsim_text, scenario_hash, simulate
-from gava_lab.data.sumo.measurement import central_difference, measure, symmetric_ema
+from gava_lab.data.sumo.measurement import backward_difference, central_difference, exponential_smoothing, measure
 from gava_lab.data.sumo.network import write_routes
 from gava_lab.data.sumo.scenario import Measurement, PositionNoise, Smoothing
 from gava_lab.data.traffic_stats import lane_change_durations, trajectory_statistics
@@ -121,14 +121,65 @@ def test_speeds_and_accelerations_are_derived_from_the_positions():
     np.testing.assert_allclose(speed[40:260], 10.0 + t[40:260], atol=0.01)
     np.testing.assert_allclose(accel[60:240], 1.0, atol=0.01)
     np.testing.assert_allclose(speed, 10.0 + t, atol=0.35)  # near the ends too
-    np.testing.assert_allclose(symmetric_ema(10.0 * t, vehicle, 0.5), 10.0 * t, atol=1e-9)  # lines stay lines
+    np.testing.assert_allclose(exponential_smoothing(10.0 * t, vehicle, 0.5), 10.0 * t, atol=1e-9)  # lines stay lines
     np.testing.assert_allclose(central_difference(t, vehicle), 1.0, atol=1e-9)
 
 
 def test_the_smoothing_stays_inside_each_track():
     vehicle = np.repeat([1, 2], 50)
     values = np.r_[np.zeros(50), np.full(50, 100.0)]
-    np.testing.assert_allclose(symmetric_ema(values, vehicle, 0.5), values, atol=1e-9)
+    np.testing.assert_allclose(exponential_smoothing(values, vehicle, 0.5), values, atol=1e-9)
+
+
+def accelerating_tracks() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Two tracks of 300 frames accelerating at 1 m/s^2 from 10 m/s: (vehicle, t, lon, lat) [600]."""
+    t = np.tile(np.arange(300) / 10.0, 2)
+    return np.repeat([4, 9], 300), t, 10.0 * t + 0.5 * t**2, np.full(600, 2.0)
+
+
+@pytest.mark.parametrize("causal", [False, True])
+def test_causal_measurement_never_reads_a_later_true_position(causal):
+    """Move every true position after frame 150 of the first track: with ``causal`` no measured
+    value at frames 1..150 changes (frame 0 takes frame 1's speed); two-sided smoothing changes
+    the frames before 150 it reaches."""
+    vehicle, _, lon, lat = accelerating_tracks()
+    m = Measurement(enabled=True, seed=5, position_noise=PositionNoise(0.3, 0.1), smoothing=Smoothing(0.3, 0.2, 0.2),
+                    causal=causal)
+    moved_lon, moved_lat = lon.copy(), lat.copy()
+    moved_lon[151:300] += np.linspace(0.0, 30.0, 149)
+    moved_lat[151:300] -= 1.5
+    before, after = measure(vehicle, lon, lat, m), measure(vehicle, moved_lon, moved_lat, m)
+    unchanged = [np.array_equal(a[1:151], b[1:151]) for a, b in zip(before, after)]
+    assert all(unchanged) if causal else not any(unchanged)
+    assert all(np.array_equal(a[300:], b[300:]) for a, b in zip(before, after))  # the other track
+
+
+def test_causal_measurement_reads_true_speeds_and_accelerations():
+    """Without noise, the one-sided fits keep lines straight and read speed and acceleration of
+    the accelerating tracks (the lag of a backward difference: half a frame)."""
+    vehicle, t, lon, lat = accelerating_tracks()
+    m = Measurement(enabled=True, seed=0, smoothing=Smoothing(0.3, 0.2, 0.2), causal=True)
+    measured_lon, measured_lat, speed, accel = measure(vehicle, lon, lat, m)
+    np.testing.assert_allclose(exponential_smoothing(10.0 * t, vehicle, 0.5, causal=True), 10.0 * t, atol=1e-9)
+    np.testing.assert_allclose(backward_difference(t, vehicle), 1.0, atol=1e-9)
+    np.testing.assert_allclose(measured_lat, 2.0, atol=1e-9)
+    inside = (t > 2.0)
+    np.testing.assert_allclose(measured_lon[inside], lon[inside], atol=0.05)
+    np.testing.assert_allclose(speed[inside], 10.0 + t[inside] - 0.05, atol=0.02)
+    np.testing.assert_allclose(accel[inside], 1.0, atol=0.01)
+
+
+def test_the_causal_scenario_has_its_own_file_and_the_others_keep_theirs():
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        names = {sim: load_scenario(compose(overrides=[f"+simulation={sim}"]).simulation)
+                 for sim in ("imperfect", "imperfect_causal")}
+    assert names["imperfect_causal"].measurement.causal and not names["imperfect"].measurement.causal
+    assert names["imperfect_causal"].measurement.smoothing == names["imperfect"].measurement.smoothing
+    imperfect_off = load_scenario(tiny_imperfect())
+    explicit_off = load_scenario(tiny_imperfect(measurement__causal=False))
+    assert scenario_hash(imperfect_off, "1.0") == scenario_hash(explicit_off, "1.0")
+    assert scenario_hash(load_scenario(tiny_imperfect(measurement__causal=True)), "1.0") != scenario_hash(imperfect_off, "1.0")
 
 
 @pytest.mark.slow  # runs SUMO
@@ -151,6 +202,7 @@ def test_same_seed_same_bytes_and_the_noise_has_its_own_seed(truth, tmp_path):
         ({"humans__perception__driverstate": {"awareness": 0.5}}, "perception.driverstate.awareness: unknown"),
         ({"humans__perception__driverstate": {"initialAwareness": 0.0}}, "initialAwareness: expected > 0"),
         ({"measurement__enabled": "maybe"}, "measurement.enabled: expected true or false"),
+        ({"measurement__causal": "yes"}, "measurement.causal: expected true or false"),
         ({"measurement__position_noise__lateral_m": -0.1}, "position_noise.lateral_m: expected >= 0"),
         ({"humans__lateral_wander__sigma": 0.3}, "humans.lateral_wander: unknown key"),
     ],

@@ -14,7 +14,12 @@
    difference, smoothed.
 
 The smoothing is two-sided, as the published data's is: a written position at frame t carries
-information of up to 3 D frames later (1.5 s at D = 0.5 s), exactly as a real NGSIM row does.
+information of up to 3 D frames later (1.5 s at D = 0.5 s), exactly as a real NGSIM row does, so a
+model's history carries that much of the future it predicts. ``measurement.causal`` measures as an
+online tracker in the vehicle would: the same weights on past frames only (a one-sided local
+linear fit, unbiased for a straight line) and backward differences, so that a written row at frame
+t depends on true positions up to t alone (a track's first row takes its second row's speed: no
+sample's present is a track's first row).
 """
 
 from __future__ import annotations
@@ -32,11 +37,12 @@ def track_bounds(vehicle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.repeat(starts, lengths), np.repeat(lengths, lengths)
 
 
-def symmetric_ema(values: np.ndarray, vehicle: np.ndarray, width_s: float) -> np.ndarray:
-    """The symmetric exponential moving average of ``values`` [N] within each vehicle's track
-    (rows sorted by vehicle, then frame, one per frame), as a kernel-weighted local linear fit:
-    where the whole window fits in the track this is exactly the moving average, and near a
-    track's ends it stays unbiased for a straight-line trajectory. Width 0 = unchanged."""
+def exponential_smoothing(values: np.ndarray, vehicle: np.ndarray, width_s: float, causal: bool = False) -> np.ndarray:
+    """The exponential moving average of ``values`` [N] within each vehicle's track (rows sorted
+    by vehicle, then frame, one per frame), as a kernel-weighted local linear fit: symmetric
+    (offsets -3 D..3 D; where the whole window fits in the track this is exactly the symmetric
+    moving average, and near a track's ends it stays unbiased for a straight line) or ``causal``
+    (offsets -3 D..0: the fit's value at the present from past frames alone). Width 0 = unchanged."""
     width = width_s * FRAME_RATE_HZ
     if width <= 0:
         return values.astype(np.float64, copy=True)
@@ -44,7 +50,7 @@ def symmetric_ema(values: np.ndarray, vehicle: np.ndarray, width_s: float) -> np
     index = np.arange(len(values)) - first
     reach = int(np.ceil(3 * width))
     s0, s1, s2, t0, t1 = (np.zeros(len(values)) for _ in range(5))
-    for k in range(-reach, reach + 1):
+    for k in range(-reach, (0 if causal else reach) + 1):
         inside = np.flatnonzero((index + k >= 0) & (index + k < length))
         w = np.exp(-abs(k) / width)
         s0[inside] += w
@@ -71,6 +77,18 @@ def central_difference(values: np.ndarray, vehicle: np.ndarray) -> np.ndarray:
         return np.where(span > 0, (values[ahead] - values[behind]) / np.where(span > 0, span, 1.0), 0.0)
 
 
+def backward_difference(values: np.ndarray, vehicle: np.ndarray) -> np.ndarray:
+    """d values / dt per vehicle [N] from the previous row only; a track's first row takes its
+    second row's value (0 for a one-row track)."""
+    first, length = track_bounds(vehicle)
+    index = np.arange(len(values)) - first
+    rows = np.arange(len(values))
+    opening = (index == 0) & (length > 1)
+    later = np.where(opening, rows + 1, rows)
+    earlier = np.where(index > 0, rows - 1, rows)
+    return (values[later] - values[earlier]) * FRAME_RATE_HZ
+
+
 def measure(
     vehicle: np.ndarray, longitudinal: np.ndarray, lateral: np.ndarray, m: Measurement
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -79,9 +97,12 @@ def measure(
     rng = np.random.default_rng(m.seed)
     noisy_lon = longitudinal + rng.normal(0.0, 1.0, len(longitudinal)) * m.position_noise.longitudinal_m
     noisy_lat = lateral + rng.normal(0.0, 1.0, len(lateral)) * m.position_noise.lateral_m
-    lon = symmetric_ema(noisy_lon, vehicle, m.smoothing.position_s)
-    lat = symmetric_ema(noisy_lat, vehicle, m.smoothing.position_s)
-    speed = symmetric_ema(np.hypot(central_difference(lon, vehicle), central_difference(lat, vehicle)),
-                          vehicle, m.smoothing.speed_s)
-    accel = symmetric_ema(central_difference(speed, vehicle), vehicle, m.smoothing.acceleration_s)
+    def smooth(values: np.ndarray, width_s: float) -> np.ndarray:
+        return exponential_smoothing(values, vehicle, width_s, m.causal)
+
+    derive = backward_difference if m.causal else central_difference
+    lon = smooth(noisy_lon, m.smoothing.position_s)
+    lat = smooth(noisy_lat, m.smoothing.position_s)
+    speed = smooth(np.hypot(derive(lon, vehicle), derive(lat, vehicle)), m.smoothing.speed_s)
+    accel = smooth(derive(speed, vehicle), m.smoothing.acceleration_s)
     return lon, lat, speed, accel

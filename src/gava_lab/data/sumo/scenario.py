@@ -225,6 +225,7 @@ class Measurement:
     seed: int = 0
     position_noise: PositionNoise = field(default_factory=PositionNoise)
     smoothing: Smoothing = field(default_factory=Smoothing)
+    causal: bool = False  # past frames only, as an online tracker (measurement.py); False: as data sets
 
 
 @dataclass(frozen=True)
@@ -423,9 +424,10 @@ def _validate_humans(h: HumanDrivers, sc: Scenario, w: str) -> None:
 
 
 def _validate_measurement(m: Measurement, w: str) -> None:
-    """Seed, noise sigmas and smoothing widths when the measurement is on."""
+    """Seed, noise sigmas, smoothing widths and the causal switch when the measurement is on."""
     if not _boolean(m.enabled, f"{w}.enabled"):
         return
+    _boolean(m.causal, f"{w}.causal")
     _integer(m.seed, f"{w}.seed", 0)
     _number(m.position_noise.longitudinal_m, f"{w}.position_noise.longitudinal_m", 0.0, 5.0)
     _number(m.position_noise.lateral_m, f"{w}.position_noise.lateral_m", 0.0, 2.0)
@@ -546,11 +548,14 @@ def scenario_hash(scenario: Scenario, sumo_version: str, length: int = 10) -> st
     """Short fingerprint of the resolved config, the SUMO version and the generator version.
 
     The human-driver and measurement sections count only where they differ from their defaults
-    (all off), so that a scenario written before they existed keeps its file name."""
+    (all off), and ``measurement.causal`` only where it is on, so that a scenario written before
+    they existed keeps its file name."""
     fingerprint = scenario.to_dict()
     for key, default in (("humans", HumanDrivers()), ("measurement", Measurement())):
         if getattr(scenario, key) == default:
             del fingerprint[key]
+    if not scenario.measurement.causal:
+        fingerprint.get("measurement", {}).pop("causal", None)
     versions = {"sumo": sumo_version, "generator": GENERATOR_VERSION}
     if scenario.measurement.enabled:
         versions["measurement"] = MEASUREMENT_VERSION
