@@ -265,3 +265,40 @@ def test_committed_runs_name_no_path_of_a_machine() -> None:
         if "\0" not in text and (paths := ABSOLUTE_PATH.findall(text)):
             found[name] = paths[:3]
     assert not found, f"committed run records with absolute paths (gava-lab campaign <name> --portable): {found}"
+
+
+def test_dry_run_prints_every_run_command_in_full_and_comments_out_the_finished(tmp_path) -> None:
+    """A run's recipe at the campaign budget is its campaign file: ``--dry-run`` prints each run's
+    whole command (shared overrides, the experiment's own, seed, directory), the runs still to do
+    as plain lines and the others commented out with their state."""
+    from gava_lab.campaign import dry_run
+
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump({"root": str(tmp_path / "out"), "seeds": [1, 2], "overrides": ["+budget=campaign"],
+                                    "experiments": {"stdan": ["experiment=table1_stdan", "model.scheduler.gamma=0.91"]}}))
+    runs = campaign_runs(load_campaign(str(path)))
+    (runs[0].run_dir).mkdir(parents=True)
+    (runs[0].run_dir / "metrics.json").write_text('{"global_step": 2000}')  # seed 1 finished
+    lines = dry_run(runs, cwd=tmp_path).splitlines()
+    assert lines[0].startswith("# stdan/seed1 ") and lines[0].endswith(
+        ": OMP_NUM_THREADS=1 gava-lab train +budget=campaign experiment=table1_stdan model.scheduler.gamma=0.91 "
+        "seed=1 hydra.run.dir=out/stdan/seed1 ckpt_path=auto")
+    assert lines[1] == ("OMP_NUM_THREADS=1 gava-lab train +budget=campaign experiment=table1_stdan "
+                        "model.scheduler.gamma=0.91 seed=2 hydra.run.dir=out/stdan/seed2 ckpt_path=auto")
+    assert lines[2].startswith("# 1 of 2 runs to do")
+    assert len(lines) == 3
+
+
+def test_dry_run_of_the_committed_table1_campaign_names_stdan_s_schedule() -> None:
+    """The docs point to ``gava-lab campaign table1_core --dry-run --only stdan`` for STDAN's command
+    at the campaign budget: it must print all three seeds, with the campaign's scheduler setting."""
+    from gava_lab.campaign import REPO_ROOT, dry_run
+
+    spec = load_campaign("table1_core")
+    runs = campaign_runs(spec, ["stdan"])
+    text = dry_run(runs, cwd=REPO_ROOT)
+    own = " ".join(spec["experiments"]["stdan"])
+    for seed in spec["seeds"]:
+        assert (f"gava-lab train {' '.join(spec['overrides'])} {own} seed={seed} "
+                f"hydra.run.dir={spec['root']}/stdan/seed{seed} ckpt_path=auto") in text
+    assert "model.scheduler.gamma=" in own and str(REPO_ROOT) not in text

@@ -6,7 +6,8 @@
 # validation 5 s RMSE moved less than 2% per 1,000 steps after step 1,000, and 33 runs at 2,000
 # steps fit in about 10 hours of two single-thread workers. Tables flag runs below it
 # (gava_lab.runs.campaign_budget).
-#   gava-lab train +budget=campaign [experiment=...]   (what gava-lab campaign table1_core runs)
+#   gava-lab train +budget=campaign [experiment=...]   (a run at this budget; a campaign's runs add their
+#   own overrides: gava-lab campaign <name> --dry-run [--only <experiment>] prints each one's command)
 trainer:
   max_epochs: 4
   limit_train_batches: 500

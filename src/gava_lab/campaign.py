@@ -22,7 +22,9 @@ ends, its records are rewritten to name paths relative to the checkout
 trained them. ``joblib`` runs up to ``--workers`` runs at a time, seeds outermost so that a
 cut-off campaign has every experiment at its first seeds; ``--only`` (fnmatch patterns on the
 experiment names) narrows the command to some experiments, e.g. to finish every seed of a row
-of a campaign run "as the budget allows" before the next row starts.
+of a campaign run "as the budget allows" before the next row starts. ``--dry-run`` prints every
+run's full command (:func:`dry_run`): the campaign file is the one place a run's recipe at the
+campaign budget is written, so that is the command to copy, not one typed elsewhere.
 """
 
 from __future__ import annotations
@@ -217,6 +219,42 @@ def status_table(spec: dict[str, Any], runs: list[CampaignRun], workers: int) ->
     return "\n".join(lines)
 
 
+def shell_command(run: CampaignRun, cwd: Path | None = None) -> str:
+    """The run's full command as a shell line, its run directory relative to ``cwd`` (default: the
+    current directory) when inside it: the one place a run's recipe at the campaign budget is
+    spelled out (the campaign's shared overrides, then its experiment's own, e.g.
+    ``model.scheduler.gamma=0.91`` for STDAN)."""
+    cwd = Path.cwd() if cwd is None else cwd
+    shown = []
+    for override in run.overrides:
+        if override.startswith("hydra.run.dir="):
+            path = Path(override.split("=", 1)[1])
+            if path.is_relative_to(cwd):
+                override = f"hydra.run.dir={path.relative_to(cwd)}"
+        shown.append(override)
+    return f"OMP_NUM_THREADS=1 gava-lab train {' '.join(shown)}"
+
+
+def dry_run(runs: list[CampaignRun], cwd: Path | None = None) -> str:
+    """Every run's full command, one per line, and the count still to do. Runs to do (pending,
+    partial) are plain lines, so the output runs as a shell script; the others (done, changed,
+    running) are commented out with their state: rerunning one in its own directory would start
+    it afresh there, so change ``hydra.run.dir`` to reproduce it elsewhere."""
+    lines, todo = [], 0
+    for run in runs:
+        state = run_state(run)[0]
+        command = shell_command(run, cwd)
+        if state in ("pending", "partial"):
+            todo += 1
+            lines.append(command)
+        else:
+            lines.append(f"# {run.label} {state}: {command}")
+    lines.append(f"# {todo} of {len(runs)} runs to do"
+                 + ("; the commented lines are the finished or running runs (to reproduce one, give it "
+                    "another hydra.run.dir)" if todo < len(runs) else ""))
+    return "\n".join(lines)
+
+
 def execute(run: CampaignRun) -> int:
     """Train one run in a single-thread child process, holding its lock; the exit status."""
     run.run_dir.mkdir(parents=True, exist_ok=True)
@@ -245,7 +283,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("name", help="conf/campaign/<name>.yaml (or a path to a campaign file)")
     parser.add_argument("--workers", type=int, default=2, help="runs at a time, one thread each (default 2)")
     parser.add_argument("--status", action="store_true", help="list done / running / remaining runs and the hours left")
-    parser.add_argument("--dry-run", action="store_true", help="print the commands of the runs still to do")
+    parser.add_argument("--dry-run", action="store_true", help="print every run's full command (the runs not to do commented out, with their state)")
     parser.add_argument("--portable", action="store_true",
                         help="rewrite the records of every run not running now so that they name no path of this "
                              "machine (done after each run anyway; for the logs of runs stopped by hand, before a commit)")
@@ -264,12 +302,10 @@ def main(argv: list[str] | None = None) -> None:
         changed = sum(len(make_portable(run.run_dir, REPO_ROOT)) for run in idle)
         print(f"campaign {spec['name']}: {changed} files rewritten in {len(idle)} run directories")
         return
-    todo = [run for run in runs if run_state(run)[0] in ("pending", "partial")]
     if args.dry_run:
-        for run in todo:
-            print(f"OMP_NUM_THREADS=1 gava-lab train {' '.join(run.overrides)}")
-        print(f"{len(todo)} of {len(runs)} runs to do")
+        print(dry_run(runs))
         return
+    todo = [run for run in runs if run_state(run)[0] in ("pending", "partial")]
     from joblib import Parallel, delayed
 
     print(f"campaign {spec['name']}: {len(todo)} of {len(runs)} runs to do, {args.workers} at a time", flush=True)
