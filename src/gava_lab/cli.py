@@ -6,6 +6,7 @@ Commands and their primary configs in ``conf/``:
 - ``preprocess`` (preprocess.yaml) read a dataset, build the cached sample store, print a summary
 - ``train``      (train.yaml)      train a model, test it beside constant velocity
 - ``eval``       (eval.yaml)       evaluate a run directory or checkpoint
+- ``calibrate``  (calibrate.yaml)  fit a run's post-hoc calibration on its validation split
 - ``demo``       (train.yaml)      the README's main job: preprocess + train + evaluate on the default data
 - ``sector-stats`` (train.yaml)    the visual sector on a store: field shares per speed bin, speed sensitivity
 - ``sweep``      (sweeps/*.yaml)   run or resume an Optuna study (see :mod:`gava_lab.sweep`)
@@ -140,6 +141,12 @@ def _evaluate(cfg: DictConfig):
     return evaluate(cfg)
 
 
+def _calibrate(cfg: DictConfig):
+    from gava_lab.calibrate import calibrate
+
+    return calibrate(cfg)
+
+
 def _sector_stats(cfg: DictConfig) -> None:
     from hydra.utils import instantiate
 
@@ -187,6 +194,7 @@ COMMANDS: dict[str, tuple[str, Callable[[DictConfig], object], str]] = {
     "preprocess": ("preprocess", _preprocess, "build (or reuse) the cached sample store and print a summary"),
     "train": ("train", _train, "train a model and test it beside constant velocity"),
     "eval": ("eval", _evaluate, "evaluate a run directory or checkpoint"),
+    "calibrate": ("calibrate", _calibrate, "fit a run's calibration on its validation split: run_dir=<run>"),
     "demo": ("train", _demo, "the main job: simulate, preprocess, train and evaluate on the default data"),
     "sector-stats": ("train", _sector_stats,
                      "how the visual sector acts on a store's neighbours: fields per speed bin, speed sensitivity "

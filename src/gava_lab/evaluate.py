@@ -10,6 +10,12 @@ the evaluated run trained on (their training vehicles would be scored). The base
 bins), so that every model of one ``metrics.json`` is cut the same way. Writes ``metrics.json``
 into this invocation's output directory: ``kind: eval``, the evaluated run (absolute path), its
 experiment and training seed, the dataset tested on and its split convention (``split``).
+
+When the evaluated run holds a calibration of the weights tested (``calibration.json``, written
+by ``gava-lab calibrate`` from its validation split), the model's entry also has the calibrated
+scores (``calibrated``: :class:`gava_lab.metrics.recalibration.CalibratedScores`) beside the raw
+ones, and a copy of the file goes into the output directory (``calibration`` records its name),
+so the eval directory works alone like the run.
 """
 
 from __future__ import annotations
@@ -22,7 +28,8 @@ from omegaconf import DictConfig, open_dict
 
 from gava_lab.data.store import META_FILE
 from gava_lab.record import git_state, run_record, trainer_budget
-from gava_lab.runs import EVAL, RunDir, find_checkpoint, load_run, save_config, save_metrics
+from gava_lab.files import write_atomic
+from gava_lab.runs import CALIBRATION_FILE, EVAL, RunDir, find_checkpoint, load_run, save_config, save_metrics
 from gava_lab.tasks import build_datamodule, eval_trainer, report, route_lightning_logs_to_root, test_baselines
 
 DATA_KEYS = ("dataset", "preprocessing", "data")
@@ -67,10 +74,13 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
         dataset=data_cfg.dataset.get("name"), split=split,
         checkpoint=which,
         checkpoint_file=str(used.resolve()) if used is not None else None,
+        calibration=CALIBRATION_FILE if model.calibration is not None else None,
     )
     if trainer.is_global_zero:
         out_dir.mkdir(parents=True, exist_ok=True)
         save_config(data_cfg, out_dir)
+        if model.calibration is not None:
+            write_atomic(out_dir / CALIBRATION_FILE, (Path(run_dir) / CALIBRATION_FILE).read_text())
         save_metrics(summary, out_dir)
         report(results)
     return summary

@@ -6,6 +6,8 @@ A run directory (``cfg.paths.output_dir``, one per Hydra run) holds::
     metrics.json         test metrics of the model and the baselines (written atomically) and
                          the run's record: kind (train/eval), experiment, seed, git commit,
                          trainer budget, thread counts, the absolute sample store path
+    calibration.json     optional: the post-hoc calibration of the best checkpoint, fitted on
+                         the validation split (``gava-lab calibrate``, docs/calibration.md)
     checkpoints/         best.ckpt (lowest val/rmse_5s, saved when validation scored it) and
                          last.ckpt (resume point: every epoch and every N training steps)
     csv/version_<n>/metrics.csv  per-epoch/step logs, one version per invocation (resumes add one)
@@ -13,7 +15,8 @@ A run directory (``cfg.paths.output_dir``, one per Hydra run) holds::
     .hydra/              Hydra's own record of the composed config and overrides
 
 Checkpoints also carry the resolved config (``run_config``), so a checkpoint file alone is
-enough to rebuild its model.
+enough to rebuild its model. A calibration records the digest of the weights it was fitted for
+(:func:`weights_digest`); :func:`load_run` attaches it to the model only when they match.
 
 What a run records and the campaign budget are :mod:`gava_lab.record`. :class:`RunDir` is the
 one reader of run directories: the registry (``gava_lab.results``), the
@@ -22,6 +25,7 @@ reporting helpers and the notebooks all go through it.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from functools import cached_property
@@ -42,6 +46,7 @@ METRICS_FILE = "metrics.json"
 CHECKPOINT_DIR = "checkpoints"
 BEST_CHECKPOINT = "best.ckpt"
 LAST_CHECKPOINT = "last.ckpt"
+CALIBRATION_FILE = "calibration.json"
 # overrides that do not make a run's setting (gava_lab.reporting.runinfo.comparable_runs):
 # multirun presets sweep experiment and seed, ckpt_path says where a run resumes from
 NOT_A_SETTING = ("experiment", "seed", "multirun", "ckpt_path")
@@ -175,12 +180,66 @@ def read_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     return checkpoint
 
 
+def weights_digest(state_dict: dict[str, torch.Tensor]) -> str:
+    """SHA-256 of a model's weights (names, dtypes, shapes and values, in name order): the same
+    for a checkpoint before and after :func:`slim_checkpoint` or :func:`make_portable`."""
+    digest = hashlib.sha256()
+    for name in sorted(state_dict):
+        tensor = state_dict[name].detach().cpu().contiguous()
+        digest.update(f"{name}:{tensor.dtype}:{tuple(tensor.shape)};".encode())
+        digest.update(tensor.reshape(-1).view(torch.uint8).numpy().tobytes())
+    return digest.hexdigest()
+
+
+def read_calibration(path: str | os.PathLike):
+    """``(Calibration, record)`` of a ``calibration.json``; a file that is no calibration, or one
+    fitted on another split than validation, is a ``ValueError`` naming it (and the key)."""
+    from gava_lab.metrics.recalibration import CALIBRATION_FORMAT, VALIDATION_SPLIT, Calibration
+
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{path}: not JSON ({err.msg} at line {err.lineno}); expected the file written by "
+                         f"gava-lab calibrate") from None
+    if not isinstance(data, dict) or data.get("format") != CALIBRATION_FORMAT:
+        found = data.get("format") if isinstance(data, dict) else type(data).__name__
+        raise ValueError(f"{path}: format is {found!r}; expected {CALIBRATION_FORMAT} (the file written by "
+                         f"gava-lab calibrate)")
+    split = (data.get("fitted_on") or {}).get("split")
+    if split != VALIDATION_SPLIT:
+        raise ValueError(f"{path}: fitted_on.split is {split!r}; expected {VALIDATION_SPLIT!r} (a calibration is "
+                         f"fitted on the validation split, never on test)")
+    return Calibration.from_dict(data, str(path)), data
+
+
+def run_calibration(run_dir: str | os.PathLike, model: torch.nn.Module, required: bool = False):
+    """The run's calibration (``calibration.json``) when it was fitted for ``model``'s weights,
+    else None, or with ``required`` an error saying why there is none."""
+    path = Path(run_dir) / CALIBRATION_FILE
+    if not path.is_file():
+        if required:
+            raise FileNotFoundError(f"{path}: no calibration; expected the file written by gava-lab calibrate "
+                                    f"run_dir={run_dir} (fitted on the run's validation split)")
+        return None
+    calibration, data = read_calibration(path)
+    if data.get("weights_sha256") != weights_digest(model.state_dict()):
+        if required:
+            raise ValueError(f"{path}: fitted for other weights ({data.get('checkpoint')}, step "
+                             f"{data.get('global_step')}) than the checkpoint loaded; expected a calibration of "
+                             f"these weights (gava-lab calibrate run_dir={run_dir} checkpoint=<the checkpoint>)")
+        return None
+    return calibration
+
+
 def load_run(run_dir: str | os.PathLike | None = None, checkpoint: str | os.PathLike = "best"):
     """Rebuild ``(model, cfg)`` of a run: the LightningModule in eval mode with its weights.
 
     ``run_dir``: the run directory (``config.yaml`` + ``checkpoints/``); ``checkpoint``: ``best``,
     ``last`` or a checkpoint path (then ``run_dir`` may be None: the config comes from the
     checkpoint). Models without trainable parameters (constant velocity) need no checkpoint.
+    The run's calibration (:func:`run_calibration`) is attached to the model when it was fitted
+    for these weights (``model.calibration``; the model's outputs stay raw).
     """
     run_dir = Path(run_dir) if run_dir is not None else None
     ckpt_path = None
@@ -209,6 +268,8 @@ def load_run(run_dir: str | os.PathLike | None = None, checkpoint: str | os.Path
         raise FileNotFoundError(f"{run_dir}: no {checkpoint} checkpoint for a model with trainable parameters "
                                 f"(expected checkpoints/{checkpoint}.ckpt{hint})")
     model.eval()
+    if run_dir is not None and hasattr(model, "attach_calibration"):
+        model.attach_calibration(run_calibration(run_dir, model))
     return model, cfg
 
 

@@ -15,6 +15,10 @@ can do where learning the whole 5 s motion cannot (docs/model.md, "Output parame
 targets stay in metres): a network whose last layer is a plain ``Linear`` then needs weights of
 order 10 instead of 100 to reach 5 s horizons of ~100 m, which Adam at lr 1e-3 does ~10x sooner.
 It is part of the module, so every stage (train, val, test, predict) and ``load_run`` agree.
+
+A fitted post-hoc calibration (:mod:`gava_lab.metrics.recalibration`) attached with
+:meth:`TrajectoryPredictor.attach_calibration` is scored at test time beside the raw outputs
+(``test_results['calibrated']``); the outputs themselves stay raw.
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ from torch import nn
 from gava_lab.data.prediction import READING_PREFIXES, RMSE_COLUMNS, best_mode_xy
 from gava_lab.losses import TrajectoryLoss, masked_mse, mixture_step_nll
 from gava_lab.metrics import ManeuverHeads, ModeReadings, TrajectoryMetrics, horizon_values
+from gava_lab.metrics.recalibration import CalibratedScores, Calibration
 from gava_lab.models.constant_velocity import ConstantVelocity
 
 SCALAR_TEST_KEYS = ("ade", "fde", "nll_best", "nll_mixture", "lat_acc", "lon_acc")
@@ -88,6 +93,13 @@ class TrajectoryPredictor(L.LightningModule):
         self.val_maneuver = ManeuverHeads()
         self.test_metrics = TrajectoryMetrics(**metrics)
         self.test_results: dict | None = None  # the full metric set of the last test epoch
+        self.calibration: Calibration | None = None
+        self.calibrated_metrics: CalibratedScores | None = None
+
+    def attach_calibration(self, calibration: Calibration | None) -> None:
+        """Score ``calibration`` beside the raw outputs in every later test (None: raw only)."""
+        self.calibration = calibration
+        self.calibrated_metrics = CalibratedScores(calibration).to(self.device) if calibration is not None else None
 
     def forward(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         """The network's output with means and sigmas in metres."""
@@ -152,10 +164,16 @@ class TrajectoryPredictor(L.LightningModule):
         self.val_maneuver.reset()
 
     def test_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
-        self.test_metrics.update(self(batch), batch)
+        output = self(batch)
+        self.test_metrics.update(output, batch)
+        if self.calibrated_metrics is not None:
+            self.calibrated_metrics.update(output, batch)
 
     def on_test_epoch_end(self) -> None:
         results = self.test_metrics.compute()
+        if self.calibrated_metrics is not None:
+            results["calibrated"] = self.calibrated_metrics.compute()
+            self.calibrated_metrics.reset()
         self.test_results = results
         scalars = {f"test/{c}": results[c] for c in RMSE_COLUMNS}
         scalars.update({f"test/{k}": results[k] for k in SCALAR_TEST_KEYS})
