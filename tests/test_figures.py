@@ -1,5 +1,6 @@
 """The README's figures (gava_lab.reporting.figures): each is drawn by the notebook it is listed
-under, and each one published in docs/figures/ is shown in the README."""
+under, and each one published in docs/figures/ is shown once, on the front page (README.md) or
+in docs/results.md."""
 
 import re
 from pathlib import Path
@@ -19,12 +20,14 @@ def test_every_listed_figure_is_drawn_by_its_notebook():
         assert set(stems) <= drawn, f"{notebook} draws {sorted(drawn)}, not {sorted(set(stems) - drawn)}"
 
 
-def test_every_published_figure_is_in_the_readme():
+def test_every_published_figure_is_shown_once_on_the_front_page_or_in_the_results_page():
     readme = (ROOT / "README.md").read_text()
+    results_page = (ROOT / "docs" / "results.md").read_text()
     published = [s for stems in figures.DOC_FIGURES.values() for s in stems if (ROOT / "docs" / "figures" / f"{s}.png").is_file()]
     assert published, "no figure of gava_lab.reporting.figures.DOC_FIGURES in docs/figures"
     for stem in published:
-        assert f"(docs/figures/{stem}.png)" in readme, f"docs/figures/{stem}.png is not shown in the README"
+        shown = [f"(docs/figures/{stem}.png)" in readme, f"(figures/{stem}.png)" in results_page]
+        assert sum(shown) == 1, f"docs/figures/{stem}.png is shown {sum(shown)} times in README.md and docs/results.md"
 
 
 def test_publish_copies_what_was_drawn_and_names_what_was_not(tmp_path):

@@ -14,6 +14,6 @@ lon_future: 50     # longitudinal maneuver: mean speed over the next 5 s ...
 lon_past: 30       # ... against the past 3 s
 braking_ratio: 0.8
 accelerating_ratio: 1.25   # STDAN's 3-class variant (data.lon_classes=3)
-split: vehicle_id   # or rows (STDAN: consecutive rows, tracks shared; see README "Splits"), or test_only
+split: vehicle_id   # or rows (STDAN: consecutive rows, tracks shared; see docs/usage.md "Splits"), or test_only
                     # (every vehicle in test: gava-lab eval's default for files given at eval time)
 split_fractions: [0.7, 0.1, 0.2]

@@ -1,6 +1,6 @@
 # The small default, what the demo trains: 2 epochs of 250 batches (one of MSE pre-training, one of
 # NLL + cross-entropy), so that `make demo` takes about 15 minutes (issue 18; its wall time and output
-# are in the README). Results use the campaign budget instead (+budget=campaign: 2,000 steps).
+# are in docs/usage.md, "The main job"). Results use the campaign budget instead (+budget=campaign: 2,000 steps).
 _target_: lightning.pytorch.Trainer
 default_root_dir: ${paths.output_dir}
 accelerator: cpu

@@ -14,6 +14,7 @@ Commands and their primary configs in ``conf/``:
 - ``curves``     (run directories) learning curves of one run, or several side by side
 - ``claims``     (a runs root)     the claims ledger: each claim of the paper, our effect and its verdict
 - ``figures``    (a runs root)     the README's figures (tables as images too), drawn by the notebooks
+- ``headline``   (a runs root)     the README's headline results block, written and checked from the committed runs
 - ``mode-gap``   (a run directory) the evaluated mode's error split by which maneuver head was wrong
 - ``realism``    (options) the simulated scenarios' human drivers beside the real NGSIM minute
 - ``results``    (a runs root)     Table I / Table II style summaries over run directories
@@ -209,6 +210,7 @@ PLAIN_COMMANDS: dict[str, tuple[str, str]] = {
     "curves": ("gava_lab.reporting.curves", "learning curves of runs: gava-lab curves <run> [<run> ...] [--out PNG] [--table]"),
     "claims": ("gava_lab.reporting.claims", "the paper's claims against the committed results: gava-lab claims [results] [--write results/README.md]"),
     "figures": ("gava_lab.reporting.figures", "the README's figures from the notebooks: gava-lab figures [results] [--out docs/figures]"),
+    "headline": ("gava_lab.reporting.headline", "the README's headline results: gava-lab headline [results] [--write README.md | --check README.md]"),
     "mode-gap": ("gava_lab.reporting.modes", "where the predicted mode's error comes from: gava-lab mode-gap <run> [--split val]"),
     "realism": ("gava_lab.reporting.realism", "simulated drivers beside real NGSIM rows: gava-lab realism [--out results/realism]"),
     "results": ("gava_lab.results", "summarise run directories: gava-lab results <root> [--table 1|2] [--calibration]"),
