@@ -7,13 +7,13 @@ Commands and their primary configs in ``conf/``:
 - ``train``      (train.yaml)      train a model, test it beside constant velocity
 - ``eval``       (eval.yaml)       evaluate a run directory or checkpoint
 - ``calibrate``  (calibrate.yaml)  fit a run's post-hoc calibration on its validation split
-- ``demo``       (train.yaml)      the README's main job: preprocess + train + evaluate on the default data
+- ``demo``       (train.yaml)      the main job (docs/usage.md): preprocess + train + evaluate on the default data
 - ``sector-stats`` (train.yaml)    the visual sector on a store: field shares per speed bin, speed sensitivity
 - ``sweep``      (sweeps/*.yaml)   run or resume an Optuna study (see :mod:`gava_lab.sweep`)
 - ``campaign``   (campaign/*.yaml) many runs over several sittings, resumed by re-running it
 - ``curves``     (run directories) learning curves of one run, or several side by side
 - ``claims``     (a runs root)     the claims ledger: each claim of the paper, our effect and its verdict
-- ``figures``    (a runs root)     the README's figures (tables as images too), drawn by the notebooks
+- ``figures``    (a runs root)     the figures of README.md and docs/results.md (tables as images too), drawn by the notebooks
 - ``headline``   (a runs root)     the README's headline results block, written and checked from the committed runs
 - ``mode-gap``   (a run directory) the evaluated mode's error split by which maneuver head was wrong
 - ``realism``    (options) the simulated scenarios' human drivers beside the real NGSIM minute
@@ -209,7 +209,7 @@ PLAIN_COMMANDS: dict[str, tuple[str, str]] = {
     "campaign": ("gava_lab.campaign", "many resumable runs: gava-lab campaign <name> [--workers 2] [--status] [--dry-run]"),
     "curves": ("gava_lab.reporting.curves", "learning curves of runs: gava-lab curves <run> [<run> ...] [--out PNG] [--table]"),
     "claims": ("gava_lab.reporting.claims", "the paper's claims against the committed results: gava-lab claims [results] [--write results/README.md]"),
-    "figures": ("gava_lab.reporting.figures", "the README's figures from the notebooks: gava-lab figures [results] [--out docs/figures]"),
+    "figures": ("gava_lab.reporting.figures", "the docs' figures from the notebooks: gava-lab figures [results] [--out docs/figures]"),
     "headline": ("gava_lab.reporting.headline", "the README's headline results: gava-lab headline [results] [--write README.md | --check README.md]"),
     "mode-gap": ("gava_lab.reporting.modes", "where the predicted mode's error comes from: gava-lab mode-gap <run> [--split val]"),
     "realism": ("gava_lab.reporting.realism", "simulated drivers beside real NGSIM rows: gava-lab realism [--out results/realism]"),

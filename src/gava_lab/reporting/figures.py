@@ -1,8 +1,8 @@
-"""The README's figures, drawn by the notebooks from a results root.
+"""The figures of README.md and docs/results.md, drawn by the notebooks from a results root.
 
 ``gava-lab figures [results] [--out docs/figures]`` runs each notebook of :data:`DOC_FIGURES`
 headless with its defaults on the results root (default ``results/``, the committed
-campaigns), then copies the PNGs the README shows into ``--out``. A figure the notebook could
+campaigns), then copies the PNGs those pages show into ``--out``. A figure the notebook could
 not draw (its runs are missing) is named with the command that produces them; its earlier copy,
 if any, is left as it was and the command exits with status 1.
 """
@@ -17,7 +17,7 @@ from pathlib import Path
 
 from gava_lab.files import atomic_path
 
-# notebook -> the figures (PNG stems) of it that the README shows, in the README's order
+# notebook -> the figures (PNG stems) of it that README.md or docs/results.md shows (each once)
 DOC_FIGURES: dict[str, tuple[str, ...]] = {
     "02_main_results": ("table1_measured", "table1_rmse_vs_horizon"),
     "03_ablations": ("table2_measured", "table2_ablations"),
