@@ -313,10 +313,9 @@ def claims_section(root: Path) -> str:
         known = [v for v in (claims.HOLDS, claims.FAILS, claims.INCONCLUSIVE, claims.NOT_RUN) if v in values]
         return ", ".join(f"{verdict} {int(values[verdict])}" for verdict in [*known, *sorted(set(values.index) - set(known))])
 
-    holm = f"; after Holm's correction over its comparisons: {counts('Holm')}" if "Holm" in ledger else ""
     return (f"**Claims ledger** (`gava-lab claims`, the Table I and II runs): {len(ledger)} claims of the paper; "
-            f"verdicts: {counts('verdict')}{holm}. Each claim, its effect and interval: `{root.name}/README.md`, "
-            "\"Claims ledger\".")
+            f"verdicts, each from its own interval: {counts('verdict')}. Each claim, its effect, interval and what "
+            f"else the ledger says of it: `{root.name}/README.md`, \"Claims ledger\".")
 
 
 def headline_markdown(root: str | Path = "results") -> str:
