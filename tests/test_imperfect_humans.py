@@ -175,7 +175,8 @@ def test_the_causal_scenario_has_its_own_file_and_the_others_keep_theirs():
         names = {sim: load_scenario(compose(overrides=[f"+simulation={sim}"]).simulation)
                  for sim in ("imperfect", "imperfect_causal")}
     assert names["imperfect_causal"].measurement.causal and not names["imperfect"].measurement.causal
-    assert names["imperfect_causal"].measurement.smoothing == names["imperfect"].measurement.smoothing
+    assert names["imperfect_causal"].measurement.position_noise == names["imperfect"].measurement.position_noise
+    assert names["imperfect_causal"].measurement.seed == names["imperfect"].measurement.seed
     imperfect_off = load_scenario(tiny_imperfect())
     explicit_off = load_scenario(tiny_imperfect(measurement__causal=False))
     assert scenario_hash(imperfect_off, "1.0") == scenario_hash(explicit_off, "1.0")
