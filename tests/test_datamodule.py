@@ -180,3 +180,35 @@ def test_bad_loader_settings_name_the_setting(store_dir, setting):
     name, value = setting.split("=")
     with pytest.raises(ValueError, match=rf"data\.{name}: expected an integer"):
         TrajectoryDataModule(store_dir, **{name: float(value) if "." in value else int(value)})
+
+
+def test_a_share_of_training_vehicles_is_nested_and_seeded(store_dir):
+    """``train_fraction`` keeps every sample of ceil(f x V) training vehicles and no other; for one
+    seed the smaller share's vehicles are inside the larger share's; another seed draws others;
+    validation and test are untouched."""
+    def vehicles_of(dm: TrajectoryDataModule) -> set[int]:
+        train = dm.dataset("train")
+        return set(dm.store.sample_vehicle[train.indices].tolist())
+
+    whole = TrajectoryDataModule(store_dir)
+    all_vehicles = vehicles_of(whole)
+    shares = {f: TrajectoryDataModule(store_dir, train_fraction=f, seed=3) for f in (0.05, 0.2, 0.5)}
+    for f, dm in shares.items():
+        kept = vehicles_of(dm)
+        assert len(kept) == int(np.ceil(f * len(all_vehicles)))
+        every_sample = np.isin(whole.store.sample_vehicle[whole.dataset("train").indices], list(kept))
+        assert len(dm.dataset("train")) == every_sample.sum()
+        for split in ("val", "test"):
+            assert np.array_equal(dm.dataset(split).indices, whole.dataset(split).indices)
+    assert vehicles_of(shares[0.05]) <= vehicles_of(shares[0.2]) <= vehicles_of(shares[0.5])
+    assert vehicles_of(TrajectoryDataModule(store_dir, train_fraction=0.5, seed=4)) != vehicles_of(shares[0.5])
+    fixed = TrajectoryDataModule(store_dir, train_fraction=0.5, seed=4, train_subset_seed=3)
+    assert vehicles_of(fixed) == vehicles_of(shares[0.5])
+    assert np.array_equal(TrajectoryDataModule(store_dir, train_fraction=1.0).dataset("train").indices,
+                          whole.dataset("train").indices)
+
+
+@pytest.mark.parametrize("fraction", [0.0, -0.1, 1.5, True, "half"])
+def test_bad_train_fraction_names_the_setting(store_dir, fraction):
+    with pytest.raises(ValueError, match=r"data\.train_fraction: expected a number in \(0, 1\] or null"):
+        TrajectoryDataModule(store_dir, train_fraction=fraction)

@@ -10,3 +10,7 @@ mmap: true
 # the campaign budget's size
 val_subset: 10240
 val_subset_seed: 0
+# data efficiency: train on the samples of this share of the training vehicles (null: all), a
+# permutation drawn with train_subset_seed (null: the run's seed), nested across shares
+train_fraction: null
+train_subset_seed: null

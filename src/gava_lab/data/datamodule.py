@@ -10,7 +10,10 @@ the checkpoint records the epoch and how many of its batches were trained
 (:meth:`TrajectoryDataModule.state_dict`), and a resumed run trains exactly the remaining
 batches. Validation runs on a fixed random subset of ``val_subset`` samples of the val split,
 drawn once with ``val_subset_seed`` (the whole split when null), never the first batches in
-vehicle order.
+vehicle order. ``train_fraction`` trains on the samples of a share of the training *vehicles*:
+the first ``ceil(fraction x V)`` of a permutation of the V training vehicles drawn with
+``train_subset_seed`` (the run's seed when null), so that for one seed a smaller share is inside
+a larger one.
 """
 
 from __future__ import annotations
@@ -263,6 +266,14 @@ class EpochBatchSampler(Sampler[list[int]]):
             yield order[b * self.batch_size : (b + 1) * self.batch_size].tolist()
 
 
+def training_vehicle_share(sample_vehicle: np.ndarray, fraction: float, seed: int) -> np.ndarray:
+    """Positions (sorted) of the samples whose vehicle is among the first ``ceil(fraction x V)``
+    of a permutation, drawn with ``seed``, of the V distinct vehicles of ``sample_vehicle`` (S,)."""
+    vehicles = np.unique(sample_vehicle)
+    kept = np.random.default_rng(seed).permutation(vehicles)[: int(np.ceil(fraction * len(vehicles)))]
+    return np.flatnonzero(np.isin(sample_vehicle, kept))
+
+
 class TrajectoryDataModule(L.LightningDataModule):
     """Train/val/test loaders over a sample store directory (see :mod:`gava_lab.data.pipeline`).
 
@@ -285,8 +296,13 @@ class TrajectoryDataModule(L.LightningDataModule):
         data_dir: str | Path | None = None,
         val_subset: int | None = None,
         val_subset_seed: int = 0,
+        train_fraction: float | None = None,
+        train_subset_seed: int | None = None,
     ) -> None:
         super().__init__()
+        if train_fraction is not None and (isinstance(train_fraction, bool) or not isinstance(train_fraction, (int, float))
+                                           or not 0.0 < train_fraction <= 1.0):
+            raise ValueError(f"data.train_fraction: expected a number in (0, 1] or null, got {train_fraction!r}")
         for name, value in (("batch_size", batch_size), ("eval_batch_size", eval_batch_size),
                             ("val_subset", val_subset), ("num_workers", num_workers)):
             minimum = 0 if name == "num_workers" else 1
@@ -301,6 +317,8 @@ class TrajectoryDataModule(L.LightningDataModule):
         self.eval_batch_size = eval_batch_size or batch_size
         self.val_subset = val_subset
         self.val_subset_seed = val_subset_seed
+        self.train_fraction = train_fraction
+        self.train_subset_seed = seed if train_subset_seed is None else train_subset_seed
         self.train_sampler: EpochBatchSampler | None = None
         self._sampler_state: dict[str, int] | None = None
         self.feature_names = tuple(features)
@@ -338,6 +356,10 @@ class TrajectoryDataModule(L.LightningDataModule):
             if self.val_subset is not None and self.val_subset < len(val):
                 chosen = np.random.default_rng(self.val_subset_seed).choice(len(val), self.val_subset, replace=False)
                 val.indices = val.indices[np.sort(chosen)]
+            if self.train_fraction is not None and self.train_fraction < 1.0:
+                train = self.datasets["train"]
+                train.indices = train.indices[training_vehicle_share(
+                    self.store.sample_vehicle[train.indices], self.train_fraction, self.train_subset_seed)]
 
     def dataset(self, split: str) -> StoreBatches:
         self.setup()
