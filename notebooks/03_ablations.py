@@ -166,15 +166,18 @@ else:
 # ## The claims ledger
 #
 # Each claim of the paper's experiments (Tables I and II and their text) against the runs on the
-# default data at its default AV penetration: our effect with its 95% CI over seeds and the
-# verdict (`gava_lab.reporting.claims`; `results/README.md` holds the same table for the
-# committed runs).
+# default data at its default AV penetration: our effect with its 95% CI over seeds, whether
+# that interval rejects the paper's effect size, the smallest effect these seeds would detect
+# (80% power), the verdict and the verdict after Holm's correction over all the comparisons
+# (`gava_lab.reporting.claims`; `results/README.md` holds the same table for the committed runs).
 
 # %%
-ledger = claims.ledger(claims.default_runs(RESULTS_ROOT))
+ledger_runs = claims.default_runs(RESULTS_ROOT)
+ledger = claims.ledger(ledger_runs)
 out.table(ledger, "claims_ledger", title="Claims ledger (gava-lab claims): effect = (B - A) / B of the test RMSE, "
-          "mean ± 95% CI over seeds")
+          "mean ± 95% CI over seeds; " + " ".join(claims.ledger_notes(ledger_runs)))
 display(ledger)
+display(Markdown("\n\n".join(claims.ledger_notes(ledger_runs))))
 
 # %%
 manifest = out.finish()

@@ -4,6 +4,7 @@ results/README.md is what `gava-lab claims` computes from the committed runs."""
 import math
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -82,3 +83,67 @@ def test_the_ledger_reads_one_setting_of_the_committed_runs():
     assert finished("table1_core") | finished("table2_core") <= read
     assert read <= finished("table1_core") | finished("table2_core") | finished("tables_extra")
     assert not read & (finished("time_stride") | finished("mixed_autonomy"))
+
+
+def test_an_interval_that_excludes_the_paper_effect_rejects_it_and_one_that_holds_it_does_not():
+    # GAVA 3-4% below STDAN with a tight interval: the paper's 14.7% is outside it
+    small = claims.comparisons(runs({"GAVA": [5.0, 5.1, 4.9], "STDAN": [5.2, 5.3, 5.1]})).iloc[0]
+    assert small["verdict"] == claims.HOLDS and small["paper"] == claims.REJECTED
+    # about the paper's size, but noisy: not rejected (and inconclusive)
+    noisy = claims.comparisons(runs({"GAVA": [4.4, 5.6, 4.7], "STDAN": [5.9, 5.5, 5.8]})).iloc[0]
+    assert abs(noisy["effect"] - noisy["paper_effect"]) < noisy["effect_ci95"]
+    assert noisy["paper"] == claims.NOT_REJECTED
+    one_seed = claims.comparisons(runs({"GAVA": [5.0], "STDAN": [6.0]})).iloc[0]
+    assert math.isnan(one_seed["detectable"]) and pd.isna(one_seed["paper"])
+    line = claims.ledger(runs({"GAVA": [5.0, 5.1, 4.9], "STDAN": [5.2, 5.3, 5.1]})).iloc[0]
+    assert line["paper's effect"] == claims.REJECTED
+
+
+def test_the_minimum_detectable_effect_is_found_four_times_in_five():
+    """Paired sets of 3 seeds whose true mean difference is the MDE computed from their true
+    spread: the test behind the verdicts rejects about 80% of them."""
+    sigma, n = 0.2, 3
+    mde = claims.detectable_noncentrality(n - 1) * sigma / math.sqrt(n)
+    rng = np.random.default_rng(0)
+    found = 0
+    draws = 4000
+    for d in rng.normal(mde, sigma, (draws, n)):
+        diff = claims.difference(pd.Series([0.0] * n), pd.Series(d))
+        found += claims.tested_verdict(diff.mean, diff.p_value) == claims.HOLDS
+    assert abs(found / draws - claims.POWER) < 0.03
+    # the ledger's MDE is that factor times the paired standard error, relative to B's mean
+    row = claims.comparisons(runs({"GAVA": [5.0, 5.1, 4.9], "STDAN": [6.0, 6.3, 5.9]})).iloc[0]
+    d = np.array([1.0, 1.2, 1.0])
+    assert row["detectable_m"] == pytest.approx(claims.detectable_noncentrality(2) * d.std(ddof=1) / math.sqrt(3))
+    assert row["detectable"] == pytest.approx(row["detectable_m"] / np.mean([6.0, 6.3, 5.9]))
+    assert row["detectable_m"] > row["difference_ci95"]  # 80% power needs more than the half-width
+
+
+def test_holm_adjusts_over_the_comparisons_with_a_p_value():
+    p = pd.Series([0.01, 0.04, 0.03, 0.005, math.nan])
+    np.testing.assert_allclose(claims.holm_adjusted(p).to_numpy(), [0.03, 0.06, 0.06, 0.02, math.nan])
+
+
+def test_a_barely_significant_claim_is_inconclusive_after_holm_and_a_strong_one_still_holds():
+    every = {"GAVA": [5.0, 5.1, 4.9], "STDAN": [5.3, 5.25, 5.15], "CS-LSTM": [7.0, 7.1, 7.2],
+             "S-LSTM": [8.0, 8.1, 8.2], "GAVA (-IaM)": [9.0, 9.11, 9.19]}
+    frame = runs(every)
+    parts = claims.comparisons(frame).set_index(["claim", "better", "worse", "horizon_s"])
+    weak = parts.loc[("gava_below_stdan", "GAVA", "STDAN", 5)]
+    assert weak["verdict"] == claims.HOLDS and 0.01 < weak["p_value"] < 0.05
+    assert weak["verdict_holm"] == claims.INCONCLUSIVE and weak["p_holm"] >= 0.05
+    line = claims.ledger(frame).set_index("claim")["Holm"]
+    keys = [c.key for c in claims.CLAIMS]
+    holm = dict(zip(keys, line))
+    assert holm["gava_below_stdan"] == claims.INCONCLUSIVE
+    assert holm["no_iam_below_slstm"] == claims.HOLDS  # -IaM 1.0 m worse than S-LSTM, spread 0.01 m
+    assert set(parts["p_holm"].dropna()) and (parts["p_holm"].dropna() >= parts["p_value"].dropna()).all()
+
+
+def test_the_committed_ledger_says_what_its_intervals_cover_and_where_each_run_was_tested():
+    block = claims.read_block(ROOT / "results" / "README.md")
+    assert "training seeds on one simulation (SUMO seed 42)" in block
+    frame = claims.default_runs(ROOT / "results")
+    gava = frame[frame["model"] == "GAVA"].sort_values("seed")
+    steps = ", ".join(f"s{int(r.seed)} {int(r.tested_step):,}" for r in gava.itertuples())
+    assert f"GAVA {steps};" in block

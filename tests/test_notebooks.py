@@ -139,8 +139,11 @@ def test_03_ablations_match_the_registry(tiny_results):
     expect(manifest, "table2_measured.csv", "table2_side_by_side.csv", "table2_reported.csv", "table2_ablations.png",
            "thresholds_sweep.csv", "thresholds_sweep.png", "claims_ledger.csv")
     ledger = pd.read_csv(out / "claims_ledger.csv")
-    assert len(ledger) == len(claims.CLAIMS) and set(ledger["verdict"]) <= {
-        claims.HOLDS, claims.FAILS, claims.INCONCLUSIVE, claims.NOT_RUN}
+    verdicts = {claims.HOLDS, claims.FAILS, claims.INCONCLUSIVE, claims.NOT_RUN}
+    assert len(ledger) == len(claims.CLAIMS) and set(ledger["verdict"]) | set(ledger["Holm"]) <= verdicts
+    computed = claims.ledger(claims.default_runs(tiny_results / "logs"))
+    assert ledger["Holm"].tolist() == computed["Holm"].tolist()
+    assert ledger["detectable"].fillna("-").tolist() == computed["detectable"].tolist()
     table = pd.read_csv(out / "table2_measured.csv")
     _same(table, _summary(tiny_results, TABLE2), ["dataset", "model"], [*RMSE, "n"])
     assert set(table["model"]) == {"GAVA", "GAVA (-VM)"}

@@ -10,7 +10,7 @@ from scipy import stats
 
 from gava_lab.config import compose
 from gava_lab.results import (budget_note, provenance_note, collect, dedupe_baselines, format_table1, format_table2, mean_ci,
-                              split_settings, summarize, thread_warning, untrained_note)
+                              split_settings, summarize, checkpoint_steps_note, thread_warning, untrained_note)
 from gava_lab.record import below_campaign_budget, trainer_budget
 from gava_lab.runs import RunDir
 
@@ -276,3 +276,19 @@ def test_provenance_note_names_budget_commits_and_dirty_trees():
     assert note.startswith("3 trained runs. Every run at the campaign budget (")
     assert note.endswith("Commits: 8e310e1 (2 runs), b7aa878 (1 run); 1 from a tree with uncommitted changes.")
     assert provenance_note(frame[frame["kind"] == "baseline"]) is None
+
+
+def test_the_provenance_names_the_step_each_run_was_tested_at(tmp_path):
+    for seed, step in ((2, 500), (1, 1500)):
+        _write_run(tmp_path / "logs" / f"gava{seed}", seed=seed,
+                   extra={"tested": {"checkpoint": "checkpoints/best.ckpt", "global_step": step}, "global_step": 2000})
+    _write_run(tmp_path / "logs" / "stdan1", model="STDAN", task="table1_stdan",
+               extra={"tested": {"global_step": 2000}, "global_step": 2000})
+    frame = collect(tmp_path / "logs", include_baselines=True)
+    assert frame.loc[frame["kind"] == "baseline", "tested_step"].isna().all()
+    note = checkpoint_steps_note(frame)
+    assert note == ("Tested at the best validation step (by seed) of 2,000 trained steps each: "
+                    "GAVA s1 1,500, s2 500; STDAN s1 2,000.")
+    assert provenance_note(frame).endswith(note)
+    _write_run(tmp_path / "old" / "a")  # written before runs recorded their tested step
+    assert checkpoint_steps_note(collect(tmp_path / "old")) is None

@@ -39,8 +39,8 @@ from gava_lab.record import below_campaign_budget, describe_budget, describe_cam
 from gava_lab.runs import EVAL, TRIAL, RunDir
 
 ID_COLUMNS = ("run_dir", "kind", "run_kind", "model", "variant", "experiment", "dataset", "seed", "av_penetration")
-RECORD_COLUMNS = ("store_dir", "evaluated_run", "commit", "dirty", "epochs", "train_batches", "test_samples",
-                  "below_budget", "threads")
+RECORD_COLUMNS = ("store_dir", "evaluated_run", "commit", "dirty", "epochs", "train_batches", "tested_step",
+                  "global_step", "test_samples", "below_budget", "threads")
 log = logging.getLogger(__name__)
 BASELINE_KEY = ("model", "dataset", "store_dir", "test_samples", "av_penetration")
 
@@ -75,6 +75,8 @@ def read_run(run: RunDir | Path | str, include_baselines: bool = False) -> list[
         "dirty": run.git.get("dirty"),
         "epochs": budget.get("epochs"),
         "train_batches": budget.get("train_batches"),
+        "tested_step": (summary.get("tested") or {}).get("global_step"),
+        "global_step": summary.get("global_step"),
         "below_budget": below_campaign_budget(budget),
         "threads": run.threads,
     }
@@ -87,7 +89,7 @@ def read_run(run: RunDir | Path | str, include_baselines: bool = False) -> list[
         row = {**base, "kind": kind, "model": name, "test_samples": (metrics or {}).get("num_samples")}
         if kind == "baseline":
             row["seed"] = None  # no training, no seed
-            row["epochs"] = row["train_batches"] = None
+            row["epochs"] = row["train_batches"] = row["tested_step"] = row["global_step"] = None
         _flatten("", metrics, row)
         if kind == "trained":
             row["train_time_s"] = summary.get("train_time_s")
@@ -259,9 +261,33 @@ def provenance_note(frame: pd.DataFrame) -> str | None:
     commits = trained.get("commit", pd.Series(index=trained.index, dtype=object)).fillna("unknown")
     counts = commits.map(lambda c: str(c)[:7]).value_counts(sort=False)
     dirty = int(trained.get("dirty", pd.Series(False, index=trained.index)).fillna(False).astype(bool).sum())
+    steps = checkpoint_steps_note(trained)
     return (f"{len(trained)} trained runs. {budget} Commits: "
             + ", ".join(f"{c} ({n} run{'s' if n > 1 else ''})" for c, n in counts.items())
-            + (f"; {dirty} from a tree with uncommitted changes" if dirty else "; every tree clean") + ".")
+            + (f"; {dirty} from a tree with uncommitted changes" if dirty else "; every tree clean") + "."
+            + (f" {steps}" if steps else ""))
+
+
+def checkpoint_steps_note(frame: pd.DataFrame) -> str | None:
+    """The step of the checkpoint each trained run of ``frame`` was tested at (its best
+    validation step), by model and seed, and the steps the runs trained; None without a record."""
+    trained = frame[frame["kind"] == "trained"] if "kind" in frame else frame
+    if trained.empty or "tested_step" not in trained or trained["tested_step"].isna().all():
+        return None
+    trained = trained.drop_duplicates("run_dir") if "run_dir" in trained else trained
+    parts = []
+    for model, runs in trained.groupby("model", sort=False):
+        runs = runs.sort_values("seed", na_position="last")
+        parts.append(f"{model} " + ", ".join(f"s{_step(r.seed)} {_step(r.tested_step)}" for r in runs.itertuples()))
+    final = sorted({s for s in trained.get("global_step", pd.Series(dtype=float)).map(_int) if s is not None})
+    of = (f" of {final[0]:,} trained steps each" if len(final) == 1
+          else f" of {', '.join(f'{s:,}' for s in final)} trained steps" if final else "")
+    return f"Tested at the best validation step (by seed){of}: " + "; ".join(parts) + "."
+
+
+def _step(value) -> str:
+    step = _int(value)
+    return "?" if step is None else f"{step:,}"
 
 
 def untrained_note(root: str | Path) -> str | None:

@@ -14,7 +14,26 @@ every campaign does; Welch's interval otherwise), divided by B's mean. Verdicts:
 
 A claim over several comparisons (``A`` worst of several, ``A`` best at every horizon) holds
 when each of its comparisons holds, does not hold when any does not, and is inconclusive
-otherwise.
+otherwise. Beside that verdict:
+
+- the paper's effect: ``rejected`` when the interval of our relative effect excludes the one
+  the paper's NGSIM tables give (our data and budget are not the paper's, so this says that
+  the paper's size does not carry over here, not that it is wrong on NGSIM);
+- the minimum detectable effect: the true mean difference that a two-sided test at 5% on these
+  seeds would detect with 80% power, ``MDE = lambda * SE`` with ``SE = s_d / sqrt(n)`` (paired;
+  Welch's ``sqrt(s_a^2 / n_a + s_b^2 / n_b)`` otherwise) and ``lambda`` the noncentrality at
+  which the noncentral t with the test's degrees of freedom exceeds ``t_{0.975}`` in absolute
+  value with probability 0.8 (Cohen, *Statistical Power Analysis for the Behavioral Sciences*,
+  1988, ch. 2; 5.65 x SE at n = 3 seeds, where the CI half-width is 4.30 x SE). ``s_d`` is
+  itself estimated from the few seeds, so the MDE is as uncertain as the interval;
+- the verdict after Holm's step-down correction (Holm, "A simple sequentially rejective
+  multiple test procedure", Scand. J. Statist. 6, 1979) over every comparison of every claim
+  that has an interval: the two-sided p-values of the t-tests behind the intervals are adjusted
+  so that the chance of any false verdict in the whole ledger stays below 5%, then combined per
+  claim by the same rule as the raw verdicts.
+
+Every interval is over training seeds on one simulation and its one test split: it measures how
+much training varies, not how much another simulation (or real data) would.
 
     gava-lab claims [results] [--dataset sumo] [--write results/README.md]
 """
@@ -26,14 +45,17 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
-from scipy import stats
+from scipy import optimize, stats
 
+from gava_lab import results
 from gava_lab.data.prediction import HORIZONS_S, horizon_column
 from gava_lab.reporting import paper
-from gava_lab.results import mean_ci
 
 HOLDS, FAILS, INCONCLUSIVE, NOT_RUN = "holds", "does not hold", "inconclusive", "not run"
+REJECTED, NOT_REJECTED = "rejected", "not rejected"  # the paper's effect size against our interval
+ALPHA, POWER = 0.05, 0.8
 
 
 @dataclass(frozen=True)
@@ -74,6 +96,11 @@ CLAIMS = (
 )
 
 
+def claim_models() -> list[str]:
+    """The models the claims compare, in the order they first appear."""
+    return list(dict.fromkeys(m for claim in CLAIMS for c in claim.comparisons for m in (c.better, c.worse)))
+
+
 def per_seed(frame: pd.DataFrame, model: str, metric: str) -> pd.Series:
     """``metric`` of ``model``'s trained runs by seed (runs of one seed averaged)."""
     if frame.empty or metric not in frame:
@@ -82,21 +109,85 @@ def per_seed(frame: pd.DataFrame, model: str, metric: str) -> pd.Series:
     return rows.groupby("seed")[metric].mean().dropna()
 
 
-def difference_ci(better: pd.Series, worse: pd.Series, confidence: float = 0.95) -> tuple[float, float, int, bool]:
-    """(mean of worse - better, CI half-width, seeds, paired) of two per-seed series; the
-    half-width is NaN with fewer than 2 seeds."""
+@dataclass(frozen=True)
+class Difference:
+    """``worse - better`` of two per-seed series: its mean, standard error and the t-test's
+    degrees of freedom (NaN with fewer than 2 seeds), the seeds and whether they are paired."""
+
+    mean: float
+    se: float
+    dof: float
+    seeds: int
+    paired: bool
+
+    def half_width(self, confidence: float = 0.95) -> float:
+        return float(stats.t.ppf(0.5 + confidence / 2, self.dof) * self.se) if self.dof > 0 else math.nan
+
+    @property
+    def p_value(self) -> float:
+        """Two-sided p-value of the t-test of ``mean = 0`` (NaN without an interval)."""
+        if not self.dof > 0:
+            return math.nan
+        if self.se == 0:
+            return 0.0 if self.mean != 0 else 1.0
+        return float(2 * stats.t.sf(abs(self.mean) / self.se, self.dof))
+
+    @property
+    def detectable(self) -> float:
+        """The minimum detectable difference (m): ``noncentrality(dof) * se``."""
+        return detectable_noncentrality(self.dof) * self.se if self.dof > 0 else math.nan
+
+
+def difference(better: pd.Series, worse: pd.Series) -> Difference:
+    """The paired difference by seed when both series hold the same seeds (at least 2), else
+    Welch's for two independent samples."""
     common = better.index.intersection(worse.index)
     if len(common) >= 2 and len(common) == len(better) == len(worse):
-        mean, half, n = mean_ci(worse[common] - better[common], confidence)
-        return mean, half, n, True
+        d = (worse[common] - better[common]).to_numpy(float)
+        return Difference(float(d.mean()), float(d.std(ddof=1) / math.sqrt(d.size)), d.size - 1, d.size, True)
     a, b = better.to_numpy(float), worse.to_numpy(float)
     mean = float(b.mean() - a.mean()) if a.size and b.size else math.nan
     if a.size < 2 or b.size < 2:
-        return mean, math.nan, min(a.size, b.size), False
+        return Difference(mean, math.nan, math.nan, min(a.size, b.size), False)
     va, vb = a.var(ddof=1) / a.size, b.var(ddof=1) / b.size
     dof = (va + vb) ** 2 / (va ** 2 / (a.size - 1) + vb ** 2 / (b.size - 1)) if va + vb > 0 else a.size + b.size - 2
-    half = stats.t.ppf(0.5 + confidence / 2, dof) * math.sqrt(va + vb)
-    return mean, float(half), min(a.size, b.size), False
+    return Difference(mean, math.sqrt(va + vb), float(dof), min(a.size, b.size), False)
+
+
+def difference_ci(better: pd.Series, worse: pd.Series, confidence: float = 0.95) -> tuple[float, float, int, bool]:
+    """(mean of worse - better, CI half-width, seeds, paired) of two per-seed series; the
+    half-width is NaN with fewer than 2 seeds."""
+    d = difference(better, worse)
+    return d.mean, d.half_width(confidence), d.seeds, d.paired
+
+
+def detectable_noncentrality(dof: float, alpha: float = ALPHA, power: float = POWER) -> float:
+    """The noncentrality lambda at which a two-sided t-test at level ``alpha`` with ``dof``
+    degrees of freedom rejects with probability ``power``: the minimum detectable effect in
+    units of the standard error."""
+    critical = stats.t.ppf(1 - alpha / 2, dof)
+
+    def shortfall(lam: float) -> float:  # the lower tail is negligible (scipy gives NaN far out)
+        return stats.nct.sf(critical, dof, lam) + np.nan_to_num(stats.nct.cdf(-critical, dof, lam)) - power
+
+    return float(optimize.brentq(shortfall, 0.0, 10 * critical + 10))
+
+
+def holm_adjusted(p_values: pd.Series) -> pd.Series:
+    """Holm's step-down adjusted p-values (Holm 1979) over the non-NaN entries: the i-th
+    smallest of m is ``max over j <= i of min(1, (m - j + 1) p_(j))``; NaN stays NaN."""
+    valid = p_values.dropna().sort_values(kind="stable")
+    m = len(valid)
+    adjusted = np.minimum(1.0, np.maximum.accumulate((m - np.arange(m)) * valid.to_numpy(float)))
+    return pd.Series(adjusted, index=valid.index).reindex(p_values.index)
+
+
+def paper_verdict(effect: float, half: float, paper_effect: float) -> str:
+    """``rejected`` when the interval ``effect ± half`` excludes the paper's effect; NaN where
+    either is missing."""
+    if any(math.isnan(v) for v in (effect, half, paper_effect)):
+        return math.nan
+    return REJECTED if abs(paper_effect - effect) > half else NOT_REJECTED
 
 
 def verdict(mean: float, half: float) -> str:
@@ -105,6 +196,16 @@ def verdict(mean: float, half: float) -> str:
     if math.isnan(half):
         return INCONCLUSIVE
     return HOLDS if mean - half > 0 else FAILS if mean + half < 0 else INCONCLUSIVE
+
+
+def tested_verdict(mean: float, p_value: float, alpha: float = ALPHA) -> str:
+    """The verdict of a two-sided test at ``alpha`` (the same as :func:`verdict` for the
+    unadjusted p-value, up to rounding at the boundary)."""
+    if math.isnan(mean):
+        return NOT_RUN
+    if math.isnan(p_value) or p_value >= alpha:
+        return INCONCLUSIVE
+    return HOLDS if mean > 0 else FAILS
 
 
 def _combined(verdicts: list[str]) -> str:
@@ -132,31 +233,63 @@ def _paper_effect(comparison: Comparison, reported: pd.DataFrame) -> float:
 
 def comparisons(frame: pd.DataFrame) -> pd.DataFrame:
     """One row per comparison of every claim: measured difference (m), its interval, the
-    relative effect and its interval, the paper's relative effect, seeds, pairing, verdict."""
+    relative effect and its interval, the paper's relative effect and whether our interval
+    rejects it, the minimum detectable relative effect, seeds, pairing, the t-test's p-value,
+    the verdict, and the p-value and verdict after Holm's correction over every comparison."""
     rows, reported = [], _reported_ngsim()
     for claim in CLAIMS:
         for c in claim.comparisons:
             metric = horizon_column(c.horizon_s)
             better, worse = per_seed(frame, c.better, metric), per_seed(frame, c.worse, metric)
-            mean, half, n, paired = difference_ci(better, worse)
+            d = difference(better, worse)
+            half = d.half_width()
             base = float(worse.mean()) if len(worse) else math.nan
+            relative = (lambda v: v / base) if base else (lambda v: math.nan)  # noqa: E731
+            paper_effect = _paper_effect(c, reported)
             rows.append({"claim": claim.key, "better": c.better, "worse": c.worse, "horizon_s": c.horizon_s,
-                         "difference_m": mean, "difference_ci95": half, "effect": mean / base if base else math.nan,
-                         "effect_ci95": half / base if base else math.nan, "paper_effect": _paper_effect(c, reported),
-                         "seeds": n, "paired": paired, "verdict": verdict(mean, half)})
-    return pd.DataFrame(rows)
+                         "difference_m": d.mean, "difference_ci95": half, "effect": relative(d.mean),
+                         "effect_ci95": relative(half), "paper_effect": paper_effect,
+                         "paper": paper_verdict(relative(d.mean), relative(half), paper_effect),
+                         "detectable_m": d.detectable, "detectable": relative(d.detectable),
+                         "seeds": d.seeds, "paired": d.paired, "p_value": d.p_value, "verdict": verdict(d.mean, half)})
+    table = pd.DataFrame(rows)
+    table["p_holm"] = holm_adjusted(table["p_value"])
+    table["verdict_holm"] = [tested_verdict(m, p) for m, p in zip(table["difference_m"], table["p_holm"])]
+    return table
 
 
 def ledger(frame: pd.DataFrame) -> pd.DataFrame:
     """One line per claim: the claim, our effect (the first comparison's, or the range over its
-    comparisons), the paper's, the seeds and the verdict."""
+    comparisons), the paper's and whether our interval rejects it, the minimum detectable
+    effect, the seeds, the verdict and the verdict after Holm's correction."""
     parts = comparisons(frame)
     lines = []
     for claim in CLAIMS:
         part = parts[parts["claim"] == claim.key]
         lines.append({"claim": claim.text, "measured": _effect_text(part), "paper": _paper_text(part),
-                      "seeds": _seeds_text(part), "verdict": _combined(list(part["verdict"]))})
+                      "paper's effect": _paper_verdict_text(part), "detectable": _detectable_text(part),
+                      "seeds": _seeds_text(part), "verdict": _combined(list(part["verdict"])),
+                      "Holm": _combined(list(part["verdict_holm"]))})
     return pd.DataFrame(lines)
+
+
+def _paper_verdict_text(part: pd.DataFrame) -> str:
+    judged = part["paper"].dropna()
+    if judged.empty:
+        return "-"
+    rejected = int((judged == REJECTED).sum())
+    if len(part) == 1:
+        return judged.iloc[0]
+    return f"{REJECTED} in {rejected} of {len(judged)}"
+
+
+def _detectable_text(part: pd.DataFrame) -> str:
+    values = 100 * part["detectable"].dropna()
+    if values.empty:
+        return "-"
+    if len(values) == 1:
+        return f"{values.iloc[0]:.1f}%"
+    return f"{values.min():.1f}% to {values.max():.1f}%"
 
 
 def _effect_text(part: pd.DataFrame) -> str:
@@ -190,13 +323,41 @@ def _seeds_text(part: pd.DataFrame) -> str:
 
 
 def ledger_markdown(frame: pd.DataFrame, dataset: str) -> str:
-    """The ledger as a markdown table with its caption."""
+    """The ledger as a markdown table with its caption and the provenance of its runs."""
     from gava_lab.reporting.outputs import to_markdown
 
+    parts = comparisons(frame)
+    family = int(parts["p_value"].notna().sum())
     caption = (f"Claims ledger on `{dataset}` (`gava-lab claims`): effect = (B - A) / B of the 5 s test RMSE of "
                "the claim's better model A against B, mean ± 95% CI over training seeds; paper: the same from "
-               "its reported NGSIM tables.")
-    return caption + "\n\n" + to_markdown(ledger(frame)).rstrip("\n")
+               "its reported NGSIM tables; paper's effect: `rejected` where our interval excludes the paper's "
+               "effect (its size does not carry over to these data and this budget; it says nothing of NGSIM); "
+               "detectable: the smallest true effect a two-sided test at 5% on these seeds finds with 80% power "
+               "(noncentral t times the standard error of the difference, Cohen 1988); Holm: the verdict after "
+               f"Holm's correction (Holm 1979) over the {family} comparisons with an interval, family-wise 5%.")
+    return "\n\n".join([caption, to_markdown(ledger(frame)).rstrip("\n"), *ledger_notes(frame)])
+
+
+def ledger_notes(frame: pd.DataFrame) -> list[str]:
+    """The provenance lines under the ledger: what its intervals cover and the step each run
+    of the claims' models was tested at."""
+    judged = frame[frame["model"].isin(claim_models())] if "model" in frame else frame
+    return [note for note in (seeds_note(judged), results.checkpoint_steps_note(judged)) if note]
+
+
+def seeds_note(frame: pd.DataFrame) -> str | None:
+    """What the intervals cover: training seeds on the simulations the runs' data came from."""
+    if frame.empty or "run_dir" not in frame:
+        return None
+    from gava_lab.runs import RunDir
+
+    simulations = sorted({str(RunDir(d).value("simulation.seed")) for d in frame["run_dir"].unique()})
+    if simulations == ["None"]:
+        return "The intervals cover training seeds on one data set and its one test split, not data variation."
+    which = (f"one simulation (SUMO seed {simulations[0]})" if len(simulations) == 1
+             else f"the simulations of SUMO seeds {', '.join(simulations)}")
+    return (f"The intervals cover training seeds on {which} and its one test split: they say how much training "
+            "varies, not how much another simulation, another road or real data would.")
 
 
 BEGIN, END = "<!-- claims ledger: gava-lab claims --write results/README.md -->", "<!-- end of the claims ledger -->"
@@ -239,7 +400,6 @@ def default_runs(root: str | Path, dataset: str = "sumo") -> pd.DataFrame:
     (:func:`~gava_lab.reporting.runinfo.comparable_runs`: the overrides besides experiment, seed
     and each model's recipe shared by the most experiments), so that no claim averages runs of
     another budget or option, e.g. issue 18's GAVA runs at the demo budget beside the campaign's."""
-    from gava_lab import results
     from gava_lab.config import compose
     from gava_lab.reporting.runinfo import NOT_A_SETTING_PREFIXES, PER_MODEL_RECIPE, comparable_runs
 
