@@ -30,7 +30,8 @@
 #
 # Means and 95% CIs are over distinct training seeds; with one seed the tables and figures say
 # "n = 1". Reliability bins are pooled over the runs of a model. `gava-lab results <root>
-# --calibration` prints the same numbers.
+# --calibration` prints the same numbers. The last section sets the raw figures beside those of
+# a post-hoc calibration fitted on validation data (`gava-lab calibrate`).
 
 # %% tags=["parameters"]
 RESULTS_ROOT = None  # a directory holding run directories (metrics.json + config.yaml); None: ../logs if it holds a run newer than ../results, else ../results
@@ -94,6 +95,28 @@ if not summary.empty:
     pooled = calibration.reliability(runs)
     out.table(pooled, "calibration_reliability", title="Reliability bins, pooled over the runs of each model")
     out.figure(calibration.reliability_figure(pooled), "calibration_reliability")
+
+# %% [markdown]
+# ## Post-hoc calibration: raw against calibrated
+#
+# `gava-lab calibrate run_dir=<run>` fits four calibrations on the run's validation split, never
+# on test (`docs/calibration.md`): temperature scaling of both maneuver heads, variance scaling
+# of every mode's sigmas per future step and axis (the mixture NLL's optimum), isotonic
+# recalibration of the chi-square CDF of the evaluated mode's squared Mahalanobis distance, and
+# split-conformal regions at 80% and 95%. `gava-lab eval` of a run with `calibration.json`
+# scores them on test beside the raw model; every such eval under `RESULTS_ROOT` is shown (the
+# default and imperfect runs on their own test splits, and zero-shot on the real I-80 minute),
+# one colour per eval. "gap": the mean |coverage - level| over the levels 0.05, ..., 0.95.
+
+# %%
+recalibrated = calibration.calibrated_runs(results.collect(root, include_evals=True)) if root.exists() else pd.DataFrame()
+if recalibrated.empty:
+    out.missing("evals with a post-hoc calibration", "gava-lab calibrate run_dir=<run>\ngava-lab eval run_dir=<run>",
+                f"No eval under {root} scores a calibration (docs/calibration.md has the commands of the committed ones).")
+else:
+    table = calibration.recalibration_table(recalibrated)
+    out.table(table, "recalibration", title="Raw against post-hoc calibrated (fitted on validation, scored on test)")
+    out.figure(calibration.recalibration_figure(recalibrated), "recalibration_coverage")
 
 # %%
 manifest = out.finish()

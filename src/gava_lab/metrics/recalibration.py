@@ -28,6 +28,7 @@ seen. :class:`CalibratedScores` scores all four on test data.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -83,11 +84,6 @@ class ModeResiduals:
         return cls((target[..., 0] - mu_x) / sigma_x, (target[..., 1] - mu_y) / sigma_y, rho,
                    torch.log(sigma_x) + torch.log(sigma_y) + 0.5 * torch.log((1 - rho * rho).clamp_min(RHO_EPS)),
                    fut_mask.bool(), most_probable_mode(output["lat_prob"], output["lon_prob"]))
-
-    def d2(self, scale: torch.Tensor) -> torch.Tensor:
-        """(N, M, T) squared Mahalanobis distance of every mode with its sigmas times ``scale``
-        (T, 2) (a_t on x, b_t on y)."""
-        return scaled_d2(self.zx, self.zy, self.rho, scale[:, 0], scale[:, 1])
 
     def evaluated_d2(self, scale: torch.Tensor) -> torch.Tensor:
         """(N, T) ``d^2`` of the evaluated mode under ``scale``."""
@@ -153,8 +149,8 @@ def fit_variance_scale(residuals: ModeResiduals, log_w: torch.Tensor) -> tuple[t
     scale = torch.ones(steps, 2, dtype=torch.float64)
     before, after = torch.empty(steps, dtype=torch.float64), torch.empty(steps, dtype=torch.float64)
     for t in range(steps):
-        rows = torch.nonzero(residuals.mask[:, t]).flatten()
-        objective = lambda log_scale: scaled_mixture_nll(residuals, log_w, t, log_scale, rows)  # noqa: E731
+        objective = functools.partial(scaled_mixture_nll, residuals, log_w, t,
+                                      rows=torch.nonzero(residuals.mask[:, t]).flatten())
         log_scale = _minimise(objective, 2)
         scale[t] = torch.exp(log_scale)
         with torch.no_grad():
@@ -342,9 +338,9 @@ class Calibration:
             return node
 
         def numbers(*keys, dims: int, columns: int | None = None, positive: bool = True) -> torch.Tensor:
-            name = ".".join(keys)
+            name, raw = ".".join(keys), field(*keys)
             try:
-                value = torch.tensor(field(*keys), dtype=torch.float64)
+                value = torch.tensor(raw, dtype=torch.float64)
             except (TypeError, ValueError, RuntimeError):
                 value = None
             shape = "a list of numbers" if dims == 1 else f"a list of rows of {columns} numbers"

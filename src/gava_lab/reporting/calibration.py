@@ -1,15 +1,20 @@
 """Calibration of the predictive distribution across runs (notebook 08), from the
 ``calibration`` block and the NLL-by-horizon figures of each run's ``metrics.json``
 (:mod:`gava_lab.metrics.calibration`): ellipse coverage against horizon beside the share a
-calibrated Gaussian puts there, and reliability diagrams of the maneuver probabilities."""
+calibrated Gaussian puts there, and reliability diagrams of the maneuver probabilities; and,
+for the evals of runs with a post-hoc calibration (``calibrated`` block,
+:mod:`gava_lab.metrics.recalibration`), raw against calibrated coverage, NLL and ECE."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
 from gava_lab.data.prediction import HORIZONS_S, horizon_column
+from gava_lab.metrics.recalibration import CONFORMAL_LEVELS
 from gava_lab.metrics.calibration import SIGMA_LEVELS, expected_coverage
 from gava_lab.reporting.palette import colour
 from gava_lab.reporting.plots import ci_phrase, legend_outside
@@ -92,5 +97,89 @@ def reliability_figure(pooled: pd.DataFrame, title: str = ""):
         ax.grid(alpha=0.3)
     legend_outside(axes[0, -1])
     fig.suptitle(title or "Reliability of the maneuver probabilities (bins pooled over runs)", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+# the region each method calls "k sigma" per level k: raw ellipses, the variance-scaled ones, the
+# isotonic map's calibrated 39.3% / 86.5% regions (columns of a ``results.collect`` frame)
+RECALIBRATION_METHODS = {"raw": "calibration", "variance scaling": "calibrated/variance_scaling",
+                         "isotonic": "calibrated/isotonic"}
+METHOD_STYLES = {"raw": ":", "variance scaling": "--", "isotonic": "-"}
+
+
+def calibrated_runs(frame: pd.DataFrame) -> pd.DataFrame:
+    """The rows of a ``results.collect(..., include_evals=True)`` frame whose run scored a
+    post-hoc calibration, with a ``label``: the run directory's name and the dataset."""
+    column = horizon_column(1, "calibrated/isotonic/coverage_1sigma")
+    if frame.empty or column not in frame:
+        return frame.iloc[0:0].assign(label=[])
+    runs = frame[frame[column].notna()].copy()
+    runs["label"] = [f"{Path(d).name} [{dataset}]" for d, dataset in zip(runs["run_dir"], runs["dataset"])]
+    return runs.reset_index(drop=True)
+
+
+def recalibration_table(runs: pd.DataFrame) -> pd.DataFrame:
+    """One row per run and method: coverage of the 1- and 2-sigma regions at 1-5 s, the mean
+    |coverage - level| over the levels 0.05-0.95 at 1 and 5 s, the mixture NLL (raw; variance
+    scaling: the calibrated density) and the ECE of both heads (raw; calibrated: tempered), and
+    for the conformal regions their coverage at 80% and 95%."""
+    rows = []
+    for _, r in runs.iterrows():
+        for method, prefix in RECALIBRATION_METHODS.items():
+            row = {"run": r["label"], "method": method}
+            for level in SIGMA_LEVELS:
+                row.update({f"{level}σ {h} s": r.get(horizon_column(h, f"{prefix}/coverage_{level}sigma"))
+                            for h in HORIZONS_S})
+            gap = "calibrated/raw" if method == "raw" else prefix
+            row.update({f"gap {h} s": r.get(horizon_column(h, f"{gap}/level_gap")) for h in (1, 5)})
+            if method != "isotonic":
+                nll = "nll_mixture" if method == "raw" else f"{prefix}/nll_mixture"
+                row["NLL"] = r.get(nll)
+                row.update({f"ECE {head}": r.get(f"calibration/{head}/ece" if method == "raw"
+                                                 else f"calibrated/{head}/ece") for head in HEADS})
+            rows.append(row)
+        row = {"run": r["label"], "method": "conformal"}
+        for level in CONFORMAL_LEVELS:
+            name = round(100 * level)
+            row.update({f"{name}% {h} s": r.get(horizon_column(h, f"calibrated/conformal/coverage_{name}"))
+                        for h in HORIZONS_S})
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def recalibration_figure(runs: pd.DataFrame, title: str = ""):
+    """Coverage against horizon, raw (dotted), variance-scaled (dashed) and isotonic (solid), one
+    panel per sigma level, and the conformal regions' at 80% and 95%; one colour per run, the
+    target level as a black line."""
+    panels = [*SIGMA_LEVELS, "conformal"]
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.0 * len(panels) + 2.0, 3.8), squeeze=False)
+    colours = plt.get_cmap("tab10").colors
+    for ax, panel in zip(axes[0], panels):
+        for i, (_, r) in enumerate(runs.iterrows()):
+            colour_ = colours[i % len(colours)]
+            if panel == "conformal":
+                for level, style in zip(CONFORMAL_LEVELS, ("--", "-")):
+                    name = round(100 * level)
+                    values = [r.get(horizon_column(h, f"calibrated/conformal/coverage_{name}")) for h in HORIZONS_S]
+                    ax.plot(HORIZONS_S, values, style, marker="o", color=colour_, label=f"{r['label']}, {name}%")
+                continue
+            for method, prefix in RECALIBRATION_METHODS.items():
+                values = [r.get(horizon_column(h, f"{prefix}/coverage_{panel}sigma")) for h in HORIZONS_S]
+                ax.plot(HORIZONS_S, values, METHOD_STYLES[method], marker="o", color=colour_,
+                        label=f"{r['label']}, {method}")
+        targets = CONFORMAL_LEVELS if panel == "conformal" else (expected_coverage(panel),)
+        for target in targets:
+            ax.axhline(target, color="black", linewidth=1.0)
+        name = "conformal regions (80%, 95%)" if panel == "conformal" else (
+            f"{panel}-sigma region (nominal {100 * expected_coverage(panel):.1f}%)")
+        ax.set(xlabel="horizon (s)", ylabel="share of test positions inside", ylim=(0, 1.02),
+               xticks=list(HORIZONS_S), title=name)
+        ax.grid(alpha=0.3)
+    legend_outside(axes[0, -1])
+    handles = [plt.Line2D([], [], color="grey", linestyle=style, label=method) for method, style in METHOD_STYLES.items()]
+    axes[0, 0].legend(handles=handles, fontsize=7, loc="lower right", title="method", title_fontsize=7)
+    fig.suptitle(title or "Post-hoc calibration fitted on validation, scored on test: raw against calibrated",
+                 fontsize=10)
     fig.tight_layout()
     return fig

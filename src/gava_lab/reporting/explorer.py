@@ -8,7 +8,9 @@ evaluated (most probable) mode at 1-5 s and its ADE, computed once in batches. A
 :class:`gava_lab.predict.Predictor` and reads, for GAVA-like networks, each neighbour's visual
 weight V and the target's graph-attention weights (the vision-aware module's GAT layers,
 through forward hooks, so the outputs are the model's own). :func:`scene_figure` draws the
-scene at road scale, one column per run. :class:`SceneExplorer` ties them to ipywidgets; its
+scene at road scale, one column per run, with each mode's 39.3% region at 1-5 s: the raw
+1-sigma ellipse, or with ``calibrated`` the region of the run's post-hoc calibration
+(``calibration.json``, :mod:`gava_lab.metrics.recalibration`: scaled sigmas, isotonic radius). :class:`SceneExplorer` ties them to ipywidgets; its
 methods work without widgets too (e.g. from a script: :meth:`SceneExplorer.save_scenes`).
 
 Frame: metres relative to the target at the present step, x lateral (right +), y ahead; ahead
@@ -39,6 +41,7 @@ from gava_lab.data.prediction import HORIZONS_S, LAT_NAMES, LON_NAMES, STEPS_PER
 from gava_lab.data.prediction import most_probable_mode, select_mode
 from gava_lab.data.ngsim_format import AUTOMATION_NAMES
 from gava_lab.data.speed import DEFAULT_SPEED_THRESHOLDS_KMH, KMH_PER_MS, speed_bin, speed_bin_labels
+from gava_lab.metrics.calibration import expected_coverage
 from gava_lab.modules.nodes import SceneNodes
 from gava_lab.predict import Prediction, Predictor
 from gava_lab.reporting import palette
@@ -48,6 +51,8 @@ from gava_lab.reporting.sector import VEHICLE_LENGTH_M, VEHICLE_WIDTH_M, draw_ro
 ERROR_COLUMNS = tuple(horizon_column(s, "error") for s in HORIZONS_S)
 ANY = "any"
 RANKS = ("split order", "worst first", "largest difference")
+ELLIPSES = ("raw", "calibrated")
+REGION_LEVEL = expected_coverage(1)  # what a 1-sigma ellipse claims: 39.3%
 
 
 @dataclass
@@ -261,8 +266,9 @@ def select_scenes(facts: pd.DataFrame, scene_filter: SceneFilter, errors_a: pd.D
 
 @dataclass
 class SceneView:
-    """One run on one scene. Neighbours are the model's nodes 1..K (present at the present
-    step): ``cells`` (K,) grid cells, ``positions`` (K, 2), ``automation`` (K,) (-1 unknown);
+    """One run on one scene (``prediction`` raw or calibrated). Neighbours are the model's nodes
+    1..K (present at the present step): ``cells`` (K,) grid cells, ``positions`` (K, 2),
+    ``automation`` (K,) (-1 unknown);
     ``visual_weight`` (K,) V of each neighbour and ``attention`` (L, K + 1) the target's weight
     on itself (column 0) and on each neighbour in each GAT layer (mean over heads), or None for
     networks without them; ``sector``: central radius and half-angle, fringe radius and
@@ -288,15 +294,15 @@ def gat_layers(net: torch.nn.Module) -> list[torch.nn.Module]:
     return [layer for layer in layers if hasattr(layer, "attention")] if layers is not None else []
 
 
-def view_scene(run: ExplorerRun, scene: dict[str, torch.Tensor]) -> SceneView:
-    """``run`` on ``scene`` (a batch of one with its future): prediction, error at 1-5 s, V,
-    the target's attention and the sector."""
+def view_scene(run: ExplorerRun, scene: dict[str, torch.Tensor], calibrated: bool = False) -> SceneView:
+    """``run`` on ``scene`` (a batch of one with its future): prediction (``calibrated``: with
+    the run's calibration), error at 1-5 s, V, the target's attention and the sector."""
     start = time.perf_counter()
     captured: list[torch.Tensor] = []
     hooks = [layer.register_forward_hook(lambda module, args, out: captured.append(module.attention(*args)))
              for layer in gat_layers(run.net)]
     try:
-        prediction = run.predictor.predict(scene)
+        prediction = run.predictor.predict(scene, calibrated=calibrated)
     finally:
         for hook in hooks:
             hook.remove()
@@ -356,8 +362,8 @@ def draw_road_scene(ax, scene: dict[str, torch.Tensor], view: SceneView, area: D
                     lane_width_m: float = LANE_WIDTH_M) -> None:
     """One run's panel: lanes and the detection area, the visual sector at the target's speed,
     neighbours coloured by automation type with their V, the target's attention as line widths,
-    the 3 s histories, the ground truth and every mode with its probability and 1-sigma
-    ellipses at 1-5 s."""
+    the 3 s histories, the ground truth and every mode with its probability and its 39.3% region
+    at 1-5 s (raw: the 1-sigma ellipse; calibrated: the calibration's region)."""
     y_lo = -area.reach_behind_m - area.cell_m
     traj = view.prediction.traj.numpy()
     fut = scene["fut"][0].numpy()[scene["fut_mask"][0].numpy()]
@@ -387,6 +393,7 @@ def draw_road_scene(ax, scene: dict[str, torch.Tensor], view: SceneView, area: D
     if len(fut):
         ax.plot(fut[:, 0], fut[:, 1], color="red", linestyle="--", linewidth=1.6, zorder=7)
     probs = view.prediction.mode_prob.numpy()
+    radius = view.prediction.radius(REGION_LEVEL).numpy()
     n_modes = traj.shape[0]
     for m in np.argsort(-probs):
         name = mode_name(int(m), n_modes)
@@ -397,8 +404,8 @@ def draw_road_scene(ax, scene: dict[str, torch.Tensor], view: SceneView, area: D
                 label=f"{name}: p={probs[m]:.2f}" + (" (evaluated)" if m == view.evaluated_mode else ""))
         for s in HORIZONS_S:
             mx, my, sx, sy, rho = traj[m, horizon_index(s)]
-            ax.add_patch(ellipse((mx, my), sx, sy, rho, facecolor=colour, edgecolor=colour,
-                                 alpha=0.2 * strength, linewidth=0.6, zorder=5))
+            ax.add_patch(ellipse((mx, my), sx, sy, rho, k=float(radius[horizon_index(s)]), facecolor=colour,
+                                 edgecolor=colour, alpha=0.2 * strength, linewidth=0.6, zorder=5))
     _vehicle(ax, 0.0, 0.0, "yellow", zorder=8)
     half = area.n_lanes * lane_width_m / 2 + 2.0
     ax.set_xlim(-half, half)
@@ -407,8 +414,9 @@ def draw_road_scene(ax, scene: dict[str, torch.Tensor], view: SceneView, area: D
     ax.xaxis.set_major_locator(MaxNLocator(5))
     ax.tick_params(labelsize=6)
     modes = [(h, label) for h, label in zip(*ax.get_legend_handles_labels()) if ": p=" in label]
+    regions = "calibrated 39.3% regions" if view.prediction.calibration is not None else "raw 1-sigma ellipses"
     ax.legend(*zip(*modes), fontsize=5, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
-              title="modes", title_fontsize=6)
+              title=f"modes ({regions})", title_fontsize=6)
 
 
 def key_handles() -> list:
@@ -506,14 +514,15 @@ class SceneExplorer:
     :meth:`widget` binds them to ipywidgets (``controls`` holds the widgets by name).
 
     ``candidates``: ``{label: run_dir}`` offered for run A and run B; ``run_a``/``run_b`` labels
-    of it (``run_b`` None: one run). The runs must share a sample store.
+    of it (``run_b`` None: one run). The runs must share a sample store. ``calibrated``: draw
+    the modes with the runs' calibrations (:meth:`set_calibrated` switches).
     """
 
     NONE = "(none)"
 
     def __init__(self, candidates: dict[str, str | Path], run_a: str, run_b: str | None = None, split: str = "test",
                  max_scenes: int = 2048, checkpoint: str = "best", lane_width_m: float = LANE_WIDTH_M,
-                 dpi: int = 90):
+                 dpi: int = 90, calibrated: bool = False):
         if not candidates:
             raise ValueError("SceneExplorer: no runs to explore")
         self.candidates = {label: Path(d) for label, d in candidates.items()}
@@ -526,7 +535,9 @@ class SceneExplorer:
         self.last_figure = None
         self.last_views: list[SceneView] = []
         self.last_seconds = 0.0
+        self.calibrated = False
         self.set_runs(run_a, run_b)
+        self.set_calibrated(calibrated)
 
     # state ----------------------------------------------------------------------------------
     def run(self, label: str) -> ExplorerRun:
@@ -561,10 +572,22 @@ class SceneExplorer:
         if run_b is not None and self.run(run_b).store_dir != a.store_dir:
             raise ValueError(f"{run_b} was tested on {self.run(run_b).store_dir}, {run_a} on {a.store_dir}: "
                              "side by side needs one sample store")
+        if self.calibrated:
+            missing = [label for label in (run_a, run_b) if label and self.run(label).predictor.calibration is None]
+            if missing:
+                raise ValueError(f"no calibration for {', '.join(missing)}; switch the ellipses to raw first")
         self.run_a, self.run_b = run_a, run_b
         if self.scene_filter.rank == "largest difference" and run_b is None:
             self.scene_filter = replace(self.scene_filter, rank="split order")
         self.refresh()
+
+    def set_calibrated(self, calibrated: bool) -> None:
+        """Draw raw or calibrated regions; calibrated needs every shown run's calibration."""
+        missing = [run.label for run in self.runs if calibrated and run.predictor.calibration is None]
+        if missing:
+            raise ValueError(f"no calibration for {', '.join(missing)}: gava-lab calibrate run_dir=<run> writes "
+                             "<run>/calibration.json")
+        self.calibrated = bool(calibrated)
 
     def set_split(self, split: str) -> None:
         self.split = split
@@ -602,7 +625,7 @@ class SceneExplorer:
         start = time.perf_counter()
         self.position = k
         row = int(self.selection[k])
-        self.last_views = [view_scene(run, self.pool.scene(row, run)) for run in self.runs]
+        self.last_views = [view_scene(run, self.pool.scene(row, run), self.calibrated) for run in self.runs]
         self.last_figure = scene_figure(self.pool.scene(row), self.last_views, self.area,
                                         scene_title(self.pool.facts.iloc[row], self.split), self.lane_width_m)
         self.last_seconds = time.perf_counter() - start
@@ -639,6 +662,8 @@ class SceneExplorer:
         c["run_b"] = w.Dropdown(options=[self.NONE, *self.candidates], value=self.run_b or self.NONE,
                                 description="run B")
         c["split"] = w.Dropdown(options=["train", "val", "test"], value=self.split, description="split")
+        c["ellipses"] = w.ToggleButtons(options=list(ELLIPSES), value=ELLIPSES[int(self.calibrated)],
+                                        description="ellipses")
         c["speed_bin"] = w.Dropdown(options=[ANY, *speed_bin_labels(self.pool.thresholds_kmh)], description="speed")
         c["lat"] = w.Dropdown(options=[ANY, *LAT_NAMES], description="lateral")
         c["lon"] = w.Dropdown(options=options("lon"), description="longitudinal")
@@ -663,6 +688,7 @@ class SceneExplorer:
         c["run_a"].observe(lambda _: self._on_runs(), names="value")
         c["run_b"].observe(lambda _: self._on_runs(), names="value")
         c["split"].observe(lambda change: self._on_split(change["new"]), names="value")
+        c["ellipses"].observe(lambda change: self._on_ellipses(change["new"]), names="value")
         c["scene"].observe(lambda change: self._draw(change["new"]), names="value")
         c["previous"].on_click(lambda _: self._step(-1))
         c["next"].on_click(lambda _: self._step(+1))
@@ -673,6 +699,7 @@ class SceneExplorer:
         self._draw(0)
         return w.VBox([
             w.HBox([c["run_a"], c["run_b"], c["split"]]),
+            c["ellipses"],
             w.HBox([c["speed_bin"], c["lat"], c["lon"], c["automation"]]),
             w.HBox([c["neighbours"], c["rank"], c["top_percent"]]),
             w.HBox([c["worst"], c["difference"], c["all"]]),
@@ -725,6 +752,17 @@ class SceneExplorer:
         self._busy = False
         self.filter(self._read_filter())
         self._reset_slider()
+
+    def _on_ellipses(self, choice: str) -> None:
+        try:
+            self.set_calibrated(choice == "calibrated")
+        except ValueError as err:
+            self.controls["status"].value = f"<b>{err}</b>"
+            self._busy = True
+            self.controls["ellipses"].value = ELLIPSES[int(self.calibrated)]
+            self._busy = False
+            return
+        self._draw(self.controls["scene"].value)
 
     def _update_difference_button(self) -> None:
         self.controls["difference"].disabled = self.run_b is None
