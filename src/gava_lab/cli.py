@@ -16,6 +16,7 @@ Commands and their primary configs in ``conf/``:
 - ``figures``    (a runs root)     the figures of README.md and docs/results.md (tables as images too), drawn by the notebooks
 - ``headline``   (a runs root)     the README's headline results block, written and checked from the committed runs
 - ``mode-gap``   (a run directory) the evaluated mode's error split by which maneuver head was wrong
+- ``probe``      (a run directory) what V, the speed bin and each visual field's neighbours do to a GAVA run's test error
 - ``realism``    (options) the simulated scenarios' human drivers beside the real NGSIM minute
 - ``results``    (a runs root)     Table I / Table II style summaries over run directories
 
@@ -212,6 +213,7 @@ PLAIN_COMMANDS: dict[str, tuple[str, str]] = {
     "figures": ("gava_lab.reporting.figures", "the docs' figures from the notebooks: gava-lab figures [results] [--out docs/figures]"),
     "headline": ("gava_lab.reporting.headline", "the README's headline results: gava-lab headline [results] [--write README.md | --check README.md]"),
     "mode-gap": ("gava_lab.reporting.modes", "where the predicted mode's error comes from: gava-lab mode-gap <run> [--split val]"),
+    "probe": ("gava_lab.reporting.probes", "V, the speed bin and the visual fields probed on a GAVA run: gava-lab probe <run> [--samples N] [--out DIR]"),
     "realism": ("gava_lab.reporting.realism", "simulated drivers beside real NGSIM rows: gava-lab realism [--out results/realism]"),
     "results": ("gava_lab.results", "summarise run directories: gava-lab results <root> [--table 1|2] [--calibration]"),
 }
