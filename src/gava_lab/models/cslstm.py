@@ -29,6 +29,7 @@ from torch import nn
 from gava_lab.data.batch import FUT_STEPS, LAT_CLASSES
 from gava_lab.data.grid import DetectionArea
 from gava_lab.data.prediction import gaussian_head, maneuver_codes
+from gava_lab.modules.nodes import gather_nodes, pack_cells
 
 
 class ConvSocialPooling(nn.Module):
@@ -74,6 +75,9 @@ class SocialPoolingLSTM(nn.Module):
     ``traj`` (B, M, 25, 5), ``lat_prob`` (B, 3), ``lon_prob`` (B, n_lon) with M = 3 * n_lon; all
     modes are decoded in one LSTM pass over B * M sequences. With ``use_maneuvers=False`` every
     mode holds the same trajectory and the maneuver probabilities are uniform (no heads).
+    ``node_capacity`` (None: the training path, the occupied cells picked out of the batch)
+    selects the static-shape inference path: ``node_capacity`` neighbour slots per scene
+    (:func:`~gava_lab.modules.nodes.pack_cells`), encoded whether they hold a neighbour or not.
     """
 
     def __init__(
@@ -97,6 +101,7 @@ class SocialPoolingLSTM(nn.Module):
             raise ValueError(f"in_features must be >= 2 (x, y first), got {in_features}")
         self.in_features = in_features
         self.area = DetectionArea.from_config(area)
+        self.node_capacity: int | None = None
         self.encoder_features = 2 if position_only else in_features
         self.n_lat, self.n_lon, self.fut_steps = n_lat, n_lon, fut_steps
         self.use_maneuvers = use_maneuvers
@@ -137,6 +142,8 @@ class SocialPoolingLSTM(nn.Module):
         self._check(batch)
         f = self.encoder_features
         hist = batch["hist"][..., :f] * batch["hist_mask"][..., None]
+        if self.node_capacity is not None:
+            return self._encode_static(batch, hist)
         cells = batch["nbrs_cell_mask"]
         nbrs = batch["nbrs"][cells][..., :f] * batch["nbrs_mask"][cells][..., None]  # (n, T_h, f)
         b = hist.shape[0]
@@ -146,6 +153,25 @@ class SocialPoolingLSTM(nn.Module):
         h_last = h_last[0]
         target, nbr_enc = h_last[:b], h_last[b:]
         grid = h_last.new_zeros(b, self.area.n_cells, self.encoder_size).index_put((cells,), nbr_enc)
+        social = self.pooling(grid.view(b, self.area.n_lanes, self.area.n_rows, self.encoder_size))
+        dynamics = F.leaky_relu(self.dyn_embed(target), self.leaky_slope)
+        return torch.cat([social, dynamics], dim=-1)
+
+    def _encode_static(self, batch: dict[str, torch.Tensor], hist: torch.Tensor) -> torch.Tensor:
+        """:meth:`encode` with static shapes: the first ``node_capacity`` occupied cells in grid
+        order (every occupied cell when the capacity is the area's), empty slots encoded too and
+        left out of the grid; ``hist`` (B, T_h, f) masked."""
+        b, t, f = hist.shape
+        cells, valid, slot = pack_cells(batch["nbrs_cell_mask"], self.node_capacity)
+        steps = gather_nodes(batch["nbrs_mask"], cells) & valid[..., None]
+        nbrs = gather_nodes(batch["nbrs"][..., :f], cells) * steps[..., None]  # (B, K, T_h, f)
+        emb = F.leaky_relu(self.input_embed(torch.cat([hist[:, None], nbrs], 1)), self.leaky_slope)
+        _, (h_last, _) = self.encoder(emb.reshape(-1, t, emb.shape[-1]))
+        h_last = h_last[0].reshape(b, -1, self.encoder_size)  # (B, 1 + K, E)
+        target = h_last[:, 0]
+        # cell g reads slot slot[g] of the encodings; slot K (no neighbour) is a zero row
+        slots = torch.cat([h_last[:, 1:], h_last.new_zeros(b, 1, self.encoder_size)], 1)
+        grid = gather_nodes(slots, slot)  # (B, G, E)
         social = self.pooling(grid.view(b, self.area.n_lanes, self.area.n_rows, self.encoder_size))
         dynamics = F.leaky_relu(self.dyn_embed(target), self.leaky_slope)
         return torch.cat([social, dynamics], dim=-1)

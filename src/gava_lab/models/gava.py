@@ -58,6 +58,10 @@ class GAVA(nn.Module):
     similar size (the same outputs, less padding). Every module
     runs on the present vehicles only, packed (N = 1 + the most neighbours in the batch; node 0
     the target), each node carrying its grid slot (:class:`~gava_lab.modules.nodes.SceneNodes`).
+
+    ``node_capacity`` (None: the training path) selects the static-shape inference path
+    (:func:`gava_lab.models.static.use_static_shapes`): N = 1 + node_capacity, no scene groups,
+    every module without a size or index read from the data, the same outputs.
     """
 
     def __init__(
@@ -82,6 +86,7 @@ class GAVA(nn.Module):
         if scene_group_size < 1:
             raise ValueError(f"scene_group_size must be >= 1, got {scene_group_size}")
         self.scene_group_size = int(scene_group_size)
+        self.node_capacity: int | None = None
         feature_names = tuple(str(f) for f in feature_names)
         if len(feature_names) != in_features or feature_names[:2] != ("x", "y"):
             raise ValueError(
@@ -115,14 +120,17 @@ class GAVA(nn.Module):
                 f"batch['hist'] has {batch['hist'].shape[-1]} features, the model expects "
                 f"{len(self.feature_names)} ({', '.join(self.feature_names)})"
             )
-        nodes = SceneNodes.from_batch(batch, self.area, neighbours=self.use_neighbours)
-        context = self.context(nodes.states, nodes.step_mask, nodes.node_mask, nodes.automation)
-        h_conv = self.interaction(nodes.states, nodes.step_mask, nodes.node_mask, nodes.slots)
+        static = self.node_capacity is not None
+        if static and self.training:
+            raise ValueError("GAVA: the static-shape path (node_capacity) is for inference; call .eval() first")
+        nodes = SceneNodes.from_batch(batch, self.area, neighbours=self.use_neighbours, capacity=self.node_capacity)
+        context = self.context(nodes.states, nodes.step_mask, nodes.node_mask, nodes.automation, static=static)
+        h_conv = self.interaction(nodes.states, nodes.step_mask, nodes.node_mask, nodes.slots, static=static)
         # padding nodes (slot -1) take the extra, last slot embedding; they are masked anyway
         slots = torch.where(nodes.node_mask, nodes.slots, self.area.n_cells)
         parts = (h_conv, nodes.positions, batch["speed"], nodes.node_mask, context, nodes.step_mask[:, 0], slots)
         b = h_conv.shape[0]
-        if b <= self.scene_group_size:
+        if static or b <= self.scene_group_size:
             return self._vision_and_priority(*parts)
         # The vision and priority modules treat each scene on its own (no batch statistics):
         # scenes of similar size run together, each group padded only to its largest scene,

@@ -35,7 +35,8 @@ from gava_lab.modules.priority import ManeuverGenerator
 class STDAN(nn.Module):
     """``forward(batch)`` reads the history keys only (hist, hist_mask, nbrs, nbrs_mask,
     nbrs_cell_mask, automation, nbrs_automation) and returns ``traj`` (B, M, 25, 5),
-    ``lat_prob`` (B, 3), ``lon_prob`` (B, n_lon) with M = 3 * n_lon."""
+    ``lat_prob`` (B, 3), ``lon_prob`` (B, n_lon) with M = 3 * n_lon. ``node_capacity`` (None:
+    the training path) selects the static-shape inference path, as GAVA's."""
 
     def __init__(
         self,
@@ -53,6 +54,7 @@ class STDAN(nn.Module):
         self.in_features = in_features
         self.n_lon = n_lon
         self.area = DetectionArea.from_config(detection_area)
+        self.node_capacity: int | None = None
         self.context = ContextAwareModule(
             in_features, d_model, n_heads, dropout, embed_features=embed_features, n_automation_types=n_automation_types
         )
@@ -64,6 +66,9 @@ class STDAN(nn.Module):
                 f"batch['hist'] has {batch['hist'].shape[-1]} features, "
                 f"the model expects in_features={self.in_features}"
             )
-        nodes = SceneNodes.from_batch(batch, self.area)
-        context = self.context(nodes.states, nodes.step_mask, nodes.node_mask, nodes.automation)
+        static = self.node_capacity is not None
+        if static and self.training:
+            raise ValueError("STDAN: the static-shape path (node_capacity) is for inference; call .eval() first")
+        nodes = SceneNodes.from_batch(batch, self.area, capacity=self.node_capacity)
+        context = self.context(nodes.states, nodes.step_mask, nodes.node_mask, nodes.automation, static=static)
         return self.generator(context, nodes.step_mask[:, 0])

@@ -17,6 +17,9 @@ class ContextAwareModule(nn.Module):
     Input: node tensors (node 0 = target) ``states`` (B, N, T, F), ``step_mask`` (B, N, T),
     ``node_mask`` (B, N), optional ``automation`` (B, N) long (-1 = none).
     Output: context feature H (B, T, d_model).
+
+    ``static=True`` (inference only) encodes every node, absent ones masked, instead of the
+    present ones picked out by a data-dependent index: the same H, with static shapes.
     """
 
     def __init__(
@@ -49,7 +52,11 @@ class ContextAwareModule(nn.Module):
         step_mask: torch.Tensor,
         node_mask: torch.Tensor,
         automation: torch.Tensor | None = None,
+        static: bool = False,
     ) -> torch.Tensor:
+        if static:
+            social = self._social_static(states, step_mask & node_mask[..., None], automation)
+            return self._temporal(social, step_mask[:, 0])
         # Only present vehicles are encoded, in (sample, node) order: node 0 of each sample is its
         # target, the others its present neighbours.
         sample, node = torch.nonzero(node_mask, as_tuple=True)
@@ -66,8 +73,23 @@ class ContextAwareModule(nn.Module):
             target, encoded.index_select(0, neighbour), sample.index_select(0, neighbour),
             present_steps.index_select(0, neighbour),
         )
-        fused = self.social_norm(target + self.social_glu(social))
+        return self._temporal(self.social_norm(target + self.social_glu(social)), step_mask[:, 0])
 
-        steps = step_mask[:, 0]
+    def _social_static(self, states: torch.Tensor, step_mask: torch.Tensor, automation: torch.Tensor | None) -> torch.Tensor:
+        """The target's social feature (B, T, d) from every node; ``step_mask`` (B, N, T) false
+        at every step of an absent node, so that it is no key of the attention."""
+        b, n, t, _ = states.shape
+        emb = F.elu(self.embed(states))  # (B, N, T, e)
+        if self.automation_embed is not None and automation is not None:
+            emb = emb + self.automation_embed(automation.clamp(min=0))[:, :, None]
+        encoded, _ = self.gru((emb * step_mask[..., None]).reshape(b * n, t, -1))
+        encoded = encoded.reshape(b, n, t, -1)
+        target = encoded[:, 0]
+        keys = encoded[:, 1:].transpose(1, 2)  # (B, T, N - 1, d): each step's query over the neighbours
+        social = self.social_attention(target[:, :, None], keys, keys, step_mask[:, 1:].transpose(1, 2))[:, :, 0]
+        return self.social_norm(target + self.social_glu(social))
+
+    def _temporal(self, fused: torch.Tensor, steps: torch.Tensor) -> torch.Tensor:
+        """Temporal self-attention over the valid steps (B, T) of the fused feature (B, T, d)."""
         temporal = self.temporal_attention(fused, fused, fused, steps)
         return self.temporal_norm(fused + self.temporal_glu(temporal))

@@ -134,6 +134,14 @@ class PairColumnSums(torch.autograd.Function):
         return grad_u, grad_s, grad_agree, grad_w, None
 
 
+def pair_column_sums(u, s, agree, w_agree, reads):
+    """:class:`PairColumnSums`'s forward as plain operators (no autograd function, no in-place
+    writes), for the static-shape inference path: the same (M, P, C, 6) result."""
+    m, p, c = u.shape
+    hidden = F.elu(u.transpose(1, 2)[:, None] - s[..., None] + w_agree[:, None] * agree[:, :, None])
+    return torch.bmm(hidden.reshape(m, p * c, p), reads).reshape(m, p, c, reads.shape[-1])
+
+
 class InteractionAwareModule(nn.Module):
     """Pairwise interaction matrices -> 1x1 conv -> ELU -> 3x3 conv over the grid slots -> row
     reduction -> GRU.
@@ -157,6 +165,9 @@ class InteractionAwareModule(nn.Module):
 
     ``forward(states (B, P, T, F), step_mask (B, P, T), node_mask (B, P), slots (B, P))
     -> (B, P, out_features)``, packed nodes (node 0 the target) as :class:`SceneNodes` gives them.
+    ``static=True`` (inference only: batch norm from its running statistics) computes every row at
+    the full width P and runs the GRU on every node, absent ones masked, with no size or index
+    read from the data.
     """
 
     def __init__(
@@ -276,7 +287,8 @@ class InteractionAwareModule(nn.Module):
             parts.append(F.pad(part, (0, p - w)))
         return torch.cat(parts).index_select(0, inverse)
 
-    def _dense_rows(self, node: torch.Tensor, valid: torch.Tensor, neighbours: torch.Tensor) -> torch.Tensor:
+    def _dense_rows(self, node: torch.Tensor, valid: torch.Tensor, neighbours: torch.Tensor,
+                    static: bool = False) -> torch.Tensor:
         """:meth:`row_features` on rows whose nodes all lie within the first P: (M, P, 4),
         (M, P), (M, P, 3) with P = no node -> (M, 2C, P).
 
@@ -305,7 +317,8 @@ class InteractionAwareModule(nn.Module):
         near_target = torch.zeros(m, p + 1, 3, dtype=torch.bool, device=node.device)
         near_target.scatter_(1, neighbours[:, 0, None], True)
         reads = torch.cat([columns, near_target[:, :p] & valid[..., None]], -1).to(node.dtype)  # (M, P j, 6)
-        sums = PairColumnSums.apply(u, u - self.expand.bias, agree, weight1[:, 2], reads)  # (M, P i, C, 6)
+        column_sums = pair_column_sums if static else PairColumnSums.apply
+        sums = column_sums(u, u - self.expand.bias, agree, weight1[:, 2], reads)  # (M, P i, C, 6)
         sums = sums.reshape(m, p, c, 2, 3) * w[:, :, None, None, None]
         sums = F.pad(sums.permute(0, 1, 3, 4, 2), (0, 0, 0, 0, 0, 0, 0, 1))  # (M, P + 1, 2, 3 b, C)
         # Apply the kernel at every padded row for each of its rows a: (M (P + 1), 3 a, 2, C_out).
@@ -320,7 +333,8 @@ class InteractionAwareModule(nn.Module):
         return (out + bias).reshape(m, p, -1).transpose(1, 2)
 
     def forward(
-        self, states: torch.Tensor, step_mask: torch.Tensor, node_mask: torch.Tensor, slots: torch.Tensor
+        self, states: torch.Tensor, step_mask: torch.Tensor, node_mask: torch.Tensor, slots: torch.Tensor,
+        static: bool = False,
     ) -> torch.Tensor:
         b, p = node_mask.shape
         step_mask = step_mask & node_mask[..., None]
@@ -328,9 +342,17 @@ class InteractionAwareModule(nn.Module):
         t = node.shape[1]
         neighbours = self.kernel_neighbours(slots, node_mask)  # (B, P, 3)
         neighbours = neighbours[:, None].expand(b, t, p, 3).reshape(b * t, p, 3)
-        rows = self.row_features(node.reshape(b * t, p, -1), step_valid.reshape(b * t, p), neighbours)
+        node, step_rows = node.reshape(b * t, p, -1), step_valid.reshape(b * t, p)
+        rows = (self._dense_rows(node, step_rows, neighbours, static=True) if static
+                else self.row_features(node, step_rows, neighbours))
         rows = rows.reshape(b, t, -1, p).permute(0, 3, 1, 2)  # (B, P, T', 2C)
         row_valid = step_valid.transpose(1, 2)  # (B, P, T')
+        if static:
+            if self.training:
+                raise ValueError("InteractionAwareModule(static=True) is an inference path: call .eval() first")
+            observed = self.dropout(F.elu(self.norm(rows.reshape(-1, rows.shape[-1])))).reshape(rows.shape)
+            _, hidden = self.gru(torch.where(row_valid[..., None], observed, 0.0).reshape(b * p, t, -1))
+            return hidden[0].reshape(b, p, -1) * node_mask[..., None]
         # batch norm over the observed rows only (its statistics), then ELU and dropout on those
         observed = self.dropout(F.elu(self.norm(rows[row_valid])))
         rows = rows.new_zeros(rows.shape).index_put((row_valid,), observed)
@@ -345,7 +367,8 @@ class OwnHistoryNodeEncoder(nn.Module):
     lateral_speed_scale (the quantities the interaction module compares between vehicles, see
     :func:`node_kinematics`) -> linear + ELU -> GRU; the last hidden state is the node feature.
     ``forward(states (B, P, T, F), step_mask (B, P, T), node_mask (B, P), slots (B, P))
-    -> (B, P, out_features)``, zero for absent nodes (``slots`` is unused).
+    -> (B, P, out_features)``, zero for absent nodes (``slots`` is unused); ``static=True``
+    encodes every node, absent ones masked (static shapes, the same output).
     """
 
     def __init__(
@@ -376,12 +399,17 @@ class OwnHistoryNodeEncoder(nn.Module):
         self.dropout = nn.Dropout(dropout)
 
     def forward(
-        self, states: torch.Tensor, step_mask: torch.Tensor, node_mask: torch.Tensor, slots: torch.Tensor
+        self, states: torch.Tensor, step_mask: torch.Tensor, node_mask: torch.Tensor, slots: torch.Tensor,
+        static: bool = False,
     ) -> torch.Tensor:
         b, n = node_mask.shape
         step_mask = step_mask & node_mask[..., None]
         kin = node_kinematics(states, step_mask, self.speed_index, self.accel_index, self.dt, self.maneuver_window)
         inputs = torch.stack(kin, dim=-1) / self.scales  # (B, P, T, 3)
+        if static:
+            emb = F.elu(self.embed(inputs)) * step_mask[..., None]
+            _, hidden = self.gru(emb.reshape(b * n, emb.shape[2], -1))
+            return self.dropout(hidden[0].reshape(b, n, -1) * node_mask[..., None])
         emb = F.elu(self.embed(inputs[node_mask])) * step_mask[node_mask][..., None]
         _, hidden = self.gru(emb)
         out = emb.new_zeros(b, n, self.out_features).index_put((node_mask,), hidden[0])

@@ -1,8 +1,11 @@
 """The scene as a set of nodes: node 0 is the target, then the present neighbours in grid order.
 
-Only vehicles present at the present step become nodes, packed first (P = 1 + the most
-neighbours of any sample in the batch), each with its grid slot (:mod:`gava_lab.data.grid`): the
-target holds the ego cell, a neighbour the cell it occupies, a padding node slot -1.
+Only vehicles present at the present step become nodes, packed first, each with its grid slot
+(:mod:`gava_lab.data.grid`): the target holds the ego cell, a neighbour the cell it occupies, a
+padding node slot -1. The training path packs to the batch (P = 1 + the most neighbours of any
+sample in it, a size read from the data); the static-shape path (``capacity``) packs to a fixed
+P = 1 + capacity whatever the data, with the same nodes in the same order followed by padding
+(:func:`pack_cells`), so that ``torch.export`` sees no data-dependent size.
 """
 
 from __future__ import annotations
@@ -34,12 +37,15 @@ class SceneNodes:
 
     @classmethod
     def from_batch(
-        cls, batch: dict[str, torch.Tensor], area: DetectionArea, neighbours: bool = True
+        cls, batch: dict[str, torch.Tensor], area: DetectionArea, neighbours: bool = True,
+        capacity: int | None = None,
     ) -> SceneNodes:
         """Reads only history keys: hist, hist_mask, nbrs, nbrs_mask, nbrs_cell_mask, and
         automation/nbrs_automation when present. A cell is a node when it holds a neighbour
         with a full history (``nbrs_cell_mask``) that is valid at the present step.
-        ``neighbours=False`` keeps the target alone: no neighbour tensor is read at all."""
+        ``neighbours=False`` keeps the target alone: no neighbour tensor is read at all.
+        ``capacity``: the static-shape path, P = 1 + capacity neighbour slots (a scene with more
+        present neighbours keeps its first ``capacity`` in grid order); None packs to the batch."""
         hist = batch["hist"]
         b, t, _ = hist.shape
         target_step = batch["hist_mask"].clone()
@@ -60,9 +66,12 @@ class SceneNodes:
                 f"{area.name!r} has {area.n_cells} (the store and the model must use the same area)"
             )
         present = neighbours_present(batch)  # (B, G)
-        width = int(present.sum(1).max()) if b else 0
-        cells = torch.sort((~present).to(torch.int8), dim=1, stable=True).indices[:, :width]  # (B, P - 1)
-        valid = torch.gather(present, 1, cells)
+        if capacity is None:
+            width = int(present.sum(1).max()) if b else 0
+            cells = torch.sort((~present).to(torch.int8), dim=1, stable=True).indices[:, :width]  # (B, P - 1)
+            valid = torch.gather(present, 1, cells)
+        else:
+            cells, valid, _ = pack_cells(present, capacity)
         nbr_states = gather_nodes(nbrs, cells)
         nbr_steps = gather_nodes(batch["nbrs_mask"], cells) & valid[..., None]
         states = torch.cat([hist[:, None], nbr_states], dim=1)
@@ -76,6 +85,18 @@ class SceneNodes:
         else:
             automation = torch.full_like(slots, -1)
         return cls(states, step_mask, node_mask, states[:, :, -1, :2], automation, slots)
+
+
+def pack_cells(mask: torch.Tensor, capacity: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The set cells of each row in grid order, packed into ``capacity`` slots without a size read
+    from the data: ``mask`` (B, G) bool -> ``cells`` (B, K) long (the k-th set cell; 0 in an unused
+    slot), ``valid`` (B, K) bool (the slot holds a cell) and ``slot`` (B, G) long (the slot of each
+    set cell; K for a cell that is not set or beyond the capacity)."""
+    rank = torch.cumsum(mask.to(torch.int64), dim=1) - 1  # (B, G): slot of a set cell
+    chosen = mask & (rank < capacity)
+    one_hot = chosen[:, None, :] & (rank[:, None, :] == torch.arange(capacity, device=mask.device)[None, :, None])
+    cells = (one_hot.to(torch.int64) * torch.arange(mask.shape[1], device=mask.device)).sum(-1)  # (B, K)
+    return cells, one_hot.any(-1), torch.where(chosen, rank, capacity)
 
 
 def gather_nodes(x: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
