@@ -301,8 +301,10 @@ def bootstrap_changes(errors: ProbeErrors, resamples: int = 1000, seed: int = 0,
         with np.errstate(invalid="ignore", divide="ignore"):
             rmse = [np.sqrt(s.sum(0) / count.sum(0)) for s in (base, other)]
             drawn = np.sqrt((weights @ other) / (weights @ count)) - np.sqrt((weights @ base) / (weights @ count))
-        low, high = (np.full(count.shape[1], np.nan) if not rows.any() else
-                     np.nanpercentile(drawn, tails, axis=0))
+        low, high = np.full((2, count.shape[1]), np.nan)
+        finite = np.isfinite(drawn).any(0)  # a horizon without a valid future step has no interval
+        if finite.any():
+            low[finite], high[finite] = np.nanpercentile(drawn[:, finite], tails, axis=0)
         return rmse[0], rmse[1], low, high
 
     everything = np.ones(len(errors.vehicle), dtype=bool)
@@ -345,27 +347,37 @@ def unprobed_rmse(changes: pd.DataFrame) -> dict[int, float]:
     return dict(zip(first["horizon_s"].astype(int), first["rmse"].astype(float)))
 
 
+def load_split(run_dir: str | Path, split: str = "test", checkpoint: str = "best"):
+    """(model, config, dataset, store directory) of a GAVA run: its network in eval mode and a
+    split of the store it was tested on (an unfinished run: the store of its config)."""
+    from gava_lab.data.datamodule import TrajectoryDataModule
+    from gava_lab.data.pipeline import prepare_store
+    from gava_lab.runs import METRICS_FILE, RunDir, load_run
+
+    model, cfg = load_run(run_dir, checkpoint)
+    vision_module(model)
+    finished = (Path(run_dir) / METRICS_FILE).is_file()
+    store_dir = (RunDir(run_dir).store_dir if finished else None) or prepare_store(cfg)
+    dataset = TrajectoryDataModule(store_dir, features=list(cfg.data.features),
+                                   lon_classes=int(cfg.data.lon_classes)).dataset(split)
+    return model, cfg, dataset, Path(store_dir)
+
+
 def probe_run(run_dir: str | Path, split: str = "test", samples: int | None = None, resamples: int = 1000,
               seed: int = 0, checkpoint: str = "best", batch_size: int = 512,
               probes=tuple(PROBES), progress=None) -> tuple[pd.DataFrame, dict]:
     """(:func:`bootstrap_changes` frame, facts) of the run's network on ``split`` of its own
     store (``samples``: a seeded random subset of that many; None: the whole split)."""
-    from gava_lab.data.datamodule import TrajectoryDataModule
-    from gava_lab.data.pipeline import prepare_store
     from gava_lab.record import git_state
-    from gava_lab.runs import METRICS_FILE, RunDir, load_run
+    from gava_lab.runs import METRICS_FILE, RunDir
 
     if resamples < 1 or (samples is not None and samples < 1) or batch_size < 1:
         raise ValueError(f"probe: resamples, samples and batch_size must be >= 1, got {resamples}, {samples}, "
                          f"{batch_size}")
     started = time.perf_counter()
-    model, cfg = load_run(run_dir, checkpoint)
-    vision_module(model)
+    model, cfg, dataset, store_dir = load_split(run_dir, split, checkpoint)
     run = RunDir(run_dir)
-    finished = (Path(run_dir) / METRICS_FILE).is_file()  # an unfinished run: the store of its config
-    store_dir = (run.store_dir if finished else None) or prepare_store(cfg)
-    dataset = TrajectoryDataModule(store_dir, features=list(cfg.data.features),
-                                   lon_classes=int(cfg.data.lon_classes)).dataset(split)
+    finished = (Path(run_dir) / METRICS_FILE).is_file()
     positions = np.arange(len(dataset))
     if samples is not None and samples < len(dataset):
         positions = np.sort(np.random.default_rng(seed).choice(len(dataset), samples, replace=False))
@@ -416,6 +428,35 @@ def read(directory: str | Path) -> tuple[pd.DataFrame, dict]:
     """What :func:`write` wrote into ``directory``."""
     directory = Path(directory)
     return pd.read_csv(directory / TABLE_FILE), json.loads((directory / FACTS_FILE).read_text())
+
+
+def find_results(root: str | Path) -> list[Path]:
+    """The probe results under ``root`` (directories holding ``probe.json``), in path order;
+    none for a missing root."""
+    root = Path(root)
+    return sorted(p.parent for p in root.rglob(FACTS_FILE)) if root.is_dir() else []
+
+
+def probe_figure(changes: pd.DataFrame, title: str):
+    """The change in RMSE against the horizon with its interval: the V probes on the left, the
+    field probes on the right."""
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), sharey=True)
+    for ax, group, label in ((axes[0], V_PROBES, "V and the speed bin"), (axes[1], FIELD_PROBES, "neighbours removed")):
+        shown = [p for p in group if p in set(changes["probe"])]
+        for k, probe in enumerate(shown):
+            part = changes[changes["probe"] == probe]
+            x = part["horizon_s"].to_numpy(float) + 0.08 * (k - (len(shown) - 1) / 2)
+            err = np.abs(part[["change_low", "change_high"]].to_numpy(float).T - part["change"].to_numpy(float))
+            ax.errorbar(x, part["change"], yerr=err, marker="o", markersize=3, capsize=2, label=PROBES[probe])
+        ax.axhline(0, color="grey", linewidth=0.7)
+        ax.set(xlabel="horizon (s)", title=label, xticks=list(HORIZONS_S))
+        ax.legend(fontsize=7, loc="upper left")
+    axes[0].set_ylabel("change in RMSE (m), probed - unprobed")
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    return fig
 
 
 def main(argv: list[str] | None = None) -> None:
