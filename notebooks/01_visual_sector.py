@@ -25,7 +25,8 @@
 # detection area's cells is shown as a heat map. Every V value is computed by the module itself
 # (`gava_lab.reporting.sector.visual_weights` calls its `forward`). Then: the share of
 # neighbours per field and speed bin and the speed sensitivity (what `gava-lab sector-stats`
-# prints), and the sector a `visual_matrix=learned` run learned, beside the hand-set one.
+# prints), the sector a `visual_matrix=learned` run learned, beside the hand-set one, and what a
+# trained GAVA does with V: its test error with V, the speed bin or a field's neighbours changed.
 
 # %% tags=["parameters"]
 RESULTS_ROOT = None  # searched for runs (their stores; learned visual sectors); None: ../logs if it holds a run newer than ../results, else ../results
@@ -39,6 +40,10 @@ SPLITS = ["test", "val", "train"]  # searched in this order for a scene with MIN
 MIN_NEIGHBOURS = 8
 LANE_WIDTH_M = None  # lane width for drawing; None: gava_lab.data.grid.LANE_WIDTH_M
 STATS_SAMPLES = 20000  # samples of the test split for the field shares (seeded random subset)
+PROBES_ROOT = None  # probe results (gava-lab probe <run> --out <dir>); None: RESULTS_ROOT/probes
+PROBE_RUN = None  # a GAVA run to probe here; None: only where PROBES_ROOT holds no result, the best GAVA run with a checkpoint under RESULTS_ROOT
+PROBE_SAMPLES = 2000  # test samples of a probe run here (seeded random subset; QUICK: 256)
+PROBE_RESAMPLES = 1000  # bootstrap resamples of a probe run here (QUICK: 200)
 
 # %%
 from pathlib import Path
@@ -50,7 +55,7 @@ from gava_lab.data import grid
 from gava_lab.data.datamodule import store_detection_area
 from gava_lab.data.store import SampleStore
 from gava_lab.models.gava import compose_net_config
-from gava_lab.reporting import experiments, runinfo, scenes, sector, sector_stats
+from gava_lab.reporting import experiments, probes, runinfo, scenes, sector, sector_stats
 from gava_lab.reporting.outputs import NotebookOutputs
 
 RESULTS_ROOT = RESULTS_ROOT or runinfo.default_results_root()
@@ -169,6 +174,42 @@ else:
     display(learned_table)
 fig = sector.sector_parameter_figure(curves)
 out.figure(fig, "fig1_sector_vs_speed")
+
+# %% [markdown]
+# ## What a trained GAVA does with V: probes
+#
+# `gava-lab probe <run>` (`gava_lab.reporting.probes`) changes one input of a trained run at test
+# time, weights untouched: V set to 1 (what GAVA (-VM) is given), V shuffled among each scene's
+# neighbours, V of the lowest or the highest speed bin whatever the target's speed, and the scene
+# without its leader, without its other central vehicles, its fringe or its peripheral ones
+# (fields at the target's speed). Each row is the change in RMSE against the unprobed network on
+# the same samples, with a 95% interval from a paired bootstrap over target vehicles; "touched"
+# is the share of samples whose input the probe changes. A positive change means the network
+# uses what the probe took away. Shown: the results under `PROBES_ROOT` (written by `gava-lab
+# probe <run> --out <dir>`), or, where there are none, a probe of `PROBE_SAMPLES` test samples run
+# here on the best GAVA run with a checkpoint.
+
+# %%
+from IPython.display import Markdown
+
+probe_root = Path(PROBES_ROOT) if PROBES_ROOT is not None else Path(RESULTS_ROOT) / "probes"
+probed = {d.name: probes.read(d) for d in probes.find_results(probe_root)}
+probe_run = PROBE_RUN or (None if probed else runinfo.best_run_with_checkpoint(RESULTS_ROOT, None, "GAVA"))
+if probe_run is not None:
+    probed["live"] = probes.probe_run(probe_run, samples=256 if QUICK else PROBE_SAMPLES,
+                                      resamples=200 if QUICK else PROBE_RESAMPLES)
+if not probed:
+    out.missing("a GAVA run with a checkpoint to probe", "gava-lab campaign table1_core --only gava",
+                f"No probe result under {probe_root} and no GAVA run with a checkpoint under {RESULTS_ROOT}.")
+for name, (changes, facts) in probed.items():
+    caption = probes.markdown(changes, facts).split("\n\n")[0]
+    table = probes.probe_table(changes)
+    out.table(changes, f"probes_{name}", title=caption, display=table)
+    display(Markdown(caption))
+    display(table)
+    fig = probes.probe_figure(changes, f"{facts['run']} ({facts['model']}), {facts['split']} split, "
+                                       f"{facts['samples']:,} samples")
+    out.figure(fig, f"probes_{name}")
 
 # %%
 manifest = out.finish()

@@ -101,6 +101,16 @@ def test_01_visual_sector(tiny_results):
            "fig1_sector_parameters.csv", "fig1_speed_sensitivity.csv", "fig1_fields_wide.csv")
     grid = pd.read_csv(out / "fig1_visual_matrix_grid.csv")
     assert len(grid) == 4 * 190 and grid["V"].between(0, 1).all()  # 4 speed bins x the wide area's cells
+    # no probe result under the tiny results: the notebook probes the best GAVA run itself
+    expect(manifest, "probes_live.csv", "probes_live.png")
+    from gava_lab.reporting import probes, runinfo
+
+    run = runinfo.best_run_with_checkpoint(tiny_results / "logs", None, "GAVA")
+    expected, _ = probes.probe_run(run, samples=256, resamples=200)
+    shown = pd.read_csv(out / "probes_live.csv")
+    assert shown["probe"].tolist() == expected["probe"].tolist()
+    np.testing.assert_allclose(shown["change"], expected["change"], rtol=1e-9, equal_nan=True)
+    np.testing.assert_allclose(shown["change_high"], expected["change_high"], rtol=1e-9, equal_nan=True)
 
 
 def test_02_main_results_match_the_registry(tiny_results):
