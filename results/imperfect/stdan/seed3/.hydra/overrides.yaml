@@ -1,0 +1,6 @@
+- +budget=campaign
+- simulation=imperfect
+- experiment=table1_stdan
+- model.scheduler.gamma=0.91
+- seed=3
+- ckpt_path=auto
