@@ -177,11 +177,15 @@ def test_conformal_coverage_lies_within_its_finite_sample_guarantee(level):
 
 
 def test_conformal_regions_of_a_mis_scaled_model_cover_their_level():
-    calibration, _ = fitted(6000, seed=8, scale=(2.0, 0.5), spread=(0.5, 2.0))
+    calibration, record = fitted(6000, seed=8, scale=(2.0, 0.5), spread=(0.5, 2.0))
     result = scores(calibration, *synthetic_outputs(20000, seed=11, scale=(2.0, 0.5), spread=(0.5, 2.0)))
+    held_out = record["held_out_coverage"]
     for seconds in HORIZONS_S:
         assert result["conformal"][f"coverage_80_{seconds}s"] == pytest.approx(0.8, abs=0.015)
         assert result["conformal"][f"coverage_95_{seconds}s"] == pytest.approx(0.95, abs=0.01)
+        t = horizon_index(seconds)  # the density half, 6,000 samples the regions were not fitted on
+        assert held_out["conformal"]["coverage_80"][t] == pytest.approx(0.8, abs=0.025)
+        assert held_out["isotonic"]["coverage_1sigma"][t] == pytest.approx(expected_coverage(1), abs=0.03)
 
 
 # --- temperature scaling ----------------------------------------------------------------------

@@ -154,13 +154,21 @@ def calibrate(cfg: DictConfig) -> Path:
 
 def fit_table(record: dict) -> str:
     """What a ``calibration.json`` says of its fit, per horizon: the variance scales, the
-    validation mixture NLL raw and calibrated, and per head the temperature and validation ECE."""
+    validation mixture NLL raw and calibrated, the regions' coverage on the density half, and per
+    head the temperature and validation ECE."""
     scale, fit = record["variance_scaling"]["sigma_scale"], record["validation"]
     lines = ["horizon  sigma_x x  sigma_y x  val NLL raw -> calibrated"]
     for s in HORIZONS_S:
         t = horizon_index(s)
         lines.append(f"{s} s      {scale[t][0]:9.3f}  {scale[t][1]:9.3f}  {fit['nll_mixture_raw'][t]:7.3f} -> "
                      f"{fit['nll_mixture'][t]:7.3f}")
+    held_out = fit["held_out_coverage"]
+    regions = [("isotonic 1-sigma (39.3%)", held_out["isotonic"]["coverage_1sigma"]),
+               ("isotonic 2-sigma (86.5%)", held_out["isotonic"]["coverage_2sigma"])]
+    regions += [(f"conformal {key.removeprefix('coverage_')}%", v) for key, v in held_out["conformal"].items()]
+    for name, values in regions:
+        shares = " / ".join(f"{100 * values[horizon_index(s)]:.1f}" for s in HORIZONS_S)
+        lines.append(f"density half, {name} at 1-5 s: {shares}%")
     for head in HEADS:
         ece = fit["ece"][head]
         lines.append(f"{head} head: temperature {record['temperature'][head]['temperature']:.3f}, val ECE "

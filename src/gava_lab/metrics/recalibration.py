@@ -221,7 +221,8 @@ def fit_calibration(density: ValidationOutputs, regions: ValidationOutputs) -> t
     thresholds on ``regions`` (other samples: their scores are those of the fitted density).
     Returns the calibration and what the fit saw: per step the mean mixture NLL on ``density``
     raw and calibrated (``nll_mixture_raw``, ``nll_mixture``, (T,)), per head the ECE on
-    ``regions`` before and after tempering, and the samples per step of each part."""
+    ``regions`` before and after tempering, the samples per step of each part, and the regions'
+    coverage on ``density``, whose samples they were not fitted on (:func:`held_out_coverage`)."""
     for part, outputs in (("density", density), ("regions", regions)):
         counts = outputs.residuals.mask.sum(0)
         if int(counts.min()) < MIN_SAMPLES:
@@ -248,8 +249,25 @@ def fit_calibration(density: ValidationOutputs, regions: ValidationOutputs) -> t
         "nll_mixture_raw": raw_nll.tolist(), "nll_mixture": nll.tolist(),
         "ece": {head: {"raw": regions.ece(head), "tempered": regions.ece(head, temperature[head])} for head in HEADS},
         "samples_per_step": {"density": density.residuals.mask.sum(0).tolist(), "regions": counts.tolist()},
+        "held_out_coverage": held_out_coverage(calibration, density.residuals),
     }
     return calibration, record
+
+
+def held_out_coverage(calibration: Calibration, residuals: ModeResiduals) -> dict:
+    """Per step (lists of T) the coverage of the isotonic 39.3% and 86.5% regions
+    (``coverage_1sigma``, ``coverage_2sigma``) and of the conformal regions (``coverage_80``,
+    ``coverage_95``) on samples the regions were not fitted on."""
+    d2, mask = residuals.evaluated_d2(calibration.scale), residuals.mask
+    count = mask.sum(0).clamp_min(1)
+
+    def share(bound: torch.Tensor) -> list[float]:
+        return (((d2 <= bound) & mask).sum(0) / count).tolist()
+
+    out = {"isotonic": {SIGMA_NAMES[k]: share(calibration.threshold(expected_coverage(k))) for k in SIGMA_NAMES}}
+    out["conformal"] = {f"coverage_{round(100 * level)}": share(calibration.conformal_threshold(level))
+                        for level in calibration.conformal_levels}
+    return out
 
 
 @dataclass
