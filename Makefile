@@ -12,7 +12,7 @@ $(STAMP): pyproject.toml requirements/constraints.txt
 	$(BIN)/pip install -q --upgrade pip
 	# torch first and pinned, so that no resolver step can pull a CUDA build
 	$(BIN)/pip install -q torch==2.13.0 -c requirements/constraints.txt
-	$(BIN)/pip install -q -e ".[dev,lab]" -c requirements/constraints.txt
+	$(BIN)/pip install -q -e ".[dev,lab,deploy]" -c requirements/constraints.txt
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -18,6 +18,7 @@ Commands and their primary configs in ``conf/``:
 - ``mode-gap``   (a run directory) the evaluated mode's error split by which maneuver head was wrong
 - ``probe``      (a run directory) what V, the speed bin and each visual field's neighbours do to a GAVA run's test error
 - ``realism``    (options) the simulated scenarios' human drivers beside the real NGSIM minute
+- ``export``     (a run directory) the run's model as ONNX + a JSON record, checked under ONNX Runtime
 - ``results``    (a runs root)     Table I / Table II style summaries over run directories
 
 Hydra's own flags work after the command, e.g. ``gava-lab train --cfg job`` or ``-m`` for
@@ -215,6 +216,7 @@ PLAIN_COMMANDS: dict[str, tuple[str, str]] = {
     "mode-gap": ("gava_lab.reporting.modes", "where the predicted mode's error comes from: gava-lab mode-gap <run> [--split val]"),
     "probe": ("gava_lab.reporting.probes", "V, the speed bin and the visual fields probed on a GAVA run: gava-lab probe <run> [--samples N] [--out DIR]"),
     "realism": ("gava_lab.reporting.realism", "simulated drivers beside real NGSIM rows: gava-lab realism [--out results/realism]"),
+    "export": ("gava_lab.export", "a run's model as ONNX for a planner: gava-lab export run_dir=<run> [format=onnx] [capacity=N] [out_dir=DIR]"),
     "results": ("gava_lab.results", "summarise run directories: gava-lab results <root> [--table 1|2] [--calibration]"),
 }
 

@@ -151,14 +151,15 @@ class SceneBuilder:
 
     # -- reading ------------------------------------------------------------------------------
 
-    def _frame(self, seconds: np.ndarray, name: str) -> np.ndarray:
+    def _frame(self, seconds: np.ndarray, key: str) -> np.ndarray:
+        """Seconds -> 10 Hz frames; ``key`` names the values in an error (``tracks.time``: with
+        the row)."""
         frames = seconds * FRAME_RATE_HZ
         rounded = np.rint(frames)
-        off = np.flatnonzero(np.abs(frames - rounded) > GRID_TOLERANCE_FRAMES)
+        off = np.flatnonzero(~(np.abs(frames - rounded) <= GRID_TOLERANCE_FRAMES))  # NaN too
         if off.size:
-            where = f" in row {int(off[0])}" if name != "time" or seconds.size > 1 else ""
-            raise SceneError(name if name == "time" and seconds.size == 1 else f"tracks.{name}",
-                             f"{seconds[off[0]]:g} s{where} is off the {FRAME_RATE_HZ} Hz grid",
+            where = f" in row {int(off[0])}" if key.startswith("tracks.") else ""
+            raise SceneError(key, f"{seconds[off[0]]:g} s{where} is off the {FRAME_RATE_HZ} Hz grid",
                              f"times at multiples of {1 / FRAME_RATE_HZ:g} s (the data's frames)")
         return rounded.astype(np.int64)
 
@@ -167,7 +168,7 @@ class SceneBuilder:
         lane, automation (int64) and each other feature (float32, as the track table holds it)."""
         if not isinstance(tracks, Mapping) and not hasattr(tracks, "columns"):
             raise SceneError("tracks", f"a {type(tracks).__name__}", "a table (DataFrame or dict of columns)")
-        frame = self._frame(_column(tracks, "time").astype(np.float64), "time")
+        frame = self._frame(_column(tracks, "time").astype(np.float64), "tracks.time")
         window = (frame >= now - self.settings.t_h) & (frame <= now)
         rows = {"frame": frame[window]}
         names = list(self.columns())
