@@ -135,6 +135,8 @@ BAD_TRACKS = {
     "fractional lane": (lambda t: t.assign(lane=t["lane"] + 0.5), r"tracks.lane: .*; expected whole numbers"),
     "speed in km/h": (lambda t: t.assign(speed=t["speed"] * 3.6 + 100), r"tracks.speed: .*expected speeds in \[0, 90\]"),
     "a row twice": (lambda t: pd.concat([t, t.iloc[[100]]]), "tracks.time: vehicle .* has two rows"),
+    "UTM coordinates": (lambda t: t.assign(y=t["y"] + 4.2e6), r"tracks.y: .*; expected a local frame"),
+    "negative id": (lambda t: t.assign(id=t["id"] - 1000), r"tracks.id: -\d+ in row 0; expected vehicle ids 0"),
 }
 
 

@@ -19,7 +19,8 @@ column           meaning
 id               vehicle id, an integer >= 0
 time             seconds, on the 10 Hz grid of the data (multiples of 0.1 s)
 x, y             lateral position (to the right of the direction of travel) and longitudinal
-                 position (along it) of the front centre, metres
+                 position (along it) of the front centre, metres in a local frame (within
+                 100 km of its origin: positions become float32, as in the store)
 lane             lane number, 1 = the leftmost lane (an integer)
 speed            m/s along the path, as measured at that time
 accel            m/s^2 (when the run's features name it)
@@ -52,6 +53,8 @@ from gava_lab.data.settings import PreprocessSettings
 REQUIRED_COLUMNS = ("id", "time", "x", "y", "lane", "speed")
 # a time this far from the 10 Hz grid (in frames) is refused rather than rounded
 GRID_TOLERANCE_FRAMES = 1e-3
+# the largest |x|, |y| taken: metres of a local frame (NGSIM's Local_X / Local_Y), not UTM
+MAX_LOCAL_M = 1e5
 
 
 @dataclass
@@ -122,7 +125,8 @@ class SceneBuilder:
     def build(self, tracks: Any, time: float, ids: Iterable[int] | None = None,
               neighbour_ids: Iterable[int] | None = None) -> LiveScene:
         """The model inputs at ``time`` (seconds) of every vehicle present then with a full
-        history (3 s without a missing time), in id order, or of ``ids`` (each must have one).
+        history (3 s without a missing time), in id order, or of ``ids`` in their order (each
+        must have one).
         ``neighbour_ids``: the vehicles that may be neighbours (None: all); a cell whose occupant
         is not among them stays empty, as the store's split restriction leaves it."""
         now = self._frame(np.asarray([time], dtype=np.float64), "time")[0]
@@ -164,39 +168,39 @@ class SceneBuilder:
         return rounded.astype(np.int64)
 
     def _rows(self, tracks: Any, now: int) -> dict[str, np.ndarray]:
-        """The rows of the history window ``now - t_h .. now`` as arrays: id, frame, x, y (float64),
-        lane, automation (int64) and each other feature (float32, as the track table holds it)."""
+        """Every column checked (an error names the table's row), then the rows of the history
+        window ``now - t_h .. now`` as arrays: id, frame, x, y (float64), lane, automation
+        (int64) and each other feature (as given; float32 when the inputs are made)."""
         if not isinstance(tracks, Mapping) and not hasattr(tracks, "columns"):
             raise SceneError("tracks", f"a {type(tracks).__name__}", "a table (DataFrame or dict of columns)")
-        frame = self._frame(_column(tracks, "time").astype(np.float64), "tracks.time")
-        window = (frame >= now - self.settings.t_h) & (frame <= now)
-        rows = {"frame": frame[window]}
+        columns = {"frame": self._frame(_column(tracks, "time").astype(np.float64), "tracks.time")}
         names = list(self.columns())
-        has_automation = ("automation" in tracks.columns) if hasattr(tracks, "columns") else "automation" in tracks
-        if has_automation and "automation" not in names:
+        if "automation" in (tracks.columns if hasattr(tracks, "columns") else tracks) and "automation" not in names:
             names.append("automation")
         for name in names:
-            values = _column(tracks, name)
-            if values.shape[0] != frame.shape[0]:
-                raise SceneError(f"tracks.{name}", f"{values.shape[0]} rows", f"{frame.shape[0]} rows like tracks.time")
-            rows[name] = values[window]
-        rows["id"] = _integers("id", rows["id"])
-        _in_range("id", rows["id"], 0, 2**31 - 1, "vehicle ids 0 .. 2^31 - 1")
-        rows["lane"] = _integers("lane", rows["lane"])
-        _in_range("lane", rows["lane"], 1, 30, "lane numbers 1 (leftmost) .. 30")
+            columns[name] = _column(tracks, name)
+            if columns[name].shape[0] != columns["frame"].shape[0]:
+                raise SceneError(f"tracks.{name}", f"{columns[name].shape[0]} rows",
+                                 f"{columns['frame'].shape[0]} rows like tracks.time")
+        columns["id"] = _integers("id", columns["id"])
+        _in_range("id", columns["id"], 0, 2**31 - 1, "vehicle ids 0 .. 2^31 - 1")
+        columns["lane"] = _integers("lane", columns["lane"])
+        _in_range("lane", columns["lane"], 1, 30, "lane numbers 1 (leftmost) .. 30")
         for name in ("x", "y"):
-            rows[name] = rows[name].astype(np.float64)
-        _in_range("speed", rows["speed"], 0, MAX_SPEED_MS, f"speeds in [0, {MAX_SPEED_MS:g}] m/s")
-        for name in ("speed", "accel"):
-            if name in rows:
-                _in_range(name, rows[name], -MAX_STATE_MAGNITUDE, MAX_STATE_MAGNITUDE,
-                          f"values within +-{MAX_STATE_MAGNITUDE:g}")
-        if "automation" in rows:
-            rows["automation"] = _integers("automation", rows["automation"])
-            _in_range("automation", rows["automation"], 0, 2, "automation codes 0 human, 1 ACC, 2 CACC")
+            columns[name] = columns[name].astype(np.float64)
+            _in_range(name, columns[name], -MAX_LOCAL_M, MAX_LOCAL_M, f"a local frame, |{name}| <= {MAX_LOCAL_M:g} "
+                      "m (positions become float32, as in the store: 8 mm at 100 km)")
+        _in_range("speed", columns["speed"], 0, MAX_SPEED_MS, f"speeds in [0, {MAX_SPEED_MS:g}] m/s")
+        if "accel" in columns:
+            _in_range("accel", columns["accel"], -MAX_STATE_MAGNITUDE, MAX_STATE_MAGNITUDE,
+                      f"values within +-{MAX_STATE_MAGNITUDE:g}")
+        if "automation" in columns:
+            columns["automation"] = _integers("automation", columns["automation"])
+            _in_range("automation", columns["automation"], 0, 2, "automation codes 0 human, 1 ACC, 2 CACC")
         else:
-            rows["automation"] = np.zeros(rows["id"].shape[0], dtype=np.int64)
-        return rows
+            columns["automation"] = np.zeros(columns["id"].shape[0], dtype=np.int64)
+        window = (columns["frame"] >= now - self.settings.t_h) & (columns["frame"] <= now)
+        return {name: values[window] for name, values in columns.items()}
 
     def _first_frames(self, vid: np.ndarray, frame: np.ndarray, present: np.ndarray) -> np.ndarray:
         """(V,) first frame of the gap-free track piece that holds each present row: rows are
