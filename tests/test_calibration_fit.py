@@ -109,7 +109,9 @@ def test_the_scaled_nll_is_the_mixture_nll_of_the_scaled_output():
     result = scores(calibration, output, batch)["variance_scaling"]
     for seconds in HORIZONS_S:
         assert result[f"nll_mixture_{seconds}s"] == pytest.approx(float(direct[horizon_index(seconds)]), abs=1e-9)
-    assert all(cal <= raw + 1e-12 for raw, cal in zip(record["nll_mixture_raw"], record["nll_mixture"]))
+    # scale 1 is a candidate: never above the tempered heads' NLL on the data it is fitted on
+    assert all(cal <= tempered + 1e-12 for tempered, cal in zip(record["nll_mixture_tempered"], record["nll_mixture"]))
+    assert all(cal < raw for raw, cal in zip(record["nll_mixture_raw"], record["nll_mixture"]))
     raw = mixture_step_nll(output["traj"], output["lat_prob"], output["lon_prob"], batch["fut"], batch["fut_mask"])
     assert float(direct.mean()) < float(raw.mean(0).mean())  # held-out: the calibrated density is better
 

@@ -157,11 +157,11 @@ def fit_table(record: dict) -> str:
     validation mixture NLL raw and calibrated, the regions' coverage on the density half, and per
     head the temperature and validation ECE."""
     scale, fit = record["variance_scaling"]["sigma_scale"], record["validation"]
-    lines = ["horizon  sigma_x x  sigma_y x  val NLL raw -> calibrated"]
+    lines = ["horizon  sigma_x x  sigma_y x  val NLL raw / tempered heads / calibrated"]
     for s in HORIZONS_S:
         t = horizon_index(s)
-        lines.append(f"{s} s      {scale[t][0]:9.3f}  {scale[t][1]:9.3f}  {fit['nll_mixture_raw'][t]:7.3f} -> "
-                     f"{fit['nll_mixture'][t]:7.3f}")
+        lines.append(f"{s} s      {scale[t][0]:9.3f}  {scale[t][1]:9.3f}  {fit['nll_mixture_raw'][t]:7.3f} / "
+                     f"{fit['nll_mixture_tempered'][t]:7.3f} / {fit['nll_mixture'][t]:7.3f}")
     held_out = fit["held_out_coverage"]
     regions = [("isotonic 1-sigma (39.3%)", held_out["isotonic"]["coverage_1sigma"]),
                ("isotonic 2-sigma (86.5%)", held_out["isotonic"]["coverage_2sigma"])]

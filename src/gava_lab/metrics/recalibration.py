@@ -220,7 +220,8 @@ def fit_calibration(density: ValidationOutputs, regions: ValidationOutputs) -> t
     """Temperatures and variance scales fitted on ``density``, the isotonic map and the conformal
     thresholds on ``regions`` (other samples: their scores are those of the fitted density).
     Returns the calibration and what the fit saw: per step the mean mixture NLL on ``density``
-    raw and calibrated (``nll_mixture_raw``, ``nll_mixture``, (T,)), per head the ECE on
+    raw, with the tempered heads alone and calibrated (``nll_mixture_raw``,
+    ``nll_mixture_tempered``, ``nll_mixture``, (T,)), per head the ECE on
     ``regions`` before and after tempering, the samples per step of each part, and the regions'
     coverage on ``density``, whose samples they were not fitted on (:func:`held_out_coverage`)."""
     for part, outputs in (("density", density), ("regions", regions)):
@@ -233,7 +234,7 @@ def fit_calibration(density: ValidationOutputs, regions: ValidationOutputs) -> t
                    for head in HEADS}
     log_w = mode_log_weights(tempered(density.lat_prob, temperature["lat"]),
                              tempered(density.lon_prob, temperature["lon"]))
-    scale, _, nll = fit_variance_scale(density.residuals, log_w)
+    scale, tempered_nll, nll = fit_variance_scale(density.residuals, log_w)
     raw_log_w = mode_log_weights(density.lat_prob, density.lon_prob)
     steps = scale.shape[0]
     zero = torch.zeros(2, dtype=torch.float64)
@@ -246,7 +247,7 @@ def fit_calibration(density: ValidationOutputs, regions: ValidationOutputs) -> t
                               torch.tensor(ISOTONIC_KNOTS, dtype=torch.float64), quantiles, CONFORMAL_LEVELS,
                               thresholds)
     record = {
-        "nll_mixture_raw": raw_nll.tolist(), "nll_mixture": nll.tolist(),
+        "nll_mixture_raw": raw_nll.tolist(), "nll_mixture_tempered": tempered_nll.tolist(), "nll_mixture": nll.tolist(),
         "ece": {head: {"raw": regions.ece(head), "tempered": regions.ece(head, temperature[head])} for head in HEADS},
         "samples_per_step": {"density": density.residuals.mask.sum(0).tolist(), "regions": counts.tolist()},
         "held_out_coverage": held_out_coverage(calibration, density.residuals),
