@@ -34,3 +34,19 @@ def test_operator_count_counts_each_dispatched_operator():
     x = torch.ones(3)
     assert count(lambda t: t + 1, [x]) == 1
     assert count(lambda t: (t * 2).sum().neg(), [x, x, x]) == 3
+
+
+def test_deploy_speed_picks_frames_whose_vehicles_have_a_full_history():
+    import numpy as np
+    import pandas as pd
+
+    busy_frames = _script("deploy_speed").busy_frames
+    starts = {1: 0, 2: 0, 3: 0, 4: 20}  # vehicle -> first frame; every track runs to frame 99
+    tracks = pd.DataFrame([{"id": v, "frame": f} for v, s in starts.items() for f in range(s, 100)])
+    frames = busy_frames(tracks, t_h=30, count=100, min_vehicles=4, seed=0)
+    assert [f for f, _, _ in frames] == list(range(50, 100))  # vehicle 4 has 3 s of history from frame 50
+    frame, window, vehicles = frames[0]
+    assert vehicles == 4 and window["frame"].between(frame - 30, frame).all()
+    assert np.array_equal(np.sort(window["id"].unique()), [1, 2, 3, 4])
+    with pytest.raises(SystemExit, match="no frame has 5 vehicles"):
+        busy_frames(tracks, t_h=30, count=3, min_vehicles=5, seed=0)

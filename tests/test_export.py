@@ -26,7 +26,8 @@ REPO = Path(__file__).resolve().parents[1]
 COMMITTED_RUN = REPO / "results" / "table1_core" / "gava" / "seed1"
 SMALL = ["model.net.d_model=16"]
 TABLE1 = {"GAVA": ("table1_gava", SMALL), "STDAN": ("table1_stdan", [*SMALL, "model.net.n_automation_types=3"]),
-          "CS-LSTM": ("table1_cslstm", []), "CS-LSTM(M)": ("table1_cslstm_m", []), "S-LSTM": ("table1_slstm", [])}
+          "CS-LSTM": ("table1_cslstm", []), "CS-LSTM(M)": ("table1_cslstm_m", []), "S-LSTM": ("table1_slstm", []),
+          "Constant velocity": ("table1_gava", ["model=constant_velocity"])}
 VARIANTS = {"GAVA (-VM)": ("table2_no_vm", SMALL), "GAVA (+NVM)": ("table2_nvm", SMALL),
             "GAVA (-IaM)": ("table2_no_iam", SMALL), "GAVA (-pairwise)": ("table2_no_pairwise", SMALL),
             "GAVA (learned VM)": ("table2_learned_vm", SMALL),
@@ -35,7 +36,7 @@ VARIANTS = {"GAVA (-VM)": ("table2_no_vm", SMALL), "GAVA (+NVM)": ("table2_nvm",
 
 def make_run(root: Path, experiment: str, overrides, area: str = "cslstm") -> Path:
     """A run directory as training leaves it (config.yaml + checkpoints/best.ckpt), untrained."""
-    run = root / experiment
+    run = root / "_".join([experiment, *(o.replace("=", "-").replace(".", "-") for o in overrides)])
     cfg = compose("train", [f"experiment={experiment}", f"preprocessing/detection_area={area}",
                             f"paths.output_dir={run}", *overrides])
     torch.manual_seed(0)
@@ -110,12 +111,14 @@ def test_every_table1_model_exports_and_runs_under_onnx_runtime_within_1e4(tmp_p
     assert path == tmp_path / "out" / MODEL_FILE and (tmp_path / "out" / RECORD_FILE).is_file()
     record = assert_onnx_equals_torch(run, path)
     assert record["checked"]["max_abs_difference"] <= TOLERANCE_M and record["checked"]["scenes"] > 10
-    assert record["capacity"] == 39 and record["detection_area"]["name"] == "cslstm"
-    assert [i["name"] for i in record["inputs"]][:6] == ["hist", "hist_mask", "nbrs", "nbrs_mask", "nbrs_cell_mask",
-                                                         "speed"]
-    assert ("automation" in [i["name"] for i in record["inputs"]]) == (name == "STDAN")
+    inputs = [i["name"] for i in record["inputs"]]
+    assert inputs[:6] == ["hist", "hist_mask", "nbrs", "nbrs_mask", "nbrs_cell_mask", "speed"]
+    assert ("automation" in inputs) == (name == "STDAN")
+    # constant velocity reads no neighbour: no slots to fill (and none to overflow)
+    assert record["capacity"] == (None if name == "Constant velocity" else 39)
+    assert record["detection_area"]["name"] == "cslstm"
     assert record["outputs"][0] == {"name": "traj", "shape": ["batch", 6, 25, 5], "dtype": "float32"}
-    assert record["run"]["dir"] == "../" + run.name and record["run"]["checkpoint"] == "checkpoints/best.ckpt"
+    assert record["run"]["dir"] == run.name and record["run"]["checkpoint"] == "checkpoints/best.ckpt"
     assert not list(tmp_path.glob(".*tmp-*")), "a temporary directory was left behind"
 
 
@@ -198,11 +201,12 @@ def test_a_stale_or_altered_export_is_refused(exported_run, tmp_path):
         Predictor.from_run(run, backend="tensorrt")
 
 
-def test_a_capacity_below_the_cells_refuses_scenes_with_more_neighbours(tmp_path):
+def test_a_capacity_below_the_cells_refuses_scenes_with_more_neighbours(exported_run, tmp_path):
     run = make_run(tmp_path, "table1_cslstm", [])
     path = export_onnx(run, tmp_path / "out", capacity=3)
     predictor = Predictor.from_onnx(path)
     assert predictor.capacity == 3 and read_record(path)["capacity"] == 3
+    assert read_record(exported_run / "export" / MODEL_FILE)["run"]["dir"] == ".."
     static = Predictor.from_run(run, static=True, capacity=3)
     batch, _ = check_scenes(_config(run), None)
     counts = neighbours_present(batch).sum(1)

@@ -269,6 +269,18 @@ def read_record(path: str | os.PathLike) -> dict[str, Any]:
     return record
 
 
+def run_reference(run_dir: Path, out_dir: Path) -> dict[str, str]:
+    """Where the run is, without a path of this machine: relative to the export when the export
+    lies inside the run (the default ``<run>/export``), else relative to the working directory
+    when the run lies under it, else the run directory's name alone."""
+    run, out, here = run_dir.resolve(), out_dir.resolve(), Path.cwd().resolve()
+    if out.is_relative_to(run):
+        return {"dir": os.path.relpath(run, out), "dir_from": "the export directory"}
+    if run.is_relative_to(here):
+        return {"dir": str(run.relative_to(here)), "dir_from": "the working directory of the export"}
+    return {"dir": run.name, "dir_from": "the run directory's name only"}
+
+
 def checkpoint_digest(run_dir: str | os.PathLike, checkpoint: str = "best") -> str:
     """:func:`gava_lab.runs.weights_digest` of a run's checkpoint, read without building its
     model (a model without one, constant velocity: of no weights)."""
@@ -324,7 +336,7 @@ def export_onnx(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = 
             "file": MODEL_FILE,
             "sha256": file_sha256(tmp / MODEL_FILE),
             "opset": opset,
-            **io_record(inputs, spec, n_modes, n_lon, int(reference["traj"].shape[2])),
+            **io_record(network.inputs, spec, n_modes, n_lon, int(reference["traj"].shape[2])),
             "batch_axis": {"name": "batch", "min": 1, "max": MAX_BATCH},
             "modes": [mode_name(m, n_modes) for m in range(n_modes)],
             "units": "metres relative to each target's present position (x to the right, y ahead), m/s, seconds",
@@ -334,7 +346,7 @@ def export_onnx(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = 
             "preprocessing": plain["preprocessing"],
             "capacity": slots,
             "model": {"name": plain["model"].get("name"), "experiment": run.experiment if run is not None else None},
-            "run": {"dir": os.path.relpath(run_dir.resolve(), out_dir.resolve()), "seed": plain.get("seed"),
+            "run": {**run_reference(run_dir, out_dir), "seed": plain.get("seed"),
                     "checkpoint": os.path.relpath(used.resolve(), run_dir.resolve()) if used else None,
                     "weights_sha256": checkpoint_digest(run_dir, checkpoint)},
             "torch": torch.__version__,
