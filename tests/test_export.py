@@ -237,6 +237,9 @@ def test_a_failed_export_leaves_the_previous_one_and_nothing_half_written(export
         export_onnx(run)
     assert (run / "export" / MODEL_FILE).read_bytes() == before
     assert read_record(run / "export" / MODEL_FILE)["file"] == MODEL_FILE
+    assert sorted(p.name for p in run.iterdir()) == ["checkpoints", "config.yaml", "export"]  # no temporary left
+    with pytest.raises(ValueError, match=r"^out_dir: .* holds \['checkpoints', 'config.yaml', 'export'\]; expected a new"):
+        export_onnx(run, out_dir=run)  # never replaces a folder of other files
     assert sorted(p.name for p in run.iterdir()) == ["checkpoints", "config.yaml", "export"]
 
 

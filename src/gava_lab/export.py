@@ -269,6 +269,18 @@ def read_record(path: str | os.PathLike) -> dict[str, Any]:
     return record
 
 
+def check_out_dir(out_dir: Path) -> None:
+    """``out_dir`` may be new or hold an earlier export, nothing else: the export replaces it
+    whole."""
+    if not out_dir.exists():
+        return
+    others = sorted(p.name for p in out_dir.iterdir() if p.name not in (MODEL_FILE, RECORD_FILE)) \
+        if out_dir.is_dir() else [out_dir.name]
+    if others:
+        raise ValueError(f"out_dir: {out_dir} holds {others[:3]}; expected a new directory or an earlier export "
+                         f"(only {MODEL_FILE} and {RECORD_FILE}), which the export replaces whole")
+
+
 def run_reference(run_dir: Path, out_dir: Path) -> dict[str, str]:
     """Where the run is, without a path of this machine: relative to the export when the export
     lies inside the run (the default ``<run>/export``), else relative to the working directory
@@ -303,6 +315,7 @@ def export_onnx(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = 
 
     run_dir = Path(run_dir)
     out_dir = Path(out_dir) if out_dir is not None else run_dir / EXPORT_DIR
+    check_out_dir(out_dir)
     model, cfg = load_run(run_dir, checkpoint)
     used = find_checkpoint(run_dir, checkpoint)
     spec = SceneSpec.from_config(cfg)
