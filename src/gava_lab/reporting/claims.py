@@ -154,13 +154,6 @@ def difference(better: pd.Series, worse: pd.Series) -> Difference:
     return Difference(mean, math.sqrt(va + vb), float(dof), min(a.size, b.size), False)
 
 
-def difference_ci(better: pd.Series, worse: pd.Series, confidence: float = 0.95) -> tuple[float, float, int, bool]:
-    """(mean of worse - better, CI half-width, seeds, paired) of two per-seed series; the
-    half-width is NaN with fewer than 2 seeds."""
-    d = difference(better, worse)
-    return d.mean, d.half_width(confidence), d.seeds, d.paired
-
-
 def detectable_noncentrality(dof: float, alpha: float = ALPHA, power: float = POWER) -> float:
     """The noncentrality lambda at which a two-sided t-test at level ``alpha`` with ``dof``
     degrees of freedom rejects with probability ``power``: the minimum detectable effect in
