@@ -1,0 +1,5 @@
+- +budget=campaign
+- simulation=imperfect
+- experiment=table1_gava
+- seed=3
+- ckpt_path=auto

@@ -1,0 +1,5 @@
+- +budget=campaign
+- simulation=imperfect
+- experiment=table2_no_vm
+- seed=3
+- ckpt_path=auto
