@@ -45,10 +45,17 @@ from gava_lab.data.ngsim_format import FRAME_RATE_HZ
 from gava_lab.data.store import SampleStore
 from gava_lab.export import MODEL_FILE, checkpoint_digest, export_onnx, read_record
 from gava_lab.predict import Predictor
+from gava_lab.record import git_state
 from gava_lab.runs import RunDir
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_RUN = REPO / "results" / "table1_core" / "gava" / "seed1"
+
+
+def repo_relative(path: Path) -> str:
+    """``path`` relative to the repository where it lies inside it (records name no machine path)."""
+    path = Path(path).resolve()
+    return str(path.relative_to(REPO)) if path.is_relative_to(REPO) else path.name
 
 
 def load_line(label: str) -> str:
@@ -178,10 +185,18 @@ def main() -> None:
     load_after = os.getloadavg()
     print(load_line("after"))
     if args.out:
-        args.out.write_text(json.dumps({"run": str(args.run), "store": str(store_dir), "threads": args.threads,
-                                        "load_before": load_before, "load_after": load_after,
-                                        "scene_neighbours": {"median": statistics.median(counts), "most": max(counts)},
-                                        "results": results}, indent=2) + "\n")
+        import onnxruntime
+
+        record = {"run": repo_relative(args.run), "store": repo_relative(store_dir), "git": git_state(REPO),
+                  "torch": torch.__version__, "onnxruntime": onnxruntime.__version__,
+                  "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
+                  "threads": args.threads, "load_before": load_before, "load_after": load_after,
+                  "scene_neighbours": {"median": statistics.median(counts), "most": max(counts)},
+                  "frame_vehicles": {"least": min(f[2] for f in frames), "most": max(f[2] for f in frames)},
+                  "results": results}
+        partial = args.out.with_name(args.out.name + ".partial")
+        partial.write_text(json.dumps(record, indent=2) + "\n")
+        partial.replace(args.out)
 
 
 if __name__ == "__main__":

@@ -50,3 +50,9 @@ def test_deploy_speed_picks_frames_whose_vehicles_have_a_full_history():
     assert np.array_equal(np.sort(window["id"].unique()), [1, 2, 3, 4])
     with pytest.raises(SystemExit, match="no frame has 5 vehicles"):
         busy_frames(tracks, t_h=30, count=3, min_vehicles=5, seed=0)
+
+
+def test_deploy_speed_records_name_no_machine_path(tmp_path):
+    script = _script("deploy_speed")
+    assert script.repo_relative(script.REPO / "results" / "table1_core") == "results/table1_core"
+    assert script.repo_relative(tmp_path / "store") == "store"
