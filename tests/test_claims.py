@@ -71,6 +71,32 @@ def test_the_committed_ledger_is_what_the_command_computes():
         "results/README.md's claims ledger is stale: run gava-lab claims --write results/README.md")
 
 
+def test_the_committed_imperfect_ledger_is_what_the_command_computes():
+    computed = claims.ledger_markdown(claims.default_runs(ROOT / "results", scenario="imperfect"), "sumo", "imperfect")
+    assert claims.read_block(ROOT / "results" / "README.md", "imperfect") == computed, (
+        "results/README.md's imperfect claims ledger is stale: "
+        "run gava-lab claims --scenario imperfect --write results/README.md")
+
+
+def test_each_scenario_s_ledger_reads_only_its_own_runs():
+    imperfect = {(ROOT / p.parent).resolve() for p in (ROOT / "results" / "imperfect").rglob("metrics.json")}
+    default = {(ROOT / d).resolve() for d in claims.default_runs(ROOT / "results")["run_dir"]}
+    read = {(ROOT / d).resolve() for d in claims.default_runs(ROOT / "results", scenario="imperfect")["run_dir"]}
+    assert imperfect and read == imperfect
+    assert not default & imperfect
+    assert claims.default_runs(ROOT / "results", scenario="no_such_scenario").empty
+
+
+def test_a_scenario_s_block_is_written_between_its_own_markers(tmp_path):
+    doc = tmp_path / "ledger.md"
+    begin, end = claims.block_markers("imperfect")
+    doc.write_text(f"{claims.BEGIN}\nold default\n{claims.END}\n{begin}\nold\n{end}\ntail\n")
+    claims.write_block(doc, "new", "imperfect")
+    assert claims.read_block(doc, "imperfect") == "new" and claims.read_block(doc) == "old default"
+    with pytest.raises(ValueError, match="no claims ledger block .*highway"):
+        claims.write_block(doc, "x", "highway")
+
+
 def test_the_ledger_reads_one_setting_of_the_committed_runs():
     """Issue 18's GAVA runs at the demo budget (results/time_stride) are GAVA too, but of another
     budget, and the mixed-autonomy runs are of other data: the ledger reads every finished run of

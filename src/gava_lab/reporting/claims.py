@@ -315,13 +315,16 @@ def _seeds_text(part: pd.DataFrame) -> str:
     return ", ".join(map(str, seeds)) + (" (paired)" if part["paired"].all() and seeds and seeds[0] > 1 else "")
 
 
-def ledger_markdown(frame: pd.DataFrame, dataset: str) -> str:
-    """The ledger as a markdown table with its caption and the provenance of its runs."""
+def ledger_markdown(frame: pd.DataFrame, dataset: str, scenario: str | None = None) -> str:
+    """The ledger as a markdown table with its caption and the provenance of its runs;
+    ``scenario``: the SUMO scenario the runs are of, named in the caption (None: the default)."""
     from gava_lab.reporting.outputs import to_markdown
 
     parts = comparisons(frame)
     family = int(parts["p_value"].notna().sum())
-    caption = (f"Claims ledger on `{dataset}` (`gava-lab claims`): effect = (B - A) / B of the 5 s test RMSE of "
+    where = f"`{dataset}`, scenario `{scenario}`" if scenario else f"`{dataset}`"
+    command = f"gava-lab claims --scenario {scenario}" if scenario else "gava-lab claims"
+    caption = (f"Claims ledger on {where} (`{command}`): effect = (B - A) / B of the 5 s test RMSE of "
                "the claim's better model A against B, mean ± 95% CI over training seeds; paper: the same from "
                "its reported NGSIM tables; paper's effect: `rejected` where our interval excludes the paper's "
                "effect (its size does not carry over to these data and this budget; it says nothing of NGSIM); "
@@ -356,48 +359,66 @@ def seeds_note(frame: pd.DataFrame) -> str | None:
 BEGIN, END = "<!-- claims ledger: gava-lab claims --write results/README.md -->", "<!-- end of the claims ledger -->"
 
 
-def write_block(path: str | Path, text: str) -> Path:
-    """Replace the ledger block of a markdown file (between :data:`BEGIN` and :data:`END`)."""
+def block_markers(scenario: str | None = None) -> tuple[str, str]:
+    """The comment lines around a ledger block: :data:`BEGIN`, :data:`END` for the default
+    scenario, markers naming ``scenario`` for another (each scenario has its own block)."""
+    if not scenario:
+        return BEGIN, END
+    return (f"<!-- claims ledger ({scenario}): gava-lab claims --scenario {scenario} --write results/README.md -->",
+            f"<!-- end of the claims ledger ({scenario}) -->")
+
+
+def write_block(path: str | Path, text: str, scenario: str | None = None) -> Path:
+    """Replace the ledger block of ``scenario`` in a markdown file (between its markers)."""
     from gava_lab.files import write_atomic
 
     path = Path(path)
+    begin, end = block_markers(scenario)
     doc = path.read_text()
-    if BEGIN not in doc or END not in doc:
-        raise ValueError(f"{path}: no claims ledger block ({BEGIN} ... {END}) to replace")
-    head, rest = doc.split(BEGIN, 1)
-    return write_atomic(path, head + BEGIN + "\n" + text + "\n" + END + rest.split(END, 1)[1])
+    if begin not in doc or end not in doc:
+        raise ValueError(f"{path}: no claims ledger block ({begin} ... {end}) to replace")
+    head, rest = doc.split(begin, 1)
+    return write_atomic(path, head + begin + "\n" + text + "\n" + end + rest.split(end, 1)[1])
 
 
-def read_block(path: str | Path) -> str:
-    """The ledger block of a markdown file, as :func:`write_block` wrote it."""
-    return Path(path).read_text().split(BEGIN, 1)[1].split(END, 1)[0].strip("\n")
+def read_block(path: str | Path, scenario: str | None = None) -> str:
+    """The ledger block of ``scenario`` in a markdown file, as :func:`write_block` wrote it."""
+    begin, end = block_markers(scenario)
+    return Path(path).read_text().split(begin, 1)[1].split(end, 1)[0].strip("\n")
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="gava-lab claims", description=__doc__.split("\n\n")[0])
     parser.add_argument("root", nargs="?", default="results", type=Path, help="runs root (default: results)")
     parser.add_argument("--dataset", default="sumo", help="our dataset name of the runs to judge (default: sumo)")
+    parser.add_argument("--scenario", default=None,
+                        help="the SUMO scenario (simulation.name) of the runs to judge (default: the main job's)")
     parser.add_argument("--write", type=Path, default=None, help="replace the ledger block of this markdown file")
     args = parser.parse_args(argv)
-    text = ledger_markdown(default_runs(args.root, args.dataset), args.dataset)
+    text = ledger_markdown(default_runs(args.root, args.dataset, args.scenario), args.dataset, args.scenario)
     if args.write:
-        print(f"claims ledger written to {write_block(args.write, text)}")
+        print(f"claims ledger written to {write_block(args.write, text, args.scenario)}")
     else:
         print(text)
 
 
-def default_runs(root: str | Path, dataset: str = "sumo") -> pd.DataFrame:
+def default_runs(root: str | Path, dataset: str = "sumo", scenario: str | None = None) -> pd.DataFrame:
     """The trained runs of ``root`` on ``dataset`` that make one comparison: on the simulated
-    data only those at the default AV penetration (the mixed-autonomy runs at other rates are
-    another study), and of those only the runs of the main setting
+    data only those of ``scenario`` (``simulation.name``; None: the main job's, ``default``) at
+    the default AV penetration (the mixed-autonomy runs at other rates are another study), and
+    of those only the runs of the main setting
     (:func:`~gava_lab.reporting.runinfo.comparable_runs`: the overrides besides experiment, seed
     and each model's recipe shared by the most experiments), so that no claim averages runs of
     another budget or option, e.g. issue 18's GAVA runs at the demo budget beside the campaign's."""
     from gava_lab.config import compose
-    from gava_lab.reporting.runinfo import NOT_A_SETTING_PREFIXES, PER_MODEL_RECIPE, comparable_runs
+    from gava_lab.reporting.runinfo import (NOT_A_SETTING_PREFIXES, PER_MODEL_RECIPE, add_config_columns,
+                                            comparable_runs)
 
     frame = results.collect(root) if Path(root).exists() else pd.DataFrame(columns=["dataset", "model", "seed"])
     frame = frame[frame["dataset"] == dataset]
+    if dataset == "sumo" and "run_dir" in frame and len(frame):
+        frame = add_config_columns(frame, {"simulation": "simulation.name"})
+        frame = frame[frame["simulation"] == (scenario or compose("train").simulation.name)].drop(columns="simulation")
     if dataset == "sumo" and "av_penetration" in frame:
         default = float(compose("train").simulation.vehicles.av_penetration)
         frame = frame[frame["av_penetration"].astype(float).sub(default).abs() < 1e-9]
