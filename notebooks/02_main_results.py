@@ -16,7 +16,10 @@
 # # Table I: GAVA and the baselines, measured beside reported
 #
 # Our RMSE (m) at 1-5 s, mean and 95% confidence interval over training seeds
-# (`gava_lab.results`; with one seed: the value alone, "n = 1, no CI"), for the training runs of
+# (`gava_lab.results`; with one seed: the value alone, "n = 1, no CI"), and in a second panel the
+# uncertainty of the same rows (the share of test positions inside the 1- and 2-sigma ellipses of
+# the evaluated mode and the mixture NLL at 1, 3 and 5 s, which the paper does not report; a
+# share's interval is the t-interval of its logits, inside [0, 1]), for the training runs of
 # the Table I experiments (`report.table: 1` in `conf/experiment/`; the main job `gava-lab train`
 # / `make demo` is `table1_gava`), beside the numbers reported in Liao et al., ICRA 2024,
 # Table I (`gava_lab.reporting.paper`, marked *reported*). The 5 s improvement is computed as the
@@ -79,7 +82,8 @@ runs[["experiment", "model", "dataset", "seed", "epochs", "test_samples", *resul
 # ## Measured Table I
 
 # %%
-summary = results.summarize(runs) if len(runs) else pd.DataFrame()
+table_metrics = [*results.RMSE_COLUMNS, *results.UNCERTAINTY_COLUMNS]  # RMSE, then the second panel
+summary = results.summarize(runs, table_metrics) if len(runs) else pd.DataFrame()
 if summary.empty:
     out.missing("Table I runs", experiments.table_command(1), f"No run of {EXPERIMENTS} under {root}.")
 else:
@@ -90,6 +94,12 @@ else:
     out.table(summary, "table1_measured", title=title, display=layout)
     display(Markdown(f"**{title}**"))
     display(layout)
+    uncertainty_title = "Table I, measured, second panel. " + results.uncertainty_title(summary)
+    uncertainty = compare.table1_layout(summary, order, list(results.uncertainty_panel(summary).values()),
+                                        absent="not run", decimals=3)
+    out.table(summary, "table1_uncertainty", title=uncertainty_title, display=uncertainty)
+    display(Markdown(f"**{uncertainty_title}**"))
+    display(uncertainty)
     measured_datasets = set(summary["dataset"])
     for dataset, part in summary.groupby("dataset", sort=False):
         paper_name = experiments.paper_dataset(dataset)

@@ -19,8 +19,10 @@
 # (unfiltered interaction features added to the nodes), from the training runs of the Table II
 # experiments (`report.table: 2` in `conf/experiment/`), mean and 95% CI over training seeds
 # ("n = 1, no CI" with one seed), beside Liao et al., ICRA 2024, Table II (NGSIM, *reported*),
-# in the paper's layout: horizons as rows, variants as columns. Then GAVA runs that
-# differ only in `model.net.visual_matrix.speed_thresholds_kmh` (read from each run's
+# in the paper's layout: horizons as rows, variants as columns, with a second panel: the share of
+# test positions inside the 1- and 2-sigma ellipses of the evaluated mode and the mixture NLL at
+# 1, 3 and 5 s (a share's interval is the t-interval of its logits, inside [0, 1]). Then GAVA
+# runs that differ only in `model.net.visual_matrix.speed_thresholds_kmh` (read from each run's
 # `config.yaml`): a sensitivity analysis the paper does not report.
 
 # %% tags=["parameters"]
@@ -67,7 +69,8 @@ runs[["experiment", "model", "dataset", "seed", "epochs", "test_samples", *resul
 
 # %%
 order = list(TABLE2)
-summary = results.summarize(runs) if len(runs) else pd.DataFrame()
+table_metrics = [*results.RMSE_COLUMNS, *results.UNCERTAINTY_COLUMNS]  # RMSE, then the second panel
+summary = results.summarize(runs, table_metrics) if len(runs) else pd.DataFrame()
 if summary.empty:
     out.missing("Table II runs", experiments.table_command(2), f"No run of {EXPERIMENTS} under {root}.")
 else:
@@ -76,10 +79,17 @@ else:
                                   kind="stable").reset_index(drop=True)
     title = "Table II, measured: " + results.ci_title(summary) + (f". {note}" if note else "")
     out.table(summary, "table2_measured", title=title, display=compare.format_summary(summary, ["dataset", "model"]))
+    uncertainty_title = "Table II, measured, second panel. " + results.uncertainty_title(summary)
+    panel = list(results.uncertainty_panel(summary).values())
+    out.table(summary, "table2_uncertainty", title=uncertainty_title,
+              display=compare.format_summary(summary, ["dataset", "model"], panel).rename(columns=results.PANEL_LABELS))
     for dataset, part in summary.groupby("dataset", sort=False):
-        display(Markdown(f"**{dataset}**: {title}"))
         # every Table II column, those without a run marked "not run" (never left out silently)
-        display(compare.table2_layout(part, order + [m for m in part["model"] if m not in rank], absent="not run"))
+        columns = order + [m for m in part["model"] if m not in rank]
+        display(Markdown(f"**{dataset}**: {title}"))
+        display(compare.table2_layout(part, columns, absent="not run"))
+        display(Markdown(f"**{dataset}**: {uncertainty_title}"))
+        display(compare.table2_layout(part, columns, panel, absent="not run", decimals=3))
         absent = [m for m in order if m not in set(part["model"])]
         if absent:
             out.missing(f"Table II variants {absent} on {dataset}",

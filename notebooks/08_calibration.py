@@ -28,9 +28,10 @@
 #   guessing it scores that much), and the expected calibration error (ECE, 10 equal-width bins
 #   of the top-class probability) with the reliability diagram.
 #
-# Means and 95% CIs are over distinct training seeds; with one seed the tables and figures say
-# "n = 1". Reliability bins are pooled over the runs of a model. `gava-lab results <root>
-# --calibration` prints the same numbers. The last section sets the raw figures beside those of
+# Means and 95% CIs are over distinct training seeds (the shares, coverage, accuracy, base rate and
+# ECE, with the t-interval of their logits mapped back, which stays inside [0, 1]; the NLL with
+# the t-interval itself); with one seed the tables and figures say "n = 1". Reliability bins are
+# pooled over the runs of a model. `gava-lab results <root> --calibration` prints the same numbers. The last section sets the raw figures beside those of
 # a post-hoc calibration fitted on validation data (`gava-lab calibrate`).
 
 # %% tags=["parameters"]
@@ -70,7 +71,8 @@ if summary.empty:
                 f"No run of {EXPERIMENTS} under {root} records the calibration block (runs older than it: "
                 "re-test them with gava-lab eval run_dir=<run>).")
 else:
-    title = "Calibration of the Table I models: " + results.ci_title(summary, "calibration")
+    title = ("Calibration of the Table I models: " + results.ci_title(summary, "shares", shares=True) + "; "
+             + results.ci_title(summary, "NLL (nats)"))
     note = results.budget_note(runs)
     display(Markdown(f"**{title}**" + (f"\n\n{note}" if note else "")))
     out.table(summary, "calibration_summary", title=title,

@@ -553,6 +553,41 @@ def test_measured_layouts_list_the_rows_without_runs():
     assert table2["GAVA (-pairwise)"].tolist() == ["not run"] * 6 and table2.loc[4, "GAVA"].startswith("5.00")
 
 
+def test_the_layouts_take_the_uncertainty_panel():
+    panel = results.UNCERTAINTY_PANEL
+    summary = pd.DataFrame({"dataset": ["sumo"] * 2, "model": ["GAVA", "CS-LSTM"], "n": [3, 3],
+                            **{m: [0.38, np.nan] if "coverage" in m else [9.0, np.nan] for m in panel.values()},
+                            **{f"{m}_ci95": [1.34, np.nan] for m in panel.values()},
+                            **{f"{m}_lo": [0.21, np.nan] for m in panel.values() if "coverage" in m},
+                            **{f"{m}_hi": [0.57, np.nan] for m in panel.values() if "coverage" in m}})
+    columns = list(results.uncertainty_panel(summary).values())
+    assert columns == list(panel.values())  # no calibrated figures in these rows
+    table1 = compare.table1_layout(summary, ["GAVA", "CS-LSTM", "STDAN"], columns, absent="not run")
+    assert table1["time"].tolist()[:-1] == list(panel) and table1["time"].tolist()[-1] == "seeds"
+    assert table1.loc[0, "GAVA"] == "0.38 [0.21, 0.57]" and table1.loc[len(panel) - 1, "GAVA"] == "9.00 ± 1.34"
+    assert table1["CS-LSTM"].tolist()[:-1] == ["-"] * len(panel)
+    assert table1["STDAN"].tolist() == ["not run"] * (len(panel) + 1)
+    table2 = compare.table2_layout(summary, ["CS-LSTM", "GAVA"], columns, decimals=3)
+    assert table2.loc[0, "GAVA"] == "0.380 [0.210, 0.570]"
+    # a summary taken without them: no panel; a layout of a metric the summary lacks: '-'
+    assert results.uncertainty_panel(summary[["dataset", "model", "n"]]) == {}
+    assert compare.table1_layout(summary[["dataset", "model", "n"]], metrics=columns)["GAVA"].tolist()[:-1] == \
+        ["-"] * len(panel)
+
+
+def test_coverage_bars_stay_inside_zero_one():
+    from gava_lab.reporting import calibration
+
+    columns = [*calibration.coverage_columns(1), *calibration.coverage_columns(2)]
+    summary = results.summarize(pd.DataFrame({"dataset": ["sumo"] * 3, "model": ["GAVA"] * 3, "seed": [1, 2, 3],
+                                              **{c: [0.01, 0.05, 0.002] for c in columns}}), metrics=columns)
+    fig = calibration.coverage_figure(summary)
+    (bars,) = [c for c in fig.axes[0].containers if getattr(c, "has_yerr", False)]
+    ends = np.concatenate([segment[:, 1] for segment in bars.lines[2][0].get_segments()])
+    assert ends.min() >= 0 and ends.max() <= 1 and ends.min() == pytest.approx(summary[f"{columns[0]}_lo"].iloc[0])
+    plt.close("all")
+
+
 def test_scenes_show_distinct_vehicles():
     batch = synthetic_batch(batch_size=6, seed=3)
     batch["lat_label"] = torch.tensor([1, 1, 0, 0, 0, 0])

@@ -6,11 +6,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from scipy import stats
+from scipy import special, stats
 
 from gava_lab.config import compose
-from gava_lab.results import (budget_note, provenance_note, collect, dedupe_baselines, format_table1, format_table2, mean_ci,
-                              split_settings, summarize, checkpoint_steps_note, thread_warning, untrained_note)
+from gava_lab.data.prediction import RMSE_COLUMNS
+from gava_lab.results import (UNCERTAINTY_COLUMNS, UNCERTAINTY_PANEL, budget_note, provenance_note, collect,
+                              dedupe_baselines, format_table1, format_table2, is_share, mean_ci, share_ci,
+                              split_settings, summarize, checkpoint_steps_note, thread_warning, uncertainty_panel,
+                              uncertainty_title, untrained_note)
 from gava_lab.record import below_campaign_budget, trainer_budget
 from gava_lab.runs import RunDir
 
@@ -24,6 +27,72 @@ def test_mean_ci_is_the_student_t_interval():
     assert mean == pytest.approx(1.05) and n == 4
     assert half == pytest.approx(stats.t.ppf(0.975, 3) * sem)
     assert math.isnan(mean_ci([2.0])[1]) and mean_ci([])[2] == 0
+
+
+def test_a_share_interval_stays_inside_zero_one_and_holds_the_logit_mean():
+    shares = [0.01, 0.05, 0.002]
+    mean, half, _ = mean_ci(shares)
+    assert mean - half < 0  # the t-interval of the shares themselves leaves [0, 1]
+    mean, lo, hi, n = share_ci(shares)
+    assert n == 3 and mean == pytest.approx(np.mean(shares))
+    assert 0 < lo < hi < 1 and lo < special.expit(np.mean(special.logit(shares))) < hi and lo < mean < hi
+    assert 0 < share_ci([0.0, 0.0, 0.1])[1] and share_ci([1.0, 0.9, 1.0])[2] <= 1  # 0 and 1 themselves
+    assert share_ci([0.4])[0] == 0.4 and math.isnan(share_ci([0.4])[1]) and share_ci([])[3] == 0
+
+
+def test_summarize_bounds_the_shares_and_keeps_every_t_interval():
+    coverage = "calibration/coverage_1sigma_1s"
+    frame = pd.DataFrame({"dataset": ["sumo"] * 3, "model": ["GAVA"] * 3, "seed": [1, 2, 3],
+                          "rmse_5s": [5.0, 5.5, 6.0], coverage: [0.01, 0.05, 0.002]})
+    out = summarize(frame, metrics=["rmse_5s", coverage]).iloc[0]
+    assert "rmse_5s_lo" not in out and out["rmse_5s_ci95"] == pytest.approx(mean_ci(frame["rmse_5s"])[1])
+    assert [out[f"{coverage}_lo"], out[f"{coverage}_hi"]] == pytest.approx(share_ci(frame[coverage])[1:3])
+    assert out[f"{coverage}_ci95"] == pytest.approx(mean_ci(frame[coverage])[1])  # what other callers read
+    assert all(map(is_share, ["calibration/lat/ece", "calibration/lon/base_rate", "lat_acc", "maneuver/lat/accuracy",
+                              "calibrated/conformal/coverage_95_5s", "calibrated/raw/level_gap_1s"]))
+    assert not any(map(is_share, ["rmse_1s", "nll_mixture_1s", "maneuver/lat/count", "maneuver/lat/cross_entropy"]))
+
+
+def _uncertainty_summary():
+    """GAVA over three seeds with coverage and mixture NLL; STDAN, one run from before the
+    calibration block, without them."""
+    coverages, nlls = [m for m in UNCERTAINTY_PANEL.values() if "coverage" in m], \
+        [m for m in UNCERTAINTY_PANEL.values() if "nll" in m]
+    rows = [{"dataset": "sumo", "model": "GAVA", "seed": seed, **{m: 5.0 for m in RMSE_COLUMNS},
+             **{m: cover for m in coverages}, **{m: nll for m in nlls}}
+            for seed, cover, nll in ((1, 0.05, 8.0), (2, 0.04, 9.0), (3, 0.06, 10.0))]
+    rows.append({"dataset": "sumo", "model": "STDAN", "seed": 1, **{m: 5.5 for m in RMSE_COLUMNS}})
+    return summarize(pd.DataFrame(rows), metrics=[*RMSE_COLUMNS, *UNCERTAINTY_COLUMNS])
+
+
+def test_table1_shows_coverage_and_nll_beside_rmse_and_a_dash_without_them():
+    rmse, panel = format_table1(_uncertainty_summary()).split("\n\n")
+    assert "1 s" in rmse and "1-sigma" not in rmse
+    title, header, _, gava, stdan = panel.splitlines()
+    assert "t-interval of the logits" in title and "NLL of the mixture (nats), mean ± 95% CI" in title
+    assert header.split()[:4] == ["dataset", "model", "1-sigma", "1"] and "NLL 5 s" in header
+    lo, hi = share_ci([0.05, 0.04, 0.06])[1:3]
+    half = mean_ci([8.0, 9.0, 10.0])[1]
+    assert f"0.050 [{lo:.3f}, {hi:.3f}]" in gava and f"9.000 ± {half:.3f}" in gava and "calibrated" not in panel
+    assert stdan.split()[2:-3] == ["-"] * len(UNCERTAINTY_PANEL) and stdan.endswith("1 (no CI)")
+
+
+def test_the_panel_adds_the_calibrated_figures_a_row_has():
+    summary = _uncertainty_summary()
+    assert uncertainty_panel(summary) == UNCERTAINTY_PANEL and "calibrated" not in uncertainty_title(summary)
+    summary.loc[0, "calibrated/isotonic/coverage_1sigma_1s"] = 0.39  # an eval of a calibrated run
+    panel = uncertainty_panel(summary)
+    assert list(panel)[len(UNCERTAINTY_PANEL):] == ["calibrated 1-sigma 1 s"]
+    assert "calibrated" in uncertainty_title(summary)
+    assert "0.390" in format_table1(summary)
+
+
+def test_table2_shows_the_panel_as_rows():
+    rmse, panel = format_table2(_uncertainty_summary()).split("\n\n")
+    rows = {line.split("  ")[0]: line.split() for line in panel.splitlines()[3:]}
+    assert list(rows) == [*UNCERTAINTY_PANEL, "seeds"]
+    assert rows["2-sigma 3 s"][3] == "0.050" and rows["2-sigma 3 s"][-1] == "-"
+    assert rows["seeds"][1:] == ["3", "1", "(no", "CI)"]
 
 
 def test_summarize_groups_by_model():

@@ -17,9 +17,13 @@ A run directory is any directory holding ``metrics.json`` and ``config.yaml``, r
 - runs that trained no step (:attr:`gava_lab.runs.RunDir.trained_no_step`) are left out, and
   ``gava-lab results`` says so;
 - the thread count of each run is a column (``threads``): the same seed at another thread count
-  gives other last digits, up to about 1%, and tables mixing thread counts carry a warning.
+  gives other last digits, up to about 1%, and tables mixing thread counts carry a warning;
+- intervals are Student-t over the seeds; a share in [0, 1] (:func:`is_share`: coverages,
+  accuracies, base rates, ECE) gets the t-interval of its logits mapped back
+  (:func:`share_ci`), which stays inside [0, 1].
 
-``gava-lab results <root>`` prints the summaries.
+``gava-lab results <root>`` prints the summaries: RMSE, and in a second panel the ellipse
+coverage and mixture NLL (:func:`uncertainty_panel`).
 """
 
 from __future__ import annotations
@@ -27,12 +31,13 @@ from __future__ import annotations
 import argparse
 import logging
 import math
+import re
 from pathlib import Path
 from typing import Iterable, Sequence
 
 import numpy as np
 import pandas as pd
-from scipy import stats
+from scipy import special, stats
 
 from gava_lab.data.prediction import HORIZONS_S, RMSE_COLUMNS, column_horizon, horizon_column, horizon_label
 from gava_lab.record import below_campaign_budget, describe_budget, describe_campaign
@@ -169,10 +174,38 @@ def mean_ci(values: Iterable[float], confidence: float = 0.95) -> tuple[float, f
     return float(x.mean()), float(half), int(x.size)
 
 
+# the last part of a share's name (a metric in [0, 1]): ellipse and region coverages, accuracies,
+# base rates, expected calibration errors, the mean |coverage - level| of a calibration
+SHARE_NAME = re.compile(r"coverage_\w+|(balanced_|base_)?accuracy|base_rate|ece|lat_acc|lon_acc|level_gap_\w+")
+SHARE_EPS = 1e-6  # a share of exactly 0 or 1 counts as this far inside before the logit
+
+
+def is_share(metric: str) -> bool:
+    """Whether ``metric`` is a share in [0, 1], by the last part of its name:
+    ``'calibration/coverage_1sigma_1s'``, ``'calibration/lat/ece'``, ``'lat_acc'``; not ``'rmse_1s'``."""
+    return SHARE_NAME.fullmatch(metric.rsplit("/", 1)[-1]) is not None
+
+
+def share_ci(values: Iterable[float], confidence: float = 0.95) -> tuple[float, float, float, int]:
+    """Mean of shares in [0, 1], the bounds of a confidence interval inside (0, 1) and the count
+    (NaNs dropped): the Student-t interval of the logits (shares at 0 or 1 moved
+    :data:`SHARE_EPS` inside) mapped back, asymmetric about the mean. It holds the mean of the
+    logits mapped back and, with up to 4 values, the mean itself. One value: NaN bounds."""
+    x = np.asarray([v for v in values if v is not None and not math.isnan(v)], dtype=float)
+    if x.size == 0:
+        return math.nan, math.nan, math.nan, 0
+    if x.size == 1:
+        return float(x[0]), math.nan, math.nan, 1
+    centre, half, n = mean_ci(special.logit(np.clip(x, SHARE_EPS, 1 - SHARE_EPS)), confidence)
+    return float(x.mean()), float(special.expit(centre - half)), float(special.expit(centre + half)), n
+
+
 def summarize(
     frame: pd.DataFrame, metrics: Sequence[str] = RMSE_COLUMNS, by: Sequence[str] = ("dataset", "model")
 ) -> pd.DataFrame:
-    """Mean, 95% CI half-width and ``n`` for each metric, per group.
+    """Mean, 95% CI half-width (Student t) and ``n`` for each metric, per group; for a share
+    (:func:`is_share`) also ``<metric>_lo``, ``<metric>_hi``: the bounds of :func:`share_ci`,
+    which tables and figures show instead of the half-width.
 
     ``n`` counts distinct training seeds: runs of one seed are averaged first, then the
     interval is taken over the seeds. Rows without a seed (baselines) are one measurement per
@@ -189,8 +222,11 @@ def summarize(
         else:
             samples = group
         for m in metrics:
-            mean, half, n = mean_ci(samples[m]) if m in samples else (math.nan, math.nan, 0)
+            values = samples[m] if m in samples else []
+            mean, half, n = mean_ci(values)
             row[m], row[f"{m}_ci95"], row["n"] = mean, half, max(row.get("n", 0), n)
+            if is_share(m):
+                _, row[f"{m}_lo"], row[f"{m}_hi"], _ = share_ci(values)
         if "below_budget" in group:
             row["below_budget"] = bool(group["below_budget"].fillna(False).astype(bool).any())
         rows.append(row)
@@ -210,10 +246,16 @@ def ci_scope(n: Iterable[int]) -> str:
     return "95% CI over seeds" if all(v > 1 for v in n) else "95% CI over seeds where n > 1"
 
 
-def ci_title(summary: pd.DataFrame, what: str = "RMSE (m)") -> str:
-    """``'RMSE (m), mean ± 95% CI over seeds'`` (see :func:`ci_scope`), ``'RMSE (m), n = 1, no CI'``."""
+SHARE_CI = "t-interval of the logits"  # how a share's interval is made (:func:`share_ci`)
+
+
+def ci_title(summary: pd.DataFrame, what: str = "RMSE (m)", shares: bool = False) -> str:
+    """``'RMSE (m), mean ± 95% CI over seeds'`` (see :func:`ci_scope`), ``'RMSE (m), n = 1, no CI'``;
+    for ``shares``, ``'coverage, mean [95% CI over seeds, t-interval of the logits]'``."""
     scope = ci_scope(summary["n"] if "n" in summary else [])
-    return f"{what}, {scope}" if scope == NO_CI else f"{what}, mean ± {scope}"
+    if scope == NO_CI:
+        return f"{what}, {scope}"
+    return f"{what}, mean [{scope}, {SHARE_CI}]" if shares else f"{what}, mean ± {scope}"
 
 
 def seeds_cell(n) -> str:
@@ -225,11 +267,33 @@ def seeds_cell(n) -> str:
 
 def mean_ci_cell(mean: float, half: float, decimals: int = 2) -> str:
     """``'1.23 ± 0.04'``; ``'1.23'`` without an interval (one seed); ``'-'`` without a value."""
-    if mean is None or (isinstance(mean, float) and math.isnan(mean)):
+    if _missing(mean):
         return "-"
-    if half is None or (isinstance(half, float) and math.isnan(half)):
+    if _missing(half):
         return f"{mean:.{decimals}f}"
     return f"{mean:.{decimals}f} ± {half:.{decimals}f}"
+
+
+def interval_cell(mean: float, lo: float, hi: float, decimals: int = 2) -> str:
+    """``'0.38 [0.21, 0.57]'``; ``'0.38'`` without bounds (one seed); ``'-'`` without a value."""
+    if _missing(mean):
+        return "-"
+    if _missing(lo) or _missing(hi):
+        return f"{mean:.{decimals}f}"
+    return f"{mean:.{decimals}f} [{lo:.{decimals}f}, {hi:.{decimals}f}]"
+
+
+def summary_cell(row: pd.Series | dict, metric: str, decimals: int = 2) -> str:
+    """The cell of ``metric`` in a :func:`summarize` row: a share's mean and bounds
+    (:func:`interval_cell`), any other metric's mean ± half-width (:func:`mean_ci_cell`);
+    ``'-'`` where the row has no value."""
+    if f"{metric}_lo" in row:
+        return interval_cell(row.get(metric), row.get(f"{metric}_lo"), row.get(f"{metric}_hi"), decimals)
+    return mean_ci_cell(row.get(metric), row.get(f"{metric}_ci95"), decimals)
+
+
+def _missing(value) -> bool:
+    return value is None or (isinstance(value, float) and math.isnan(value))
 
 
 def budget_note(frame: pd.DataFrame) -> str | None:
@@ -320,33 +384,52 @@ def _int(value):
 
 
 def format_table1(summary: pd.DataFrame, metrics: Sequence[str] = RMSE_COLUMNS) -> str:
-    """Rows: dataset, model; columns: RMSE (m) at 1-5 s, mean ± 95% CI over seeds."""
-    header = ["dataset", "model", *[horizon_label(m) for m in metrics], "seeds"]
-    lines = [header]
-    for _, r in summary.iterrows():
-        lines.append([str(r.get("dataset")), str(r["model"]), *[mean_ci_cell(r[m], r[f"{m}_ci95"]) for m in metrics],
-                      seeds_cell(r["n"])])
-    return _render(lines, ci_title(summary))
+    """Rows: dataset, model; columns: RMSE (m) at 1-5 s, mean ± 95% CI over seeds; below it, for a
+    summary over :data:`UNCERTAINTY_COLUMNS`, the same rows in the uncertainty panel
+    (:func:`uncertainty_panel`)."""
+    tables = [_by_model(summary, {horizon_label(m): m for m in metrics}, ci_title(summary))]
+    panel = uncertainty_panel(summary)
+    if panel:
+        tables.append(_by_model(summary, panel, uncertainty_title(summary), decimals=3))
+    return "\n\n".join(tables)
 
 
 def format_table2(summary: pd.DataFrame, metrics: Sequence[str] = RMSE_COLUMNS) -> str:
     """Rows: horizon (s); columns: model variants, as the paper's Table II (the dataset is
-    named in the column when the summary holds several)."""
+    named in the column when the summary holds several); below it, for a summary over
+    :data:`UNCERTAINTY_COLUMNS`, the uncertainty panel's rows (:func:`uncertainty_panel`)."""
     several = "dataset" in summary and summary["dataset"].nunique(dropna=False) > 1
     names = [f"{r['model']} [{r['dataset']}]" if several else str(r["model"]) for _, r in summary.iterrows()]
-    lines = [["time (s)", *names]]
-    for m in metrics:
-        lines.append([str(column_horizon(m)),
-                      *[mean_ci_cell(r[m], r[f"{m}_ci95"]) for _, r in summary.iterrows()]])
+    tables = [_by_variant(summary, names, "time (s)", {str(column_horizon(m)): m for m in metrics}, ci_title(summary))]
+    panel = uncertainty_panel(summary)
+    if panel:
+        tables.append(_by_variant(summary, names, "metric", panel, uncertainty_title(summary), decimals=3))
+    return "\n\n".join(tables)
+
+
+def _by_model(summary: pd.DataFrame, columns: dict[str, str], title: str, decimals: int = 2) -> str:
+    """Rows dataset, model; one column per ``{header: metric}`` of ``columns``, then the seeds."""
+    lines = [["dataset", "model", *columns, "seeds"]]
+    for _, r in summary.iterrows():
+        lines.append([str(r.get("dataset")), str(r["model"]), *[summary_cell(r, m, decimals) for m in columns.values()],
+                      seeds_cell(r["n"])])
+    return _render(lines, title)
+
+
+def _by_variant(summary: pd.DataFrame, names: list[str], corner: str, rows: dict[str, str], title: str,
+                decimals: int = 2) -> str:
+    """One column per row of ``summary`` (headed ``names``), one row per ``{label: metric}`` of
+    ``rows``, then the seeds."""
+    lines = [[corner, *names]]
+    for label, m in rows.items():
+        lines.append([label, *[summary_cell(r, m, decimals) for _, r in summary.iterrows()]])
     lines.append(["seeds", *[seeds_cell(n) for n in summary["n"]]])
-    return _render(lines, ci_title(summary))
+    return _render(lines, title)
 
 
-
-
-def _per_horizon(prefix: str) -> dict[str, str]:
+def _per_horizon(prefix: str, horizons: Sequence[int] = HORIZONS_S) -> dict[str, str]:
     """``{'1 s': '<prefix>_1s', ...}``: a table block's column headers and metric names."""
-    return {horizon_label(horizon_column(h, prefix)): horizon_column(h, prefix) for h in HORIZONS_S}
+    return {horizon_label(horizon_column(h, prefix)): horizon_column(h, prefix) for h in horizons}
 
 
 CALIBRATION_BLOCKS = {
@@ -360,18 +443,61 @@ CALIBRATION_BLOCKS = {
 }
 CALIBRATION_COLUMNS = tuple(c for block in CALIBRATION_BLOCKS.values() for c in block.values())
 
+PANEL_HORIZONS_S = (1, 3, 5)  # the horizons of the uncertainty panel of Tables I and II
+
+
+def _panel(label: str, prefix: str) -> dict[str, str]:
+    """``{'<label> 1 s': '<prefix>_1s', ...}`` over :data:`PANEL_HORIZONS_S`."""
+    return {f"{label} {header}": metric for header, metric in _per_horizon(prefix, PANEL_HORIZONS_S).items()}
+
+
+# beside RMSE in Tables I and II: the evaluated mode's ellipse coverage and the mixture NLL
+UNCERTAINTY_PANEL = {**_panel("1-sigma", "calibration/coverage_1sigma"),
+                     **_panel("2-sigma", "calibration/coverage_2sigma"), **_panel("NLL", "nll_mixture")}
+# the same after a post-hoc calibration (docs/calibration.md), in the metrics of a gava-lab eval of
+# a calibrated run: the isotonic map's 39.3% and 86.5% regions, the calibrated density's NLL
+CALIBRATED_PANEL = {**_panel("calibrated 1-sigma", "calibrated/isotonic/coverage_1sigma"),
+                    **_panel("calibrated 2-sigma", "calibrated/isotonic/coverage_2sigma"),
+                    **_panel("calibrated NLL", "calibrated/variance_scaling/nll_mixture")}
+UNCERTAINTY_COLUMNS = (*UNCERTAINTY_PANEL.values(), *CALIBRATED_PANEL.values())
+PANEL_LABELS = {metric: label for label, metric in {**UNCERTAINTY_PANEL, **CALIBRATED_PANEL}.items()}
+
+
+def uncertainty_panel(summary: pd.DataFrame) -> dict[str, str]:
+    """The uncertainty panel's ``{label: metric}`` for a :func:`summarize` frame: raw coverage and
+    mixture NLL (:data:`UNCERTAINTY_PANEL`, ``'-'`` in a row without them), then the calibrated
+    ones where a row has them; empty for a summary taken without the raw columns."""
+    if not any(m in summary for m in UNCERTAINTY_PANEL.values()):
+        return {}
+    calibrated = {label: m for label, m in CALIBRATED_PANEL.items() if m in summary and summary[m].notna().any()}
+    return {**UNCERTAINTY_PANEL, **calibrated}
+
+
+def uncertainty_title(summary: pd.DataFrame) -> str:
+    """The uncertainty panel's title: what its figures are and their intervals (:func:`ci_title`)."""
+    calibrated = any(m in summary and summary[m].notna().any() for m in CALIBRATED_PANEL.values())
+    return ("Uncertainty: "
+            + ci_title(summary, "share of test positions inside the 1- and 2-sigma ellipses of the evaluated mode "
+                       "(nominal 0.393, 0.865)", shares=True)
+            + "; " + ci_title(summary, "NLL of the mixture (nats)")
+            + ("; calibrated: after gava-lab calibrate, the isotonic regions and the variance-scaled density"
+               if calibrated else ""))
+
+
+def metric_label(metric: str) -> str:
+    """A table's header of ``metric``: ``'5 s'`` for ``'rmse_5s'``, the panel's label for a metric
+    of :data:`UNCERTAINTY_COLUMNS` (``'1-sigma 1 s'``)."""
+    return PANEL_LABELS.get(metric) or horizon_label(metric)
+
 
 def format_calibration(summary: pd.DataFrame) -> str:
     """The calibration figures of a :func:`summarize` frame over :data:`CALIBRATION_COLUMNS`:
-    one block per quantity, rows dataset and model, mean ± 95% CI over seeds."""
+    one block per quantity, rows dataset and model, mean and 95% CI over seeds (shares: the
+    bounds of :func:`share_ci`)."""
     blocks = []
     for title, columns in CALIBRATION_BLOCKS.items():
-        lines = [["dataset", "model", *columns, "seeds"]]
-        for _, r in summary.iterrows():
-            lines.append([str(r.get("dataset")), str(r["model"]),
-                          *[mean_ci_cell(r.get(c), r.get(f"{c}_ci95"), decimals=3) for c in columns.values()],
-                          seeds_cell(r["n"])])
-        blocks.append(_render(lines, f"{title}; {ci_title(summary, 'calibration')}"))
+        shares = all(is_share(c) for c in columns.values())
+        blocks.append(_by_model(summary, columns, f"{title}; {ci_title(summary, 'calibration', shares)}", decimals=3))
     return "\n\n".join(blocks)
 
 
@@ -388,7 +514,8 @@ def _render(lines: list[list[str]], title: str) -> str:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="gava-lab results", description="Summaries over run directories.")
     parser.add_argument("root", help="a directory holding run directories (e.g. logs/ or one multirun folder)")
-    parser.add_argument("--table", choices=("1", "2"), default="1", help="1: models x horizons; 2: horizons x variants")
+    parser.add_argument("--table", choices=("1", "2"), default="1", help="1: models x horizons; 2: horizons x "
+                        "variants; each with a second panel: ellipse coverage and mixture NLL at 1, 3, 5 s")
     parser.add_argument("--baselines", action="store_true", help="also list the baselines tested inside the runs "
                         "(one row per baseline and test split)")
     parser.add_argument("--evals", action="store_true", help="include gava-lab eval runs (with the seed of the "
@@ -414,7 +541,8 @@ def main(argv: list[str] | None = None) -> None:
     if args.csv:
         frame.to_csv(args.csv, index=False)
     by = ("dataset", "model", "run_kind") if args.evals else ("dataset", "model")
-    summary = summarize(frame, metrics=CALIBRATION_COLUMNS if args.calibration else RMSE_COLUMNS, by=by)
+    metrics = CALIBRATION_COLUMNS if args.calibration else (*RMSE_COLUMNS, *UNCERTAINTY_COLUMNS)
+    summary = summarize(frame, metrics=metrics, by=by)
     if args.evals:
         summary["model"] = [m if k != EVAL else f"{m} (eval)" for m, k in zip(summary["model"], summary["run_kind"])]
     if args.calibration:

@@ -18,6 +18,7 @@ from gava_lab.metrics.recalibration import CONFORMAL_LEVELS
 from gava_lab.metrics.calibration import SIGMA_LEVELS, expected_coverage
 from gava_lab.reporting.palette import colour
 from gava_lab.reporting.plots import ci_phrase, legend_outside
+from gava_lab.results import NO_CI, SHARE_CI
 from gava_lab.runs import RunDir
 
 HEADS = {"lat": "lateral", "lon": "longitudinal"}
@@ -29,17 +30,19 @@ def coverage_columns(level: int) -> list[str]:
 
 def coverage_figure(summary: pd.DataFrame, title: str = ""):
     """Coverage against horizon, one panel per sigma level: one line per (dataset, model) of a
-    ``results.summarize`` frame over the coverage columns, 95% CI bars where n > 1, and the
-    calibrated share dashed."""
+    ``results.summarize`` frame over the coverage columns, 95% CI bars where n > 1 (the
+    ``_lo``/``_hi`` bounds of ``results.share_ci``), and the calibrated share dashed."""
     fig, axes = plt.subplots(1, len(SIGMA_LEVELS), figsize=(5.2 * len(SIGMA_LEVELS) + 1.5, 3.6), squeeze=False)
     several = summary["dataset"].nunique() > 1
     for ax, level in zip(axes[0], SIGMA_LEVELS):
         columns = coverage_columns(level)
         for _, r in summary.iterrows():
             values = np.array([r.get(c, np.nan) for c in columns], dtype=float)
-            half = np.array([r.get(f"{c}_ci95", np.nan) for c in columns], dtype=float)
+            bounds = np.array([[r.get(f"{c}_lo", np.nan) for c in columns], [r.get(f"{c}_hi", np.nan) for c in columns]],
+                              dtype=float)
+            below_above = np.clip([values - bounds[0], bounds[1] - values], 0, None)  # (2, horizon)
             label = f"{r['model']} [{r['dataset']}]" if several else str(r["model"])
-            ax.errorbar(HORIZONS_S, values, yerr=half if np.isfinite(half).any() else None, marker="o",
+            ax.errorbar(HORIZONS_S, values, yerr=below_above if np.isfinite(bounds).any() else None, marker="o",
                         color=colour(r["model"]), capsize=3, label=f"{label} (n = {int(r['n'])})")
         target = expected_coverage(level)
         ax.axhline(target, color="black", linestyle="--", linewidth=1.0, label="calibrated Gaussian")
@@ -47,8 +50,9 @@ def coverage_figure(summary: pd.DataFrame, title: str = ""):
                xticks=list(HORIZONS_S), title=f"{level}-sigma coverage (calibrated: {100 * target:.1f}%)")
         ax.grid(alpha=0.3)
     legend_outside(axes[0, -1])
-    fig.suptitle(title or f"Ellipse coverage ({ci_phrase(summary)}); above the line: too wide, below: too narrow",
-                 fontsize=10)
+    scope = ci_phrase(summary)
+    scope = scope if scope == NO_CI else f"{scope}, {SHARE_CI}"
+    fig.suptitle(title or f"Ellipse coverage ({scope}); above the line: too wide, below: too narrow", fontsize=10)
     fig.tight_layout()
     return fig
 

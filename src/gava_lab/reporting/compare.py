@@ -1,8 +1,8 @@
 """Measured against reported: run selection, side-by-side tables and the paper's improvement.
 
 Frames here are ``gava_lab.results.collect`` (one row per run) or ``gava_lab.results.summarize``
-outputs (one row per group: ``rmse_<h>s``, ``rmse_<h>s_ci95``, ``n``), and the reported frames of
-:mod:`gava_lab.reporting.paper`.
+outputs (one row per group: ``rmse_<h>s``, ``rmse_<h>s_ci95``, ``n``; a share's ``_lo``, ``_hi``
+bounds), and the reported frames of :mod:`gava_lab.reporting.paper`.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import pandas as pd
 
 from gava_lab.data.prediction import RMSE_COLUMNS, horizon_label
 from gava_lab.reporting.experiments import paper_dataset
-from gava_lab.results import mean_ci_cell, seeds_cell
+from gava_lab.results import mean_ci_cell, metric_label, seeds_cell, summary_cell
 
 
 def select_runs(
@@ -119,32 +119,35 @@ def format_side_by_side(frame: pd.DataFrame, metrics: Sequence[str] = RMSE_COLUM
 
 
 def format_summary(summary: pd.DataFrame, keys: Sequence[str], metrics: Sequence[str] = RMSE_COLUMNS) -> pd.DataFrame:
-    """Display version of a ``summarize`` frame: ``keys`` then ``'mean ± ci'`` per metric."""
+    """Display version of a ``summarize`` frame: ``keys`` then ``'mean ± ci'`` per metric
+    (a share: ``'mean [lo, hi]'``, :func:`gava_lab.results.summary_cell`)."""
     out = summary[list(keys)].copy()
     for m in metrics:
-        out[m] = [mean_ci_cell(a, b) for a, b in zip(summary[m], summary[f"{m}_ci95"])]
+        out[m] = [summary_cell(r, m) for _, r in summary.iterrows()]
     out["seeds"] = summary["n"].astype(int)
     return out
 
 
-def _cells(frame: pd.DataFrame, metric: str) -> list[str]:
-    ci = frame[f"{metric}_ci95"] if f"{metric}_ci95" in frame else [math.nan] * len(frame)
-    return [mean_ci_cell(float(v), float(h)) for v, h in zip(frame[metric], ci)]
+def _cells(frame: pd.DataFrame, metric: str, decimals: int) -> list[str]:
+    return [summary_cell(r, metric, decimals) for _, r in frame.iterrows()]
 
 
 def table1_layout(frame: pd.DataFrame, models: Sequence[str] | None = None,
-                  metrics: Sequence[str] = RMSE_COLUMNS, absent: str = "-") -> pd.DataFrame:
+                  metrics: Sequence[str] = RMSE_COLUMNS, absent: str = "-", decimals: int = 2) -> pd.DataFrame:
     """The paper's Table I layout: one block of horizon rows per dataset, the models side by
     side (columns, in ``models`` order or the frame's). ``frame``: a summary (cells
-    ``'mean ± ci'``) or a reported table (cells ``'0.40'``); ``absent`` (``'-'``) where a model
-    has no value: ``absent="not run"`` lists a measured table's rows without runs."""
+    ``'mean ± ci'``, a share's ``'mean [lo, hi]'``) or a reported table (cells ``'0.40'``);
+    ``absent`` (``'-'``) where a model has no row: ``absent="not run"`` lists a measured table's
+    rows without runs; ``'-'`` where a row lacks a metric. The rows are named by
+    :func:`gava_lab.results.metric_label`: ``metrics=results.uncertainty_panel(summary).values()``
+    gives the uncertainty panel."""
     names = list(models) if models is not None else list(dict.fromkeys(frame["model"]))
     rows = []
     for dataset, part in frame.groupby("dataset", sort=False):
         part = part.drop_duplicates("model").set_index("model")
         for m in metrics:
-            cells = dict(zip(part.index, _cells(part.reset_index(), m)))
-            rows.append({"dataset": dataset, "time": horizon_label(m), **{n: cells.get(n, absent) for n in names}})
+            cells = dict(zip(part.index, _cells(part.reset_index(), m, decimals)))
+            rows.append({"dataset": dataset, "time": metric_label(m), **{n: cells.get(n, absent) for n in names}})
         if "n" in part:
             rows.append({"dataset": dataset, "time": "seeds",
                          **{n: seeds_cell(part["n"].get(n)) if n in part.index else absent for n in names}})
@@ -152,17 +155,17 @@ def table1_layout(frame: pd.DataFrame, models: Sequence[str] | None = None,
 
 
 def table2_layout(frame: pd.DataFrame, variants: Sequence[str] | None = None,
-                  metrics: Sequence[str] = RMSE_COLUMNS, absent: str = "-") -> pd.DataFrame:
+                  metrics: Sequence[str] = RMSE_COLUMNS, absent: str = "-", decimals: int = 2) -> pd.DataFrame:
     """The paper's Table II layout for one dataset: horizons as rows, variants as columns;
-    ``absent`` where a variant has no value (as in :func:`table1_layout`)."""
+    ``absent`` where a variant has no row, rows and cells as in :func:`table1_layout`."""
     if "dataset" in frame and frame["dataset"].nunique() > 1:
         raise ValueError(f"table2_layout: one dataset at a time, got {sorted(frame['dataset'].unique())}")
     names = list(variants) if variants is not None else list(dict.fromkeys(frame["model"]))
     part = frame.drop_duplicates("model").set_index("model")
     rows = []
     for m in metrics:
-        cells = dict(zip(part.index, _cells(part.reset_index(), m)))
-        rows.append({"time": horizon_label(m), **{n: cells.get(n, absent) for n in names}})
+        cells = dict(zip(part.index, _cells(part.reset_index(), m, decimals)))
+        rows.append({"time": metric_label(m), **{n: cells.get(n, absent) for n in names}})
     if "n" in part:
         rows.append({"time": "seeds", **{n: seeds_cell(part["n"].get(n)) if n in part.index else absent
                                          for n in names}})

@@ -293,12 +293,12 @@ def scenario_section(frame: pd.DataFrame, root: Path) -> str:
         if row["model"] == CONSTANT_VELOCITY:
             cover = "-"
         else:
-            mean, half = _float(row[coverage]), _float(row[f"{coverage}_ci95"])
-            cover = ("-" if mean is None else
-                     results.mean_ci_cell(100 * mean, None if half is None else 100 * half, decimals=1) + "%")
+            cover = results.interval_cell(*(100 * row[f"{coverage}{part}"] for part in ("", "_lo", "_hi")), decimals=1)
+            cover = cover if cover == "-" else f"{cover}%"
         rows.append([f"`{row['simulation']}`", str(row["model"]), _rmse(row), cover, _seeds(row)])
     header = ["scenario", "model", f"{HORIZON_S} s RMSE (m)",
-              f"inside the 1-sigma ellipse at {HORIZON_S} s (calibrated: {NOMINAL[1]:.1%})", "seeds (n)"]
+              f"inside the 1-sigma ellipse at {HORIZON_S} s (calibrated: {NOMINAL[1]:.1%}; 95% CI: "
+              f"{results.SHARE_CI})", "seeds (n)"]
     return (_caption(title, runs, root) + " Each scenario on its own test split; its campaign may still be "
             "running, so n says how many seeds are done.\n\n" + _table(header, rows))
 
