@@ -92,6 +92,7 @@ if summary.empty or "imperfect" not in set(summary["setting"]):
 if not summary.empty:
     display(Markdown(f"*{results.ci_title(summary)}*"), summary.round(3))
     out.table(summary, "scenarios_summary", title="Trained and tested on each scenario: RMSE and coverage")
+    out.figure(scenarios.coverage_figure(summary), "scenarios_coverage")
     gap = scenarios.coverage_gap(scenarios.scenario_runs(
         {setting: [Path(RESULTS_ROOT) / r for r in roots] for setting, roots in SCENARIO_ROOTS.items()}, MODELS))
     display(gap.round(1))

@@ -588,6 +588,22 @@ def test_coverage_bars_stay_inside_zero_one():
     plt.close("all")
 
 
+def test_the_scenario_coverage_figure_draws_each_setting_in_its_own_style():
+    from gava_lab.reporting import calibration, scenarios
+
+    columns = [*calibration.coverage_columns(1), *calibration.coverage_columns(2)]
+    runs = pd.DataFrame([{"setting": setting, "model": model, "seed": seed, **{c: share for c in columns}}
+                         for setting, share in (("default", 0.2), ("imperfect", 0.4))
+                         for model in ("GAVA", "Constant velocity") for seed in (1, 2, 3)])
+    summary = results.summarize(runs, metrics=columns, by=("setting", "model"))
+    fig = scenarios.coverage_figure(summary)
+    labels = [t.get_text() for t in fig.axes[-1].get_legend().get_texts()]
+    assert labels == ["calibrated Gaussian", "GAVA [default] (n = 3)", "GAVA [imperfect] (n = 3)"]
+    styles = {bars.get_label(): bars.lines[0].get_linestyle() for bars in fig.axes[0].containers}
+    assert len(set(styles.values())) == 2, styles
+    plt.close("all")
+
+
 def test_scenes_show_distinct_vehicles():
     batch = synthetic_batch(batch_size=6, seed=3)
     batch["lat_label"] = torch.tensor([1, 1, 0, 0, 0, 0])

@@ -31,19 +31,24 @@ def coverage_columns(level: int) -> list[str]:
 def coverage_figure(summary: pd.DataFrame, title: str = ""):
     """Coverage against horizon, one panel per sigma level: one line per (dataset, model) of a
     ``results.summarize`` frame over the coverage columns, 95% CI bars where n > 1 (the
-    ``_lo``/``_hi`` bounds of ``results.share_ci``), and the calibrated share dashed."""
+    ``_lo``/``_hi`` bounds of ``results.share_ci``), and the calibrated share dashed (black); with
+    several datasets each has its own line style, and the lines are nudged apart in time."""
     fig, axes = plt.subplots(1, len(SIGMA_LEVELS), figsize=(5.2 * len(SIGMA_LEVELS) + 1.5, 3.6), squeeze=False)
     several = summary["dataset"].nunique() > 1
+    line_style = dict(zip(summary["dataset"].unique(), ["-", "--", ":", "-."] * len(summary)))  # one per dataset
+    nudge = 0.05 * (np.arange(len(summary)) - (len(summary) - 1) / 2)  # (rows,) s: bars side by side
     for ax, level in zip(axes[0], SIGMA_LEVELS):
         columns = coverage_columns(level)
-        for _, r in summary.iterrows():
+        for row, (_, r) in enumerate(summary.iterrows()):
             values = np.array([r.get(c, np.nan) for c in columns], dtype=float)
             bounds = np.array([[r.get(f"{c}_lo", np.nan) for c in columns], [r.get(f"{c}_hi", np.nan) for c in columns]],
                               dtype=float)
             below_above = np.clip([values - bounds[0], bounds[1] - values], 0, None)  # (2, horizon)
             label = f"{r['model']} [{r['dataset']}]" if several else str(r["model"])
-            ax.errorbar(HORIZONS_S, values, yerr=below_above if np.isfinite(bounds).any() else None, marker="o",
-                        color=colour(r["model"]), capsize=3, label=f"{label} (n = {int(r['n'])})")
+            ax.errorbar(np.asarray(HORIZONS_S) + nudge[row], values,
+                        yerr=below_above if np.isfinite(bounds).any() else None, marker="o",
+                        linestyle=line_style[r["dataset"]], color=colour(r["model"]), capsize=3,
+                        label=f"{label} (n = {int(r['n'])})")
         target = expected_coverage(level)
         ax.axhline(target, color="black", linestyle="--", linewidth=1.0, label="calibrated Gaussian")
         ax.set(xlabel="horizon (s)", ylabel=f"share inside the {level}-sigma ellipse", ylim=(0, 1.02),

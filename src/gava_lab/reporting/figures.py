@@ -24,6 +24,7 @@ DOC_FIGURES: dict[str, tuple[str, ...]] = {
     "06_mixed_autonomy": ("av_penetration", "automation"),
     "01_visual_sector": ("fig1_visual_sector",),
     "04_qualitative": ("fig3_qualitative",),
+    "09_realism": ("scenarios_coverage",),
 }
 
 

@@ -73,3 +73,16 @@ def coverage_gap(summary: pd.DataFrame) -> pd.DataFrame:
         columns = [horizon_column(h, f"calibration/coverage_{k}sigma") for h in HORIZONS_S]
         out[f"max |{k}-sigma - {nominal:.1%}| (points)"] = (summary[columns] - nominal).abs().max(axis=1) * 100
     return out
+
+
+def coverage_figure(summary: pd.DataFrame):
+    """Coverage against horizon of a :func:`scenario_summary`, one line per setting x model (the
+    setting in brackets), 95% CI bars over seeds: each scenario as its own setting beside the
+    default data's."""
+    from gava_lab.reporting import calibration
+
+    trained = summary[summary["model"] != "Constant velocity"]
+    return calibration.coverage_figure(
+        trained.rename(columns={"setting": "dataset"}),
+        title="Ellipse coverage by scenario, before any post-hoc calibration (95% CI over seeds, "
+              "t-interval of the logits); above the line: too wide, below: too narrow")
