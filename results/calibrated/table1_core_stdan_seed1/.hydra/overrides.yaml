@@ -1,0 +1,1 @@
+- run_dir=results/table1_core/stdan/seed1
