@@ -71,26 +71,6 @@ class MaskedMultiHeadAttention(nn.Module):
             out = out * has_key[:, None, None]
         return out.reshape(*lead, lq, d)
 
-    def forward_one_query(self, query: torch.Tensor, keys: torch.Tensor, key_mask: torch.Tensor) -> torch.Tensor:
-        """:meth:`forward` in eval mode with one query per row and the keys also the values:
-        ``query`` (n, d), ``keys`` (n, L_k, d), ``key_mask`` (n, L_k) bool -> (n, d). No key is
-        projected: the key projection is folded into the query (its bias adds the same logit to
-        every key of a head, which the softmax ignores) and the value projection applied once
-        to each head's attention-weighted sum of the keys (the weights sum to 1); the same
-        output with L_k times fewer products."""
-        n, _, d = keys.shape
-        heads, dh = self.n_heads, d // self.n_heads
-        q = self.q_proj(query).view(n, heads, dh)
-        folded = torch.einsum("nhe,hed->nhd", q, self.k_proj.weight.view(heads, dh, d)) / math.sqrt(dh)
-        scores = torch.einsum("nkd,nhd->nkh", keys, folded)  # (n, L_k, heads)
-        has_key = key_mask.any(-1)
-        safe = key_mask | ~has_key[:, None]  # rows without any key attend to all; zeroed below
-        alpha = torch.softmax(scores.masked_fill(~safe[..., None], float("-inf")), dim=1)
-        attended = torch.einsum("nkh,nkd->nhd", alpha, keys)  # (n, heads, d)
-        out = torch.einsum("nhd,hed->nhe", attended, self.v_proj.weight.view(heads, dh, d))
-        out = out + self.v_proj.bias.view(heads, dh)
-        return self.out_proj(out.reshape(n, d)) * has_key[:, None]
-
     def forward_segments(
         self, query: torch.Tensor, key: torch.Tensor, owner: torch.Tensor, key_mask: torch.Tensor
     ) -> torch.Tensor:

@@ -85,10 +85,8 @@ class ContextAwareModule(nn.Module):
         encoded, _ = self.gru((emb * step_mask[..., None]).reshape(b * n, t, -1))
         encoded = encoded.reshape(b, n, t, -1)
         target = encoded[:, 0]
-        # each step's query over the neighbours: (B T, N - 1, d)
-        keys = encoded[:, 1:].transpose(1, 2).reshape(b * t, n - 1, encoded.shape[-1])
-        social = self.social_attention.forward_one_query(
-            target.reshape(b * t, -1), keys, step_mask[:, 1:].transpose(1, 2).reshape(b * t, n - 1)).reshape(b, t, -1)
+        keys = encoded[:, 1:].transpose(1, 2)  # (B, T, N - 1, d): each step's query over the neighbours
+        social = self.social_attention(target[:, :, None], keys, keys, step_mask[:, 1:].transpose(1, 2))[:, :, 0]
         return self.social_norm(target + self.social_glu(social))
 
     def _temporal(self, fused: torch.Tensor, steps: torch.Tensor) -> torch.Tensor:

@@ -136,15 +136,9 @@ class PairColumnSums(torch.autograd.Function):
 
 def pair_column_sums(u, s, agree, w_agree, reads):
     """:class:`PairColumnSums`'s forward as plain operators (no autograd function, no in-place
-    writes), for the static-shape inference path: the same (M, P, C, 6) result.
-
-    The row terms ``w_agree * agree_ij - s_i`` of the (M, P i, C, P j) pre-activations come out
-    of one product with an inner size of 2, ``[-s_i, w_agree] @ [1; agree_i]``, so that the
-    pair tensor is written three times (that product, + u_j, ELU) instead of four."""
+    writes), for the static-shape inference path: the same (M, P, C, 6) result."""
     m, p, c = u.shape
-    rows = torch.stack([-s, w_agree.expand(m, p, c)], -1)  # (M, P i, C, 2)
-    pairs = torch.stack([torch.ones_like(agree), agree], 2)  # (M, P i, 2, P j)
-    hidden = F.elu(torch.matmul(rows, pairs) + u.transpose(1, 2)[:, None])
+    hidden = F.elu(u.transpose(1, 2)[:, None] - s[..., None] + w_agree[:, None] * agree[:, :, None])
     return torch.bmm(hidden.reshape(m, p * c, p), reads).reshape(m, p, c, reads.shape[-1])
 
 
@@ -311,9 +305,8 @@ class InteractionAwareModule(nn.Module):
         weight1 = self.expand.weight[:, :, 0, 0]  # (C, 3): speed, acceleration, agreement channels
         c = weight1.shape[0]
         u = torch.stack([node[..., 0] / self.speed_scale, node[..., 1] / self.accel_scale], -1) @ weight1[:, :2].T
-        lat, lon = node[..., 2], node[..., 3]  # (M, P) lateral-motion and acceleration states
-        # (M, P i, P j)
-        agree = 1 - ((lat[:, :, None] - lat[:, None]).abs() + (lon[:, :, None] - lon[:, None]).abs()) / 4
+        behaviour = node[..., 2:]  # (M, P, 2) lateral-motion and acceleration states
+        agree = 1 - (behaviour[:, :, None] - behaviour[:, None]).abs().sum(-1) / 4  # (M, P i, P j)
         # Kernel column b reads column k = nb(j, b) for the valid j: the column sums over j per b.
         # b = 1 (j itself) reads every valid column once; b = 0 / 2 read k where the slot ahead /
         # behind k holds a valid node.
