@@ -8,17 +8,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from hydra.utils import instantiate
 
-from gava_lab.config import compose
 from gava_lab.data.batch import neighbours_present
 from gava_lab.data.ngsim_format import FRAME_RATE_HZ
 from gava_lab.data.readers.ngsim import ngsim_to_tracks
 from gava_lab.data.synthetic import synthetic_ngsim
 from gava_lab.export import MODEL_FILE, RECORD_FILE, TOLERANCE_M, check_scenes, export_onnx, read_record
 from gava_lab.predict import Predictor, SceneError
-from gava_lab.runs import BEST_CHECKPOINT, CHECKPOINT_DIR, save_config
-from helpers import run_cli
+from gava_lab.runs import BEST_CHECKPOINT, CHECKPOINT_DIR
+from helpers import run_cli, untrained_run
 
 pytest.importorskip("onnxruntime", reason="onnxruntime is the deploy extra (pip install -e '.[deploy]')")
 
@@ -37,14 +35,7 @@ VARIANTS = {"GAVA (-VM)": ("table2_no_vm", SMALL), "GAVA (+NVM)": ("table2_nvm",
 def make_run(root: Path, experiment: str, overrides, area: str = "cslstm") -> Path:
     """A run directory as training leaves it (config.yaml + checkpoints/best.ckpt), untrained."""
     run = root / "_".join([experiment, *(o.replace("=", "-").replace(".", "-") for o in overrides)])
-    cfg = compose("train", [f"experiment={experiment}", f"preprocessing/detection_area={area}",
-                            f"paths.output_dir={run}", *overrides])
-    torch.manual_seed(0)
-    model = instantiate(cfg.model)
-    save_config(cfg, run)
-    (run / CHECKPOINT_DIR).mkdir()
-    torch.save({"state_dict": model.state_dict()}, run / CHECKPOINT_DIR / BEST_CHECKPOINT)
-    return run
+    return untrained_run(run, [f"experiment={experiment}", f"preprocessing/detection_area={area}", *overrides])
 
 
 def assert_onnx_equals_torch(run: Path, onnx_path: Path) -> dict:

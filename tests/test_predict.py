@@ -13,8 +13,8 @@ from omegaconf import OmegaConf
 from gava_lab.config import compose
 from gava_lab.data.grid import DetectionArea
 from gava_lab.predict import SCENE_KEYS, Predictor, SceneError
-from gava_lab.runs import BEST_CHECKPOINT, CHECKPOINT_DIR, save_config
-from helpers import synthetic_batch
+from gava_lab.runs import BEST_CHECKPOINT, save_config
+from helpers import synthetic_batch, untrained_run
 
 COMMITTED_RUN = Path(__file__).resolve().parents[1] / "results" / "table1_core" / "gava" / "seed1"
 INPUT_KEYS = (*SCENE_KEYS, "automation", "nbrs_automation")
@@ -23,14 +23,7 @@ INPUT_KEYS = (*SCENE_KEYS, "automation", "nbrs_automation")
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
     """A run directory as training leaves it (config.yaml + checkpoints/best.ckpt), untrained."""
-    run = tmp_path_factory.mktemp("run")
-    cfg = compose("train", overrides=["preprocessing/detection_area=cslstm", "paths.output_dir=" + str(run)])
-    torch.manual_seed(0)
-    model = instantiate(cfg.model)
-    save_config(cfg, run)
-    (run / CHECKPOINT_DIR).mkdir()
-    torch.save({"state_dict": model.state_dict()}, run / CHECKPOINT_DIR / BEST_CHECKPOINT)
-    return run
+    return untrained_run(tmp_path_factory.mktemp("run"), ["preprocessing/detection_area=cslstm"])
 
 
 def test_predict_one_scene_equals_the_model_on_the_batch(run_dir):

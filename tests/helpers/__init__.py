@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import torch
 
@@ -71,3 +72,20 @@ def run_cli(*args: str, timeout: int = 600, cwd=None, env: dict | None = None, c
     if check:
         assert result.returncode == 0, f"gava-lab {' '.join(map(str, args[:3]))} failed:\n{result.stderr[-3000:]}"
     return result
+
+
+def untrained_run(run: Path, overrides: list[str]) -> Path:
+    """A run directory as training leaves it (config.yaml + checkpoints/best.ckpt) for the train
+    config with ``overrides``, with untrained weights (seed 0)."""
+    from hydra.utils import instantiate
+
+    from gava_lab.config import compose
+    from gava_lab.runs import BEST_CHECKPOINT, CHECKPOINT_DIR, save_config
+
+    cfg = compose("train", [*overrides, f"paths.output_dir={run}"])
+    torch.manual_seed(0)
+    model = instantiate(cfg.model)
+    save_config(cfg, run)
+    (run / CHECKPOINT_DIR).mkdir()
+    torch.save({"state_dict": model.state_dict()}, run / CHECKPOINT_DIR / BEST_CHECKPOINT)
+    return run
