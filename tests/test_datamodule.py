@@ -157,6 +157,38 @@ def test_epoch_sampler_orders_are_per_epoch_and_resumable():
     assert list(stale) == epoch1, "a resume point of another epoch is ignored"
 
 
+def test_epoch_sampler_with_min_batches_passes_over_a_small_split_again():
+    from gava_lab.data.datamodule import EpochBatchSampler
+
+    plain = EpochBatchSampler(100, 16, seed=3)
+    assert list(EpochBatchSampler(100, 16, seed=3, min_batches=4)) == list(plain), \
+        "a minimum below one pass changes nothing"
+    plain.set_epoch(0)
+    long = EpochBatchSampler(100, 16, seed=3, min_batches=20)
+    assert len(long) == 20
+    batches = list(long)
+    assert len(batches) == 20 and all(len(b) == 16 for b in batches)
+    assert batches[:6] == list(plain), "the first pass is the epoch's order"
+    for start in (0, 6, 12):  # each full pass: 6 batches of distinct samples
+        seen = [i for b in batches[start:start + 6] for i in b]
+        assert len(set(seen)) == 96
+    assert batches[6:12] != batches[:6], "a later pass is a fresh order"
+    assert list(long) != batches, "the next epoch's passes differ"
+    again = EpochBatchSampler(100, 16, seed=3, min_batches=20)
+    again.resume(0, 9)
+    assert list(again) == batches[9:], "a resume inside a later pass trains exactly the remaining batches"
+
+
+def test_min_epoch_batches_keeps_a_small_share_at_the_budget_steps(store_dir):
+    share = TrajectoryDataModule(store_dir, batch_size=8, train_fraction=0.2, seed=3)
+    per_pass = len(share.train_dataloader())
+    kept = TrajectoryDataModule(store_dir, batch_size=8, train_fraction=0.2, seed=3, min_epoch_batches=per_pass + 5)
+    assert len(kept.train_dataloader()) == per_pass + 5
+    assert np.array_equal(kept.dataset("train").indices, share.dataset("train").indices), "the same vehicles"
+    with pytest.raises(ValueError, match=r"data\.min_epoch_batches: expected an integer >= 1 or null"):
+        TrajectoryDataModule(store_dir, min_epoch_batches=0)
+
+
 def test_validation_uses_a_fixed_random_subset(store_dir):
     whole = TrajectoryDataModule(store_dir, val_subset=None).dataset("val").indices
     dm = TrajectoryDataModule(store_dir, val_subset=40, val_subset_seed=0)

@@ -14,3 +14,7 @@ val_subset_seed: 0
 # permutation drawn with train_subset_seed (null: the run's seed), nested across shares
 train_fraction: null
 train_subset_seed: null
+# an epoch trains at least this many batches (null: one pass): a train split with fewer full
+# batches is passed over again in fresh orders, so that a small train_fraction keeps the budget's
+# steps per epoch (the data_efficiency campaign sets the campaign budget's 500)
+min_epoch_batches: null

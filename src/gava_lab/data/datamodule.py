@@ -13,7 +13,8 @@ drawn once with ``val_subset_seed`` (the whole split when null), never the first
 vehicle order. ``train_fraction`` trains on the samples of a share of the training *vehicles*:
 the first ``ceil(fraction x V)`` of a permutation of the V training vehicles drawn with
 ``train_subset_seed`` (the run's seed when null), so that for one seed a smaller share is inside
-a larger one.
+a larger one; ``min_epoch_batches`` keeps such a share's epochs as long as the whole split's
+(the sampler passes over it again), so that a budget in epochs of N steps stays N steps.
 """
 
 from __future__ import annotations
@@ -233,18 +234,26 @@ class EpochBatchSampler(Sampler[list[int]]):
     """Shuffled batches of the positions ``0 .. n-1``, the last partial batch dropped.
 
     Epoch ``e`` uses ``torch.randperm`` from a generator seeded with :func:`epoch_seed` ``(seed,
-    e)``. Lightning calls :meth:`set_epoch` before each epoch; without it (e.g. under a
+    e)``. With ``min_batches`` above the ``n // batch_size`` full batches, the epoch goes on
+    over further permutations from the same generator (each pass's partial batch dropped), so
+    a small training split still trains ``min_batches`` steps per epoch; the first pass is the
+    epoch's order either way. Lightning calls :meth:`set_epoch` before each epoch; without it (e.g. under a
     distributed wrapper) each iteration moves to the next epoch. :meth:`resume` makes the next
     iteration of a given epoch skip the batches already trained.
     """
 
-    def __init__(self, n: int, batch_size: int, seed: int) -> None:
+    def __init__(self, n: int, batch_size: int, seed: int, min_batches: int | None = None) -> None:
         self.n, self.batch_size, self.seed = int(n), int(batch_size), int(seed)
+        self.min_batches = 0 if min_batches is None else int(min_batches)
         self.epoch = 0
         self._resume: tuple[int, int] | None = None
 
-    def __len__(self) -> int:
+    @property
+    def batches_per_pass(self) -> int:
         return self.n // self.batch_size
+
+    def __len__(self) -> int:
+        return max(self.batches_per_pass, self.min_batches)
 
     def set_epoch(self, epoch: int) -> None:
         self.epoch = int(epoch)
@@ -253,7 +262,10 @@ class EpochBatchSampler(Sampler[list[int]]):
         self._resume = (int(epoch), int(batches_done))
 
     def order(self, epoch: int) -> torch.Tensor:
-        return torch.randperm(self.n, generator=torch.Generator().manual_seed(epoch_seed(self.seed, epoch)))
+        """(passes, n): the epoch's permutations, as many as its batches need."""
+        generator = torch.Generator().manual_seed(epoch_seed(self.seed, epoch))
+        passes = -(-len(self) // self.batches_per_pass)
+        return torch.stack([torch.randperm(self.n, generator=generator) for _ in range(passes)])
 
     def __iter__(self) -> Iterator[list[int]]:
         epoch, self.epoch = self.epoch, self.epoch + 1
@@ -263,7 +275,8 @@ class EpochBatchSampler(Sampler[list[int]]):
         self._resume = None
         order = self.order(epoch)
         for b in range(skip, len(self)):
-            yield order[b * self.batch_size : (b + 1) * self.batch_size].tolist()
+            start = (b % self.batches_per_pass) * self.batch_size
+            yield order[b // self.batches_per_pass, start : start + self.batch_size].tolist()
 
 
 def training_vehicle_share(sample_vehicle: np.ndarray, fraction: float, seed: int) -> np.ndarray:
@@ -298,13 +311,15 @@ class TrajectoryDataModule(L.LightningDataModule):
         val_subset_seed: int = 0,
         train_fraction: float | None = None,
         train_subset_seed: int | None = None,
+        min_epoch_batches: int | None = None,
     ) -> None:
         super().__init__()
         if train_fraction is not None and (isinstance(train_fraction, bool) or not isinstance(train_fraction, (int, float))
                                            or not 0.0 < train_fraction <= 1.0):
             raise ValueError(f"data.train_fraction: expected a number in (0, 1] or null, got {train_fraction!r}")
         for name, value in (("batch_size", batch_size), ("eval_batch_size", eval_batch_size),
-                            ("val_subset", val_subset), ("num_workers", num_workers)):
+                            ("val_subset", val_subset), ("num_workers", num_workers),
+                            ("min_epoch_batches", min_epoch_batches)):
             minimum = 0 if name == "num_workers" else 1
             if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < minimum):
                 raise ValueError(f"data.{name}: expected an integer >= {minimum}{' or null' if name != 'batch_size' else ''}, "
@@ -319,6 +334,7 @@ class TrajectoryDataModule(L.LightningDataModule):
         self.val_subset_seed = val_subset_seed
         self.train_fraction = train_fraction
         self.train_subset_seed = seed if train_subset_seed is None else train_subset_seed
+        self.min_epoch_batches = min_epoch_batches
         self.train_sampler: EpochBatchSampler | None = None
         self._sampler_state: dict[str, int] | None = None
         self.feature_names = tuple(features)
@@ -374,7 +390,7 @@ class TrajectoryDataModule(L.LightningDataModule):
         if shuffle:
             if len(ds) < self.batch_size:
                 raise ValueError(f"data.batch_size={self.batch_size}: the train split has only {len(ds)} samples")
-            sampler = EpochBatchSampler(len(ds), self.batch_size, self.seed)
+            sampler = EpochBatchSampler(len(ds), self.batch_size, self.seed, self.min_epoch_batches)
             if self._sampler_state is not None:
                 sampler.resume(self._sampler_state["epoch"], self._sampler_state["batches_done"])
                 self._sampler_state = None
