@@ -15,6 +15,7 @@ import torch
 from gava_lab.metrics.calibration import ManeuverCalibration, expected_coverage
 from gava_lab.metrics.recalibration import (
     GAP_LEVELS,
+    HEADS,
     CalibratedScores,
     Calibration,
     ModeResiduals,
@@ -208,6 +209,28 @@ def test_temperature_scaling_recovers_a_known_temperature(temperature):
 
     assert ece(prob) > 0.05 and ece(tempered(prob, found)) < 0.01
     assert torch.equal(tempered(prob, found).argmax(-1), prob.argmax(-1))  # the evaluated mode stays
+
+
+@pytest.mark.parametrize("regions_overconfident", [True, False])
+def test_a_temperature_is_kept_only_where_it_lowers_the_other_halfs_ece(regions_overconfident):
+    """Heads made overconfident (probabilities tempered by 1/2) in the density half: the fit finds
+    T ~ 2 there; kept where the regions half is as overconfident, dropped (T = 1) where its heads
+    are calibrated and T = 2 would raise their ECE."""
+    def overconfident(output):
+        return {**output, **{key: tempered(output[key], 0.5) for key in ("lat_prob", "lon_prob")}}
+
+    density_output, density_batch = synthetic_outputs(20000, 31)
+    regions_output, regions_batch = synthetic_outputs(20000, 32)
+    if regions_overconfident:
+        regions_output = overconfident(regions_output)
+    calibration, record = fit_calibration(validation(overconfident(density_output), density_batch),
+                                          validation(regions_output, regions_batch))
+    for head in HEADS:
+        ece = record["ece"][head]
+        assert ece["fitted_temperature"] == pytest.approx(2.0, rel=0.1)
+        assert ece["kept"] is regions_overconfident
+        assert (ece["tempered"] < ece["raw"]) is regions_overconfident
+        assert calibration.temperature[head] == (ece["fitted_temperature"] if regions_overconfident else 1.0)
 
 
 # --- the file ---------------------------------------------------------------------------------

@@ -171,7 +171,8 @@ def fit_table(record: dict) -> str:
         lines.append(f"density half, {name} at 1-5 s: {shares}%")
     for head in HEADS:
         ece = fit["ece"][head]
-        lines.append(f"{head} head: temperature {record['temperature'][head]['temperature']:.3f}, val ECE "
-                     f"{ece['raw']:.4f} -> {ece['tempered']:.4f}")
+        kept = "kept" if ece["kept"] else "not kept: it does not lower the ECE of the half it was not fitted on"
+        lines.append(f"{head} head: temperature {ece['fitted_temperature']:.3f} "
+                     f"({kept}), val ECE {ece['raw']:.4f} -> {ece['tempered']:.4f}")
     return "\n".join(lines)
 

@@ -218,7 +218,9 @@ class ValidationOutputs:
 
 def fit_calibration(density: ValidationOutputs, regions: ValidationOutputs) -> tuple["Calibration", dict]:
     """Temperatures and variance scales fitted on ``density``, the isotonic map and the conformal
-    thresholds on ``regions`` (other samples: their scores are those of the fitted density).
+    thresholds on ``regions`` (other samples: their scores are those of the fitted density). A
+    head's fitted temperature is kept only where it lowers that head's ECE on ``regions``, whose
+    samples it was not fitted on; else the head stays at temperature 1.
     Returns the calibration and what the fit saw: per step the mean mixture NLL on ``density``
     raw, with the tempered heads alone and calibrated (``nll_mixture_raw``,
     ``nll_mixture_tempered``, ``nll_mixture``, (T,)), per head the ECE on
@@ -230,8 +232,10 @@ def fit_calibration(density: ValidationOutputs, regions: ValidationOutputs) -> t
             t = int(counts.argmin())
             raise ValueError(f"calibration: future step {t + 1} has {int(counts[t])} validation samples in the "
                              f"{part} half; expected at least {MIN_SAMPLES}")
-    temperature = {head: fit_temperature(getattr(density, f"{head}_prob"), getattr(density, f"{head}_label"))
-                   for head in HEADS}
+    fitted = {head: fit_temperature(getattr(density, f"{head}_prob"), getattr(density, f"{head}_label"))
+              for head in HEADS}
+    ece = {head: {"raw": regions.ece(head), "tempered": regions.ece(head, fitted[head])} for head in HEADS}
+    temperature = {head: fitted[head] if ece[head]["tempered"] < ece[head]["raw"] else 1.0 for head in HEADS}
     log_w = mode_log_weights(tempered(density.lat_prob, temperature["lat"]),
                              tempered(density.lon_prob, temperature["lon"]))
     scale, tempered_nll, nll = fit_variance_scale(density.residuals, log_w)
@@ -248,7 +252,8 @@ def fit_calibration(density: ValidationOutputs, regions: ValidationOutputs) -> t
                               thresholds)
     record = {
         "nll_mixture_raw": raw_nll.tolist(), "nll_mixture_tempered": tempered_nll.tolist(), "nll_mixture": nll.tolist(),
-        "ece": {head: {"raw": regions.ece(head), "tempered": regions.ece(head, temperature[head])} for head in HEADS},
+        "ece": {head: {**ece[head], "fitted_temperature": fitted[head], "kept": temperature[head] != 1.0}
+                for head in HEADS},
         "samples_per_step": {"density": density.residuals.mask.sum(0).tolist(), "regions": counts.tolist()},
         "held_out_coverage": held_out_coverage(calibration, density.residuals),
     }
