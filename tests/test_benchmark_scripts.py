@@ -56,3 +56,26 @@ def test_deploy_speed_records_name_no_machine_path(tmp_path):
     script = _script("deploy_speed")
     assert script.repo_relative(script.REPO / "results" / "table1_core") == "results/table1_core"
     assert script.repo_relative(tmp_path / "store") == "store"
+
+
+def test_calibration_shift_bootstraps_coverage_over_vehicles():
+    import numpy as np
+    import torch
+
+    coverage_with_interval = _script("calibration_shift").coverage_with_interval
+    steps = 25
+    vehicles = np.repeat(np.arange(10), 20)  # 10 vehicles of 20 samples
+    inside = torch.zeros(200, steps, dtype=torch.bool)
+    inside[vehicles < 4] = True  # vehicles 0-3 always inside, the others never
+    mask = torch.ones(200, steps, dtype=torch.bool)
+    mask[:, 10:] = torch.arange(200)[:, None] % 2 == 0  # later steps: half the samples exist
+    rng = np.random.default_rng(0)
+    every = coverage_with_interval(inside & mask, mask, vehicles, np.arange(200), draws=500, rng=rng)
+    assert every["samples"] == 200 and every["vehicles"] == 10
+    for horizon in ("1s", "5s"):
+        point, lo, hi = every[horizon]
+        assert point == 0.4 and lo < point < hi and lo >= 0.0 and hi <= 1.0
+    # whole vehicles resampled: with 10 vehicles the 95% interval of a 4-in-10 share is wide
+    assert every["1s"][2] - every["1s"][1] > 0.3
+    some = coverage_with_interval(inside & mask, mask, vehicles, np.flatnonzero(vehicles < 4), draws=50, rng=rng)
+    assert some["1s"] == [1.0, 1.0, 1.0] and some["vehicles"] == 4

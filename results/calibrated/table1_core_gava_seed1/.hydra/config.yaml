@@ -177,6 +177,7 @@ data:
   val_subset_seed: 0
   train_fraction: null
   train_subset_seed: null
+  min_epoch_batches: null
 model:
   net:
     interaction:
