@@ -18,6 +18,9 @@ defaults:
   - _self_
   - experiment: table1_gava
   - recipe: balanced_clip_mse   # after the experiment: the training recipe of every model (conf/recipe/)
+  # after the recipe: a model's own recipe at a budget (+budget=campaign), where it has one:
+  # conf/budget/model/<budget>_<model>.yaml, read by the campaigns and a single run alike
+  - optional budget/model: ${oc.select:budget,none}_${model}
 
 task_name: train   # set by every experiment: the run's experiment in the results registry
 seed: 42

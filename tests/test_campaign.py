@@ -268,8 +268,7 @@ def test_committed_runs_name_no_path_of_a_machine() -> None:
 
 
 def test_dry_run_prints_every_run_command_in_full_and_comments_out_the_finished(tmp_path) -> None:
-    """A run's recipe at the campaign budget is its campaign file: ``--dry-run`` prints each run's
-    whole command (shared overrides, the experiment's own, seed, directory), the runs still to do
+    """``--dry-run`` prints each run's whole command (shared overrides, the experiment's own, seed, directory), the runs still to do
     as plain lines and the others commented out with their state."""
     from gava_lab.campaign import dry_run
 
@@ -289,9 +288,9 @@ def test_dry_run_prints_every_run_command_in_full_and_comments_out_the_finished(
     assert len(lines) == 3
 
 
-def test_dry_run_of_the_committed_table1_campaign_names_stdan_s_schedule() -> None:
-    """The docs point to ``gava-lab campaign table1_core --dry-run --only stdan`` for STDAN's command
-    at the campaign budget: it must print all three seeds, with the campaign's scheduler setting."""
+def test_dry_run_of_the_committed_table1_campaign_prints_every_stdan_run() -> None:
+    """The docs point to ``gava-lab campaign table1_core --dry-run --only stdan`` for STDAN's
+    committed commands: it must print all three seeds, relative to the checkout."""
     from gava_lab.campaign import REPO_ROOT, dry_run
 
     spec = load_campaign("table1_core")
@@ -301,4 +300,19 @@ def test_dry_run_of_the_committed_table1_campaign_names_stdan_s_schedule() -> No
     for seed in spec["seeds"]:
         assert (f"gava-lab train {' '.join(spec['overrides'])} {own} seed={seed} "
                 f"hydra.run.dir={spec['root']}/stdan/seed{seed} ckpt_path=auto") in text
-    assert "model.scheduler.gamma=" in own and str(REPO_ROOT) not in text
+    assert str(REPO_ROOT) not in text
+
+
+def test_one_run_at_the_campaign_budget_is_the_campaigns_run() -> None:
+    """The documented single run (``gava-lab train +budget=campaign experiment=table1_stdan
+    seed=1``) composes the model and trainer of table1_core's stdan/seed1: a model's recipe at the
+    budget (STDAN's learning-rate decay per 500-step epoch) lives in conf/budget/model/, which both
+    read, not in the campaign file."""
+    from gava_lab.config import compose
+
+    (campaign_run,) = [r for r in campaign_runs(load_campaign("table1_core"), ["stdan"]) if r.seed == 1]
+    single = compose("train", ["+budget=campaign", "experiment=table1_stdan", "seed=1"])
+    for section in ("model", "trainer", "data", "seed"):
+        assert single[section] == campaign_run.config()[section], section
+    assert single.model.scheduler.gamma == 0.91  # not the exponential schedule's 0.6 per epoch
+    assert compose("train", ["experiment=table1_stdan"]).model.scheduler.gamma == 0.6  # other budgets: as published

@@ -6,8 +6,10 @@
 # validation 5 s RMSE moved less than 2% per 1,000 steps after step 1,000, and 33 runs at 2,000
 # steps fit in about 10 hours of two single-thread workers. Tables flag runs below it
 # (gava_lab.runs.campaign_budget).
-#   gava-lab train +budget=campaign [experiment=...]   (a run at this budget; a campaign's runs add their
-#   own overrides: gava-lab campaign <name> --dry-run [--only <experiment>] prints each one's command)
+# A model's own recipe at this budget is conf/budget/model/campaign_<model>.yaml (conf/train.yaml
+# reads it after this file's choice), the same for a campaign's runs and a single run.
+#   gava-lab train +budget=campaign [experiment=...] [seed=...]   (a run at this budget; a campaign's
+#   runs add their own overrides: gava-lab campaign <name> --dry-run [--only <experiment>] prints each one's command)
 trainer:
   max_epochs: 4
   limit_train_batches: 500

@@ -12,4 +12,4 @@ overrides:
 experiments:
   gava: [experiment=table1_gava]
   no_vm: [experiment=table2_no_vm]
-  stdan: [experiment=table1_stdan, model.scheduler.gamma=0.91]   # as in table1_core
+  stdan: [experiment=table1_stdan]   # its recipe at this budget: conf/budget/model/campaign_stdan.yaml

@@ -10,6 +10,6 @@ overrides:
   - +budget=campaign
 experiments:
   gava: [experiment=table1_gava]
-  stdan: [experiment=table1_stdan, model.scheduler.gamma=0.91]   # x0.6 per ~2,700-step epoch, per 500 steps
+  stdan: [experiment=table1_stdan]   # its recipe at this budget: conf/budget/model/campaign_stdan.yaml
   cslstm: [experiment=table1_cslstm]
   slstm: [experiment=table1_slstm]

@@ -23,8 +23,9 @@ trained them. ``joblib`` runs up to ``--workers`` runs at a time, seeds outermos
 cut-off campaign has every experiment at its first seeds; ``--only`` (fnmatch patterns on the
 experiment names) narrows the command to some experiments, e.g. to finish every seed of a row
 of a campaign run "as the budget allows" before the next row starts. ``--dry-run`` prints every
-run's full command (:func:`dry_run`): the campaign file is the one place a run's recipe at the
-campaign budget is written, so that is the command to copy, not one typed elsewhere.
+run's full command (:func:`dry_run`), the command to copy, not one typed elsewhere. A model's
+own recipe at the campaign budget (STDAN's learning-rate decay) is ``conf/budget/model/``, read
+by ``+budget=campaign`` in a campaign and in a single run alike.
 """
 
 from __future__ import annotations
@@ -221,9 +222,9 @@ def status_table(spec: dict[str, Any], runs: list[CampaignRun], workers: int) ->
 
 def shell_command(run: CampaignRun, cwd: Path | None = None) -> str:
     """The run's full command as a shell line, its run directory relative to ``cwd`` (default: the
-    current directory) when inside it: the one place a run's recipe at the campaign budget is
-    spelled out (the campaign's shared overrides, then its experiment's own, e.g.
-    ``model.scheduler.gamma=0.91`` for STDAN)."""
+    current directory) when inside it: the campaign's shared overrides, then its experiment's own
+    (a model's recipe at the campaign budget is not among them: ``+budget=campaign`` reads it from
+    ``conf/budget/model/``)."""
     cwd = Path.cwd() if cwd is None else cwd
     shown = []
     for override in run.overrides:
