@@ -29,18 +29,18 @@
 # trained GAVA does with V: its test error with V, the speed bin or a field's neighbours changed.
 
 # %% tags=["parameters"]
-RESULTS_ROOT = None  # searched for runs (their stores; learned visual sectors); None: ../logs if it holds a run newer than ../results, else ../results
+RESULTS_ROOT = None  # searched for runs (their stores; learned visual sectors), one folder or a list; None: ../results and ../logs together
 QUICK = False  # coarser raster, fewer samples
 OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
 STORE_DIR = None  # a sample store to draw the scene from; None: DATA_DIR's newest store of DETECTION_AREA
 DATA_DIR = "../data"  # searched for cache/sumo-*
 DETECTION_AREA = "wide"  # the detection area of the store to use when STORE_DIR is None (GAVA's default)
-RUN_DIR = None  # a run with visual_matrix=learned; None: the newest such run under RESULTS_ROOT or ../results
+RUN_DIR = None  # a run with visual_matrix=learned; None: the newest such run under RESULTS_ROOT
 SPLITS = ["test", "val", "train"]  # searched in this order for a scene with MIN_NEIGHBOURS neighbours
 MIN_NEIGHBOURS = 8
 LANE_WIDTH_M = None  # lane width for drawing; None: gava_lab.data.grid.LANE_WIDTH_M
 STATS_SAMPLES = 20000  # samples of the test split for the field shares (seeded random subset)
-PROBES_ROOT = None  # probe results (gava-lab probe <run> --out <dir>); None: RESULTS_ROOT/probes
+PROBES_ROOT = None  # probe results (gava-lab probe <run> --out <dir>); None: probes/ in the first of RESULTS_ROOT
 PROBE_RUN = None  # a GAVA run to probe here; None: only where PROBES_ROOT holds no result, the best GAVA run with a checkpoint under RESULTS_ROOT
 PROBE_SAMPLES = 2000  # test samples of a probe run here (seeded random subset; QUICK: 256)
 PROBE_RESAMPLES = 1000  # bootstrap resamples of a probe run here (QUICK: 200)
@@ -58,7 +58,7 @@ from gava_lab.models.gava import compose_net_config
 from gava_lab.reporting import experiments, probes, runinfo, scenes, sector, sector_stats
 from gava_lab.reporting.outputs import NotebookOutputs
 
-RESULTS_ROOT = RESULTS_ROOT or runinfo.default_results_root()
+ROOTS = runinfo.results_roots(RESULTS_ROOT)
 
 LANE_WIDTH_M = LANE_WIDTH_M or grid.LANE_WIDTH_M
 
@@ -160,11 +160,11 @@ if sensitivity:
 # (`gava-lab train experiment=table2_learned_vm`).
 
 # %%
-learned_run = Path(RUN_DIR) if RUN_DIR is not None else runinfo.newest_learned_run([RESULTS_ROOT, "../results"])
+learned_run = Path(RUN_DIR) if RUN_DIR is not None else runinfo.newest_learned_run(ROOTS)
 curves = {"hand-set (paper at the ends, linear between)": vm}
 if learned_run is None:
     out.missing("a run with the learned visual sector", "gava-lab train experiment=table2_learned_vm",
-                f"No run under {RESULTS_ROOT} or ../results has visual_matrix=learned and a checkpoint.")
+                f"No run under {' or '.join(map(str, ROOTS))} has visual_matrix=learned and a checkpoint.")
 else:
     learned = runinfo.learned_visual_matrix(learned_run)
     curves[f"learned ({learned_run.name})"] = learned
@@ -192,15 +192,15 @@ out.figure(fig, "fig1_sector_vs_speed")
 # %%
 from IPython.display import Markdown
 
-probe_root = Path(PROBES_ROOT) if PROBES_ROOT is not None else Path(RESULTS_ROOT) / "probes"
+probe_root = Path(PROBES_ROOT) if PROBES_ROOT is not None else ROOTS[0] / "probes"
 probed = {d.name: probes.read(d) for d in probes.find_results(probe_root)}
-probe_run = PROBE_RUN or (None if probed else runinfo.best_run_with_checkpoint(RESULTS_ROOT, None, "GAVA"))
+probe_run = PROBE_RUN or (None if probed else runinfo.best_run_with_checkpoint(ROOTS, None, "GAVA"))
 if probe_run is not None:
     probed["live"] = probes.probe_run(probe_run, samples=256 if QUICK else PROBE_SAMPLES,
                                       resamples=200 if QUICK else PROBE_RESAMPLES)
 if not probed:
     out.missing("a GAVA run with a checkpoint to probe", "gava-lab campaign table1_core --only gava",
-                f"No probe result under {probe_root} and no GAVA run with a checkpoint under {RESULTS_ROOT}.")
+                f"No probe result under {probe_root} and no GAVA run with a checkpoint under {' or '.join(map(str, ROOTS))}.")
 for name, (changes, facts) in probed.items():
     caption = probes.markdown(changes, facts).split("\n\n")[0]
     table = probes.probe_table(changes)

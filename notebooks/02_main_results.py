@@ -28,7 +28,7 @@
 # paper's own numbers (next to the percentages the paper's text claims).
 
 # %% tags=["parameters"]
-RESULTS_ROOT = None  # a directory holding run directories (metrics.json + config.yaml); None: ../logs if it holds a run newer than ../results, else ../results
+RESULTS_ROOT = None  # run directories (metrics.json + config.yaml) under one folder or a list; None: ../results (the tables' rows), with the runs under ../logs beside them as rows of their own
 QUICK = False  # smaller figures
 OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
 EXPERIMENTS = None  # fnmatch patterns on the experiment; None: Table I's (report.tables in conf/experiment/)
@@ -49,17 +49,20 @@ from gava_lab import results
 from gava_lab.reporting import compare, experiments, paper, plots, runinfo
 from gava_lab.reporting.outputs import NotebookOutputs
 
-RESULTS_ROOT = RESULTS_ROOT or runinfo.default_results_root()
+ROOTS = runinfo.results_roots(RESULTS_ROOT)
 
 TABLE1 = experiments.table_experiments(1)  # {row: experiment}, from conf/experiment/
 EXPERIMENTS = EXPERIMENTS or list(TABLE1.values())
 
 out = NotebookOutputs("02_main_results", Path(OUT_DIR), dpi=80 if QUICK else 150)
 metric = plots.horizon_metric(HORIZON_S)
-root = Path(RESULTS_ROOT)
+where = " or ".join(map(str, ROOTS))
 kinds = ("trained", "baseline") if INCLUDE_CONSTANT_VELOCITY else ("trained",)
-runs = compare.select_runs(runinfo.collect_runs(root, out, experiments.table_command(1),
+runs = compare.select_runs(runinfo.collect_runs(ROOTS, out, experiments.table_command(1),
                                                 include_baselines=INCLUDE_CONSTANT_VELOCITY), EXPERIMENTS, kinds=kinds)
+# the runs of the other roots (../logs: the demo, runs trained here) are rows of their own,
+# named by where they ran, their steps and seeds
+runs, beside = runinfo.own_and_beside(runs)
 # one setting only: runs that differ from the others in more than experiment, seed and
 # model-specific overrides (the rows are different models) are left out, and so are the runs
 # of a row's variants (GAVA at other speed thresholds: experiment table1_gava plus model.net.*);
@@ -75,8 +78,9 @@ runinfo.say_left_out(variants, "of variants of a row's model")
 note = results.budget_note(runs)
 if note:
     display(Markdown(note))
-print(f"{len(runs)} Table I rows under {root} (experiments {EXPERIMENTS})")
-runs[["experiment", "model", "dataset", "seed", "epochs", "test_samples", *results.RMSE_COLUMNS]]
+runs = pd.concat([runs, beside], ignore_index=True)
+print(f"{len(runs)} Table I rows under {where} (experiments {EXPERIMENTS})")
+runs[["source", "experiment", "model", "dataset", "seed", "epochs", "test_samples", *results.RMSE_COLUMNS]]
 
 # %% [markdown]
 # ## Measured Table I
@@ -85,7 +89,7 @@ runs[["experiment", "model", "dataset", "seed", "epochs", "test_samples", *resul
 table_metrics = [*results.RMSE_COLUMNS, *results.UNCERTAINTY_COLUMNS]  # RMSE, then the second panel
 summary = results.summarize(runs, table_metrics) if len(runs) else pd.DataFrame()
 if summary.empty:
-    out.missing("Table I runs", experiments.table_command(1), f"No run of {EXPERIMENTS} under {root}.")
+    out.missing("Table I runs", experiments.table_command(1), f"No run of {EXPERIMENTS} under {where}.")
 else:
     title = "Table I, measured: " + results.ci_title(summary) + (f". {note}" if note else "")
     # every Table I row, those without a run marked "not run" (never left out silently)
@@ -182,7 +186,9 @@ out.figure(fig, "table1_reported_rmse")
 # %%
 tables = []
 if not summary.empty:
-    mine = compare.improvement_over_best_baseline(summary, OURS, metric, exclude=IMPROVEMENT_EXCLUDE)
+    # over the table's own rows: a row of another root is no baseline
+    mine = compare.improvement_over_best_baseline(summary, OURS, metric,
+                                                  exclude=[*IMPROVEMENT_EXCLUDE, *set(beside["model"])])
     tables.append(mine.assign(source="measured", n_seeds=[
         int(summary.loc[(summary["dataset"] == d) & (summary["model"] == OURS), "n"].iloc[0]) for d in mine["dataset"]]))
     if mine.empty:

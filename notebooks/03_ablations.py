@@ -26,7 +26,7 @@
 # `config.yaml`): a sensitivity analysis the paper does not report.
 
 # %% tags=["parameters"]
-RESULTS_ROOT = None  # a directory holding run directories (metrics.json + config.yaml); None: ../logs if it holds a run newer than ../results, else ../results
+RESULTS_ROOT = None  # run directories (metrics.json + config.yaml) under one folder or a list; None: ../results (the tables' rows), with the runs under ../logs beside them as rows of their own
 QUICK = False  # smaller figures
 OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
 EXPERIMENTS = None  # fnmatch patterns on the experiment; None: Table II's (report.tables in conf/experiment/)
@@ -44,7 +44,7 @@ from gava_lab import results
 from gava_lab.reporting import claims, compare, experiments, paper, plots, runinfo
 from gava_lab.reporting.outputs import NotebookOutputs
 
-RESULTS_ROOT = RESULTS_ROOT or runinfo.default_results_root()
+ROOTS = runinfo.results_roots(RESULTS_ROOT)
 
 TABLE2 = experiments.table_experiments(2)  # {variant: experiment} in the paper's column order
 EXPERIMENTS = EXPERIMENTS or list(TABLE2.values())
@@ -52,17 +52,20 @@ SPEED_THRESHOLDS = experiments.preset_command("speed_thresholds")
 
 out = NotebookOutputs("03_ablations", Path(OUT_DIR), dpi=80 if QUICK else 150)
 metric = plots.horizon_metric(HORIZON_S)
-root = Path(RESULTS_ROOT)
-every_run = runinfo.collect_runs(root, out, experiments.table_command(2))
+where = " or ".join(map(str, ROOTS))
+# the runs of the other roots (../logs: the demo, runs trained here) are columns of their own,
+# named by where they ran, their steps and seeds
+every_run, beside = runinfo.own_and_beside(runinfo.collect_runs(ROOTS, out, experiments.table_command(2)))
 # one setting only: runs that differ from the others in more than experiment and seed (such as
 # the threshold sweep below) are left out of Table II
 runs, left_out = runinfo.comparable_runs(compare.select_runs(every_run, EXPERIMENTS))
 runinfo.say_left_out(left_out, "of Table II, with other overrides")
+runs = pd.concat([runs, compare.select_runs(beside, EXPERIMENTS)], ignore_index=True)
 note = results.budget_note(runs)
 if note:
     display(Markdown(note))
-print(f"{len(runs)} Table II runs under {root} (experiments {EXPERIMENTS})")
-runs[["experiment", "model", "dataset", "seed", "epochs", "test_samples", *results.RMSE_COLUMNS]]
+print(f"{len(runs)} Table II runs under {where} (experiments {EXPERIMENTS})")
+runs[["source", "experiment", "model", "dataset", "seed", "epochs", "test_samples", *results.RMSE_COLUMNS]]
 
 # %% [markdown]
 # ## Measured Table II
@@ -72,7 +75,7 @@ order = list(TABLE2)
 table_metrics = [*results.RMSE_COLUMNS, *results.UNCERTAINTY_COLUMNS]  # RMSE, then the second panel
 summary = results.summarize(runs, table_metrics) if len(runs) else pd.DataFrame()
 if summary.empty:
-    out.missing("Table II runs", experiments.table_command(2), f"No run of {EXPERIMENTS} under {root}.")
+    out.missing("Table II runs", experiments.table_command(2), f"No run of {EXPERIMENTS} under {where}.")
 else:
     rank = {m: i for i, m in enumerate(order)}
     summary = summary.sort_values(["dataset", "model"], key=lambda s: s.map(rank) if s.name == "model" else s,
@@ -149,7 +152,7 @@ runinfo.say_left_out(left_out, "with other overrides besides the thresholds")
 settings = gava_runs["thresholds_label"].nunique()
 if settings == 0:
     out.missing("GAVA runs with an adaptive visual matrix", SPEED_THRESHOLDS,
-                f"No run of {THRESHOLD_EXPERIMENTS} under {root}.")
+                f"No run of {THRESHOLD_EXPERIMENTS} under {where}.")
 else:
     thresholds = results.summarize(gava_runs, by=("dataset", "thresholds_label"))
     values = dict(zip(gava_runs["thresholds_label"], gava_runs["speed_thresholds"]))
@@ -182,7 +185,7 @@ else:
 # (`gava_lab.reporting.claims`; `results/README.md` holds the same table for the committed runs).
 
 # %%
-ledger_runs = claims.default_runs(RESULTS_ROOT)
+ledger_runs = claims.default_runs(ROOTS[0])  # the first root's runs: one comparison
 ledger = claims.ledger(ledger_runs)
 out.table(ledger, "claims_ledger", title="Claims ledger (gava-lab claims): effect = (B - A) / B of the test RMSE, "
           "mean ± 95% CI over seeds; " + " ".join(claims.ledger_notes(ledger_runs)))

@@ -27,7 +27,7 @@
 #   bin and automation type (`gain = RMSE(-VM) - RMSE(GAVA)`, positive when the matrix helps).
 
 # %% tags=["parameters"]
-RESULTS_ROOT = None  # a directory holding run directories (metrics.json + config.yaml); None: ../logs if it holds a run newer than ../results, else ../results
+RESULTS_ROOT = None  # run directories (metrics.json + config.yaml) under one folder or a list; None: ../results (the tables' rows), with the runs under ../logs beside them as rows of their own
 QUICK = False  # smaller figures
 OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
 EXPERIMENTS = None  # runs compared per speed bin / automation type, paired for the VM gain; None: Table II's
@@ -49,22 +49,25 @@ from gava_lab import results
 from gava_lab.reporting import compare, experiments, groups, plots, runinfo
 from gava_lab.reporting.outputs import NotebookOutputs
 
-RESULTS_ROOT = RESULTS_ROOT or runinfo.default_results_root()
+ROOTS = runinfo.results_roots(RESULTS_ROOT)
 
 VM_PAIR = experiments.table_command(2, [OURS, REFERENCE])
 EXPERIMENTS = EXPERIMENTS or list(experiments.table_experiments(2).values())
 AV_PENETRATION = experiments.preset_command("av_penetration")
 out = NotebookOutputs("06_mixed_autonomy", Path(OUT_DIR), dpi=80 if QUICK else 150)
 metric = plots.horizon_metric(HORIZON_S)
-root = Path(RESULTS_ROOT)
-# the trained runs, and the baselines tested inside them (one row per baseline and test split)
-collected = runinfo.with_av_penetration(runinfo.collect_runs(root, out, VM_PAIR, include_baselines=True))
+# the trained runs, and the baselines tested inside them (one row per baseline and test split);
+# the runs of the other roots (../logs: the demo, runs trained here) are models of their own,
+# named by where they ran, their steps and seeds
+collected, beside = runinfo.own_and_beside(runinfo.with_av_penetration(
+    runinfo.collect_runs(ROOTS, out, VM_PAIR, include_baselines=True)))
 every_run = collected[collected["kind"] != "baseline"]
 tested_baselines = collected[collected["kind"] == "baseline"]
 ignore = (*runinfo.NOT_A_SETTING, runinfo.AV_PENETRATION_KEY)
 
 
 runs, left_out = runinfo.comparable_runs(compare.select_runs(every_run, EXPERIMENTS), ignore=ignore)
+runs = pd.concat([runs, compare.select_runs(beside, EXPERIMENTS)], ignore_index=True)
 runs = groups.one_run_per_seed(runs)
 runinfo.say_left_out(left_out)
 print(f"{len(runs)} runs of {EXPERIMENTS}; models {sorted(set(runs['model']))}")
@@ -129,6 +132,8 @@ elif not automation.empty:
 sumo_runs = every_run[every_run["dataset"] == "sumo"]
 pen_runs, pen_left_out = runinfo.comparable_runs(compare.select_runs(sumo_runs, PENETRATION_EXPERIMENTS),
                                                  spread="av_penetration", ignore=ignore)
+pen_runs = pd.concat([pen_runs, compare.select_runs(beside[beside["dataset"] == "sumo"], PENETRATION_EXPERIMENTS)],
+                     ignore_index=True)
 pen_runs = groups.one_run_per_seed(pen_runs)
 rates = sorted(set(pen_runs["av_penetration"].dropna()))
 if len(rates) < 2:

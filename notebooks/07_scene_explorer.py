@@ -28,14 +28,14 @@
 # that one scene (`gava_lab.predict.Predictor`), nothing retrains. The scenes are a fixed,
 # evenly spread subset of the split (`MAX_SCENES`); the errors used for ranking are the
 # evaluated (most probable) mode's ADE over the scene's future. By default run A is the best
-# GAVA run and run B the best GAVA (-VM) run under `RESULTS_ROOT` (and `EXTRA_ROOTS`), by 5 s
-# RMSE. The logic is `gava_lab.reporting.explorer`, usable from scripts too.
+# GAVA run and run B the best GAVA (-VM) run under `RESULTS_ROOT`, by 5 s RMSE, each labelled by
+# its model, experiment, seed and where it comes from. The logic is `gava_lab.reporting.explorer`,
+# usable from scripts too.
 
 # %% tags=["parameters"]
-RESULTS_ROOT = None  # a directory holding run directories; None: ../logs if it holds a run newer than ../results, else ../results
+RESULTS_ROOT = None  # run directories under one folder or a list; None: ../results and ../logs together (a run reached twice is one run)
 QUICK = False  # fewer scenes in the pool, fewer PNGs
 OUT_DIR = "../outputs/notebooks"  # PNGs of the worst scenes and their table go here
-EXTRA_ROOTS = ["../results"]  # also searched for runs where they exist
 MODELS = ["GAVA", "GAVA (-VM)"]  # the defaults of run A and run B: the best run of each
 RUN_A = None  # a run directory instead of the default
 RUN_B = None
@@ -54,20 +54,20 @@ from gava_lab.reporting import experiments, runinfo
 from gava_lab.reporting import explorer as ex
 from gava_lab.reporting.outputs import NotebookOutputs
 
-RESULTS_ROOT = RESULTS_ROOT or runinfo.default_results_root()
+ROOTS = runinfo.results_roots(RESULTS_ROOT)
 
 out = NotebookOutputs("07_scene_explorer", Path(OUT_DIR), dpi=80 if QUICK else 120)
-candidates = ex.find_runs([RESULTS_ROOT, *EXTRA_ROOTS])
+candidates = ex.find_runs(ROOTS)
 runs = ex.labelled_runs(candidates, extra=(RUN_A, RUN_B))
-by_dir = {str(d): label for label, d in runs.items()}
+by_dir = {Path(d).resolve(): label for label, d in runs.items()}
 defaults = ex.best_runs(candidates, MODELS)
-chosen = [str(d) if d is not None else None for d in (RUN_A or defaults[0], RUN_B or defaults[1])]
-labels = [by_dir.get(d) for d in chosen]
+chosen = [RUN_A or defaults[0], RUN_B or defaults[1]]
+labels = [by_dir.get(Path(d).resolve()) if d is not None else None for d in chosen]
 for model, label in zip(MODELS, labels):
     if label is None:
         name = experiments.table_experiments(2).get(model, "table1_gava")
         out.missing(f"a {model} run with a checkpoint", f"{experiments.MAIN_JOB} experiment={name}",
-                    f"None under {RESULTS_ROOT} or {EXTRA_ROOTS}.")
+                    f"None under {' or '.join(map(str, ROOTS))}.")
 print(f"{len(runs)} runs with a checkpoint; run A: {labels[0]}; run B: {labels[1]}")
 
 # %%

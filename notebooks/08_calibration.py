@@ -35,7 +35,7 @@
 # a post-hoc calibration fitted on validation data (`gava-lab calibrate`).
 
 # %% tags=["parameters"]
-RESULTS_ROOT = None  # a directory holding run directories (metrics.json + config.yaml); None: ../logs if it holds a run newer than ../results, else ../results
+RESULTS_ROOT = None  # run directories (metrics.json + config.yaml) under one folder or a list; None: ../results (the tables' rows), with the runs under ../logs beside them as rows of their own
 QUICK = False  # smaller figures
 OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
 EXPERIMENTS = None  # fnmatch patterns on the experiment; None: Table I's (report.tables in conf/experiment/)
@@ -51,24 +51,27 @@ from gava_lab import results
 from gava_lab.reporting import calibration, compare, experiments, runinfo
 from gava_lab.reporting.outputs import NotebookOutputs
 
-RESULTS_ROOT = RESULTS_ROOT or runinfo.default_results_root()
+ROOTS = runinfo.results_roots(RESULTS_ROOT)
 EXPERIMENTS = EXPERIMENTS or list(experiments.table_experiments(1).values())
 
 out = NotebookOutputs("08_calibration", Path(OUT_DIR), dpi=80 if QUICK else 150)
-root = Path(RESULTS_ROOT)
+where = " or ".join(map(str, ROOTS))
 kinds = ("trained", "baseline") if INCLUDE_CONSTANT_VELOCITY else ("trained",)
-runs = (compare.select_runs(results.collect(root, include_baselines=INCLUDE_CONSTANT_VELOCITY), EXPERIMENTS, kinds=kinds)
-        if root.exists() else pd.DataFrame(columns=[*results.ID_COLUMNS]))
+runs = compare.select_runs(runinfo.collect_runs(ROOTS, out, experiments.table_command(1),
+                                                include_baselines=INCLUDE_CONSTANT_VELOCITY), EXPERIMENTS, kinds=kinds)
 # the runs of notebook 02's Table I: one setting (not GAVA at other AV penetrations, budgets or
-# output forms, nor a row's variants)
+# output forms, nor a row's variants); those of the other roots (../logs: the demo, runs trained
+# here) rows of their own, named by where they ran, their steps and seeds
+runs, beside = runinfo.own_and_beside(runs)
 runs, left_out, variants = runinfo.table1_runs(runs)
 runinfo.say_left_out(left_out)
 runinfo.say_left_out(variants, "of variants of a row's model")
+runs = pd.concat([runs, beside], ignore_index=True)
 runs = runs[runs.get("calibration/coverage_1sigma_1s", pd.Series(dtype=float)).notna()] if len(runs) else runs
 summary = results.summarize(runs, metrics=results.CALIBRATION_COLUMNS) if len(runs) else pd.DataFrame()
 if summary.empty:
     out.missing("Table I runs with calibration metrics", experiments.table_command(1),
-                f"No run of {EXPERIMENTS} under {root} records the calibration block (runs older than it: "
+                f"No run of {EXPERIMENTS} under {where} records the calibration block (runs older than it: "
                 "re-test them with gava-lab eval run_dir=<run>).")
 else:
     title = ("Calibration of the Table I models: " + results.ci_title(summary, "shares", shares=True) + "; "
@@ -106,15 +109,15 @@ if not summary.empty:
 # of every mode's sigmas per future step and axis (the mixture NLL's optimum), isotonic
 # recalibration of the chi-square CDF of the evaluated mode's squared Mahalanobis distance, and
 # split-conformal regions at 80% and 95%. `gava-lab eval` of a run with `calibration.json`
-# scores them on test beside the raw model; every such eval under `RESULTS_ROOT` is shown (the
+# scores them on test beside the raw model; every such eval under the roots (`RESULTS_ROOT`) is shown (the
 # default and imperfect runs on their own test splits, and zero-shot on the real I-80 minute),
 # one colour per eval. "gap": the mean |coverage - level| over the levels 0.05, ..., 0.95.
 
 # %%
-recalibrated = calibration.calibrated_runs(results.collect(root, include_evals=True)) if root.exists() else pd.DataFrame()
+recalibrated = calibration.calibrated_runs(runinfo.collect_roots(ROOTS, include_evals=True))
 if recalibrated.empty:
     out.missing("evals with a post-hoc calibration", "gava-lab calibrate run_dir=<run>\ngava-lab eval run_dir=<run>",
-                f"No eval under {root} scores a calibration (docs/calibration.md has the commands of the committed ones).")
+                f"No eval under {where} scores a calibration (docs/calibration.md has the commands of the committed ones).")
 else:
     table = calibration.recalibration_table(recalibrated)
     out.table(table, "recalibration", title="Raw against post-hoc calibrated (fitted on validation, scored on test)")

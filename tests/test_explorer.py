@@ -131,13 +131,14 @@ def test_runs_sharing_experiment_and_seed_get_distinct_labels(tiny_gava_pair, tm
     copy = shutil.copytree(tiny_gava_pair, tmp_path / "again")  # the same runs in a second root
     candidates = ex.find_runs([tiny_gava_pair, copy])
     assert len(candidates) == 4 and candidates["label"].is_unique
-    assert all(" · " in label for label in candidates["label"])
+    assert sorted(candidates["source"].unique()) == ["again/multiruns", "logs/multiruns"]  # where each comes from
     alone = ex.find_runs([tiny_gava_pair])
     assert not any(" · " in label for label in alone["label"])  # a label is plain while no other run shares it
+    assert len(ex.find_runs([tiny_gava_pair, tiny_gava_pair.parent / "." / "logs"])) == 2  # one run reached twice
     extra = next(d for d in candidates["run_dir"] if str(d).startswith(str(copy)))
     runs = ex.labelled_runs(alone, extra=[extra, None])
     assert len(runs) == 3 and len(set(runs.values())) == 3 and extra in runs.values()
-    assert next(label for label, d in runs.items() if d == extra).endswith(str(Path(extra).relative_to(tmp_path)))
+    assert runs[ex.label_of(extra)] == extra
 
 
 @pytest.fixture()

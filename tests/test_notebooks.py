@@ -50,7 +50,6 @@ PARAMETERS = {
     "02_main_results": lambda home: {"HORIZON_S": HORIZON},
     "04_qualitative": lambda home: {"SPLIT": "train"},
     "06_mixed_autonomy": lambda home: {"HORIZON_S": HORIZON},
-    "07_scene_explorer": lambda home: {"EXTRA_ROOTS": []},  # the committed results/ are not the tiny data's
 }
 _EXECUTED: dict = {}
 
@@ -105,7 +104,7 @@ def test_01_visual_sector(tiny_results):
     expect(manifest, "probes_live.csv", "probes_live.png")
     from gava_lab.reporting import probes, runinfo
 
-    run = runinfo.best_run_with_checkpoint(tiny_results / "logs", None, "GAVA")
+    run = runinfo.best_run_with_checkpoint([tiny_results / "logs"], None, "GAVA")
     expected, _ = probes.probe_run(run, samples=256, resamples=200)
     shown = pd.read_csv(out / "probes_live.csv")
     assert shown["probe"].tolist() == expected["probe"].tolist()

@@ -298,9 +298,9 @@ def test_ellipse_is_drawn_in_plot_coordinates():
     fig, ax = plt.subplots()
     scenes._ellipse(ax, mu_x=1.0, mu_y=10.0, sx=0.5, sy=3.0, rho=0.0, colour="g", alpha=0.5)
     patch = ax.patches[0]
-    assert patch.center == (10.0, -1.0)  # (u, v) = (y, -x)
-    assert patch.width == pytest.approx(6.0) and patch.height == pytest.approx(1.0)  # 2 sigma_y along u
-    assert patch.angle % 180 == pytest.approx(0.0, abs=1e-6)
+    assert patch.center == (1.0, 10.0)  # the batch frame: x lateral, y ahead (up)
+    assert patch.width == pytest.approx(6.0) and patch.height == pytest.approx(1.0)  # 2 sigma_y, the major axis
+    assert patch.angle % 180 == pytest.approx(90.0, abs=1e-6)  # ... along y: up
     plt.close(fig)
 
 
@@ -614,19 +614,49 @@ def test_scenes_show_distinct_vehicles():
     assert len(shown) == len(set(shown)) == 2  # 7 (lane change), then braking only by vehicle 7: skipped; 8 or 9
 
 
-def test_notebooks_read_the_committed_results_unless_a_newer_run_is_in_logs(tmp_path):
-    import os
+def _finished_run(run: Path, overrides: list[str], model: str, experiment: str, seed: int, steps: int) -> Path:
+    """A run directory as ``gava-lab train`` leaves it, with only what the registry reads."""
+    (run / ".hydra").mkdir(parents=True)
+    (run / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(overrides))
+    (run / "config.yaml").write_text(yaml.safe_dump({"task_name": experiment, "seed": seed,
+                                                     "dataset": {"name": "sumo"}}))
+    metrics = {"kind": "train", "experiment": experiment, "seed": seed, "model": model, "global_step": steps,
+               "budget": {"epochs": 1, "train_batches": steps, "limit_test_batches": 1.0},
+               "models": {model: {"num_samples": 100, "rmse_5s": 5.0 + seed / 10}}}
+    (run / "metrics.json").write_text(json.dumps(metrics))
+    return run
 
-    logs, committed = tmp_path / "logs", tmp_path / "results"
-    assert runinfo.default_results_root(logs, committed) == str(logs)  # neither holds a run
-    (committed / "table1_core" / "gava" / "seed1").mkdir(parents=True)
-    (committed / "table1_core" / "gava" / "seed1" / "metrics.json").write_text("{}")
-    assert runinfo.default_results_root(logs, committed) == str(committed)  # a fresh clone
-    (logs / "train" / "runs" / "x").mkdir(parents=True)
-    older = logs / "train" / "runs" / "x" / "metrics.json"
-    older.write_text("{}")
-    os.utime(older, (1.0, 1.0))
-    assert runinfo.default_results_root(logs, committed) == str(committed)  # an old run in logs
-    os.utime(older, None)
-    os.utime(committed / "table1_core" / "gava" / "seed1" / "metrics.json", (1.0, 1.0))
-    assert runinfo.default_results_root(logs, committed) == str(logs)  # a run just trained here
+
+def test_a_demo_run_in_logs_is_a_row_of_its_own_beside_the_committed_campaigns(tmp_path):
+    committed, logs = tmp_path / "results", tmp_path / "logs"
+    for model, name, experiment in (("GAVA", "gava", "table1_gava"), ("STDAN", "stdan", "table1_stdan")):
+        for seed in (1, 2):
+            _finished_run(committed / "table1_core" / name / f"seed{seed}",
+                          ["+budget=campaign", f"experiment={experiment}", f"seed={seed}"], model, experiment, seed, 2000)
+    _finished_run(logs / "table1_gava" / "runs" / "2026-01-01_00-00-00", [], "GAVA", "table1_gava", 42, 500)  # newest
+    toy = _finished_run(logs / "multiruns" / "x" / "0_table1_gava", ["trainer.max_epochs=1", "seed=1"],
+                        "GAVA", "table1_gava", 1, 5)
+
+    frame = runinfo.collect_roots(runinfo.results_roots([committed, logs]))
+    assert sorted(set(frame["source"])) == ["logs/multiruns", "logs/table1_gava", "results/table1_core"]
+    own, beside = runinfo.own_and_beside(frame)
+    assert sorted(own["model"]) == ["GAVA", "GAVA", "STDAN", "STDAN"]  # never hidden by the newer demo
+    assert sorted(beside["model"]) == ["GAVA (demo, 500 steps, n = 1)", "GAVA (logs, 5 steps, n = 1, trainer.max_epochs=1)"]
+    summary = results.summarize(pd.concat([own, beside]))
+    assert summary.set_index("model")["n"].to_dict() == {"GAVA": 2, "STDAN": 2, "GAVA (demo, 500 steps, n = 1)": 1,
+                                                          "GAVA (logs, 5 steps, n = 1, trainer.max_epochs=1)": 1}
+    only_logs, none_beside = runinfo.own_and_beside(runinfo.collect_roots(runinfo.results_roots(logs)))
+    assert set(only_logs["model"]) == {"GAVA"} and none_beside.empty  # one root given: its runs are the rows
+    assert str(toy) in set(only_logs["run_dir"])
+
+
+def test_one_run_reached_through_two_paths_is_found_once(tmp_path):
+    committed = tmp_path / "results"
+    run = _finished_run(committed / "table1_core" / "gava" / "seed1", ["experiment=table1_gava", "seed=1"],
+                        "GAVA", "table1_gava", 1, 2000)
+    (tmp_path / "link").symlink_to(committed)
+    roots = [committed, tmp_path / "notebooks" / ".." / "link", tmp_path / "results" / "table1_core"]
+    (tmp_path / "notebooks").mkdir()
+    frame = runinfo.collect_roots(roots)
+    assert frame["run_dir"].tolist() == [str(run)] and frame["source"].tolist() == ["results/table1_core"]
+    assert runinfo.own_and_beside(frame)[1].empty

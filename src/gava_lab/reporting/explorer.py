@@ -85,9 +85,9 @@ class ExplorerRun:
         return getattr(self.predictor.model, "net", self.predictor.model)
 
 
-def run_label(model: str, experiment: str | None, seed) -> str:
-    """``'GAVA (table1_gava, seed 1)'``."""
-    return f"{model} ({experiment or 'no experiment'}, seed {seed})"
+def run_label(model: str, experiment: str | None, seed, source: str | None = None) -> str:
+    """``'GAVA (table1_gava, seed 1)'``; with ``source``, ``'GAVA (table1_gava, seed 1, results/table1_core)'``."""
+    return f"{model} ({experiment or 'no experiment'}, seed {seed}{f', {source}' if source else ''})"
 
 
 def label_of(run_dir: str | Path) -> str:
@@ -101,16 +101,17 @@ def label_of(run_dir: str | Path) -> str:
 def find_runs(roots: Sequence[str | Path], models: Sequence[str] | None = None,
               experiments: Sequence[str] | None = None) -> pd.DataFrame:
     """:func:`gava_lab.reporting.runinfo.runs_with_checkpoint` of ``roots`` (the best run of each
-    model first, ``main_setting`` whether it is of the setting most experiments share) with
-    columns model, experiment, seed, run_dir, rmse_5s, ade, label and main_setting."""
+    model first, ``main_setting`` whether it is of the setting most experiments share; a run
+    reached through two roots or paths once) with columns model, experiment, seed, run_dir,
+    source, rmse_5s, ade, label (:func:`run_label` with where the run comes from) and main_setting."""
     from gava_lab.reporting.runinfo import runs_with_checkpoint
 
-    columns = ["model", "experiment", "seed", "run_dir", "rmse_5s", "ade", "label", "main_setting"]
+    columns = ["model", "experiment", "seed", "run_dir", "source", "rmse_5s", "ade", "label", "main_setting"]
     frame = runs_with_checkpoint(roots, experiments, models)
     if frame.empty:
         return pd.DataFrame(columns=columns)
-    frame["label"] = [run_label(m, e, s if pd.isna(s) else int(s))
-                      for m, e, s in zip(frame["model"], frame["experiment"], frame["seed"])]
+    frame["label"] = [run_label(m, e, s if pd.isna(s) else int(s), source)
+                      for m, e, s, source in zip(frame["model"], frame["experiment"], frame["seed"], frame["source"])]
     frame["label"] = _distinct(list(frame["label"]), list(frame["run_dir"]))
     return frame[columns]
 
@@ -131,9 +132,10 @@ def _distinct(labels: list[str], run_dirs: list) -> list[str]:
 
 def labelled_runs(candidates: pd.DataFrame, extra: Sequence[str | Path | None] = ()) -> dict[str, str]:
     """``{label: run_dir}`` of the :func:`find_runs` ``candidates`` and of the ``extra`` run
-    directories not among them (None skipped); every label distinct."""
+    directories not among them (by resolved path; None skipped); every label distinct."""
     dirs = [str(d) for d in candidates["run_dir"]]
-    added = [str(d) for d in extra if d is not None and str(d) not in dirs]
+    known = {Path(d).resolve() for d in dirs}
+    added = list(dict.fromkeys(str(d) for d in extra if d is not None and Path(d).resolve() not in known))
     labels = _distinct([*candidates["label"], *map(label_of, added)], [*dirs, *added])
     return dict(zip(labels, [*dirs, *added]))
 

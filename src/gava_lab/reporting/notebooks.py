@@ -164,9 +164,11 @@ PATH_SUFFIXES = ("_ROOT", "_DIR", "_PATH")
 
 
 def _from_cwd(name: str, value: Any) -> Any:
-    """On the command line a relative path parameter (``*_ROOT``, ``*_DIR``, ``*_PATH``) means
-    a path from the current directory; the kernel runs in the notebook's folder, so make it
-    absolute."""
+    """On the command line a relative path parameter (``*_ROOT``, ``*_DIR``, ``*_PATH``; one path
+    or a list of them) means a path from the current directory; the kernel runs in the
+    notebook's folder, so make it absolute."""
+    if isinstance(value, list) and name.endswith(PATH_SUFFIXES):
+        return [_from_cwd(name, item) for item in value]
     if isinstance(value, str) and value and name.endswith(PATH_SUFFIXES) and "://" not in value:
         return str(Path(value).resolve())
     return value

@@ -193,20 +193,19 @@ def learned_visual_matrix(run_dir):
 
 
 def runs_with_checkpoint(roots, experiments=None, models=None) -> pd.DataFrame:
-    """The training runs under the existing ``roots`` (one ``collect`` frame) of ``experiments``
+    """The training runs under the existing ``roots`` (:func:`collect_roots`) of ``experiments``
     (fnmatch patterns) and ``models`` (None: any) that still hold their best checkpoint, with
     ``main_setting`` (:func:`in_main_setting` over every run of the roots); the best (lowest
     5 s RMSE, then ADE) of each model first."""
-    from gava_lab import results
     from gava_lab.reporting.compare import select_runs
 
-    frames = [f for f in (results.collect(r) for r in map(Path, roots) if r.is_dir()) if len(f)]
-    if not frames:
-        return pd.DataFrame(columns=["model", "experiment", "seed", "run_dir", "rmse_5s", "ade", "main_setting"])
-    every = pd.concat(frames, ignore_index=True)
+    every = collect_roots(roots)
+    if every.empty:
+        return pd.DataFrame(columns=["model", "experiment", "seed", "run_dir", "source", "rmse_5s", "ade",
+                                     "main_setting"])
     frame = select_runs(every.assign(main_setting=in_main_setting(every)), experiments, models)
     frame = frame[[RunDir(d).has_checkpoint for d in frame["run_dir"]]] if len(frame) else frame
-    frame = frame.assign(rmse_5s=frame.get("rmse_5s", np.nan), ade=frame.get("ade", np.nan)).drop_duplicates("run_dir")
+    frame = frame.assign(rmse_5s=frame.get("rmse_5s", np.nan), ade=frame.get("ade", np.nan))
     return frame.sort_values(["model", "rmse_5s", "ade"], na_position="last").reset_index(drop=True)
 
 
@@ -219,22 +218,93 @@ def best_run(candidates: pd.DataFrame, model: str) -> str | None:
     return str(chosen["run_dir"].iloc[0]) if len(chosen) else None
 
 
-def best_run_with_checkpoint(root: str | Path, experiments, model: str) -> str | None:
-    """:func:`best_run` of ``model`` among the ``experiments``' runs under ``root`` with a checkpoint."""
-    return best_run(runs_with_checkpoint([root], experiments, [model]), model)
+def best_run_with_checkpoint(roots, experiments, model: str) -> str | None:
+    """:func:`best_run` of ``model`` among the ``experiments``' runs under ``roots`` with a checkpoint."""
+    return best_run(runs_with_checkpoint(roots, experiments, [model]), model)
 
 
-def collect_runs(root: str | Path, out, command: str, **collect_kw) -> pd.DataFrame:
-    """``results.collect(root)`` for a notebook; when ``root`` does not exist, an empty frame
-    with the registry's columns, and ``out`` (``NotebookOutputs``) records the missing piece with
-    the ``command`` that makes it."""
+NOTEBOOK_ROOTS = ("../results", "../logs")  # the committed campaigns, then the runs made here
+
+
+def results_roots(given=None) -> list[Path]:
+    """The roots a notebook reads: ``given`` (one directory or a list of them), else
+    :data:`NOTEBOOK_ROOTS`. The first root's runs make the tables' rows; the runs of the others
+    are rows of their own beside them (:func:`own_and_beside`), so that a run just trained here
+    never hides a committed campaign."""
+    roots = NOTEBOOK_ROOTS if given is None else [given] if isinstance(given, (str, Path)) else given
+    return [Path(r) for r in roots]
+
+
+def run_source(run_dir: str | Path, root: str | Path) -> str:
+    """Where a run comes from: its root's name and the first folder below it
+    (``results/table1_core``, ``logs/table1_gava``, ``logs/multiruns``)."""
+    root = Path(root).resolve()
+    inside = Path(run_dir).resolve().relative_to(root).parts
+    return "/".join([root.name, *inside[:1]]) if len(inside) > 1 else root.name
+
+
+def collect_roots(roots, **collect_kw) -> pd.DataFrame:
+    """``results.collect`` of each existing root of ``roots`` in one frame, with ``source``
+    (:func:`run_source`) and ``root_rank`` (the root's place in ``roots``, 0 the first). A run
+    is one run however it is reached: found under two roots, or twice through different paths
+    (same resolved directory), it is read once, from the first root."""
     from gava_lab import results
 
-    root = Path(root)
-    if root.exists():
-        return results.collect(root, **collect_kw)
-    out.missing(f"results root {root}", command, "The folder does not exist.")
-    return pd.DataFrame(columns=[*results.ID_COLUMNS, *results.RMSE_COLUMNS])
+    frames = []
+    for rank, root in enumerate(map(Path, roots)):
+        if root.is_dir():
+            frame = results.collect(root, **collect_kw)
+            frames.append(frame.assign(source=[run_source(d, root) for d in frame["run_dir"]], root_rank=rank))
+    if not frames:
+        return pd.DataFrame(columns=[*results.ID_COLUMNS, "source", "root_rank", *results.RMSE_COLUMNS])
+    every = pd.concat([f for f in frames if len(f)] or frames[:1], ignore_index=True)
+    resolved = every["run_dir"].map(lambda d: str(Path(d).resolve()))
+    once = ~pd.DataFrame({"dir": resolved, "model": every.get("model"), "kind": every.get("kind")}).duplicated()
+    return every[once].reset_index(drop=True)
+
+
+def collect_runs(roots, out, command: str, **collect_kw) -> pd.DataFrame:
+    """:func:`collect_roots` for a notebook; when no root exists, an empty frame with the
+    registry's columns, and ``out`` (``NotebookOutputs``) records the missing piece with the
+    ``command`` that makes it."""
+    roots = [Path(r) for r in roots]
+    if not any(r.exists() for r in roots):
+        out.missing(f"results root {' or '.join(map(str, roots))}", command, "No such folder.")
+    return collect_roots(roots, **collect_kw)
+
+
+def own_and_beside(frame: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Split a :func:`collect_roots` frame into the first root's runs (with the baselines tested
+    inside any run: a deterministic baseline on one test split is one measurement) and the
+    trained runs of the other roots, each row's ``model`` renamed by :func:`beside_label`: one
+    row of a table per root, model and setting, never averaged with the first root's runs."""
+    if frame.empty or "root_rank" not in frame:
+        return frame, frame.iloc[0:0]
+    beside = (frame["root_rank"] > 0) & (frame.get("kind", "trained") == "trained")
+    return frame[~beside].reset_index(drop=True), beside_label(frame[beside].reset_index(drop=True))
+
+
+def beside_label(frame: pd.DataFrame) -> pd.DataFrame:
+    """A copy of trained runs with ``model`` renamed by where and how they ran, one name per
+    root, model and setting (:func:`with_setting`): ``'GAVA (demo, 500 steps, n = 1)'`` for the
+    main job's runs without overrides (what ``make demo`` trains), else ``'GAVA (logs, 5 steps,
+    n = 1, <overrides>)'``; the steps (the trained steps of its runs) and ``n`` (their distinct
+    seeds) come from the run records."""
+    from gava_lab.runs import main_experiment
+
+    if frame.empty:
+        return frame.assign(setting=[])
+    out = with_setting(frame)
+    out["_root"] = out["source"].str.split("/").str[0]
+    names = {}
+    for (root, model, setting), part in out.groupby(["_root", "model", out["setting"].fillna("?")], sort=False):
+        steps = sorted({int(s) for s in part["global_step"].dropna()})
+        trained = "?" if not steps else f"{steps[0]:,}" + (f"-{steps[-1]:,}" if len(steps) > 1 else "")
+        where = "demo" if setting == "" and set(part["experiment"]) == {main_experiment()} else root
+        facts = [where, f"{trained} steps", f"n = {part['seed'].nunique()}", *([setting] if setting else [])]
+        names[root, model, setting] = f"{model} ({', '.join(facts)})"
+    out["model"] = [names[r, m, s] for r, m, s in zip(out["_root"], out["model"], out["setting"].fillna("?"))]
+    return out.drop(columns="_root")
 
 
 def say_left_out(left_out: pd.DataFrame, what: str = "with other overrides") -> None:
@@ -242,17 +312,3 @@ def say_left_out(left_out: pd.DataFrame, what: str = "with other overrides") -> 
     if len(left_out):
         print(f"left out {left_out['run_dir'].nunique()} run(s) {what}:",
               left_out.groupby("setting")["run_dir"].nunique().to_dict())
-
-
-def default_results_root(logs: str | Path = "../logs", committed: str | Path = "../results") -> str:
-    """Where a notebook reads runs when ``RESULTS_ROOT`` is None: ``logs`` when it holds a
-    finished run newer than every committed one (a run just trained here), else ``committed``
-    (``results/``, the campaigns) when it holds runs, else ``logs``."""
-    def newest(root: Path) -> float | None:
-        found = [p.stat().st_mtime for p in root.rglob("metrics.json")] if root.is_dir() else []
-        return max(found, default=None)
-
-    here, kept = newest(Path(logs)), newest(Path(committed))
-    if kept is not None and (here is None or here <= kept):
-        return str(committed)
-    return str(logs)
