@@ -18,15 +18,16 @@
 # As Liao et al. (ICRA 2024, Fig. 3): the target as a yellow rectangle, its neighbours as
 # rectangles, the 3 s history, the ground truth and every predicted maneuver mode with its
 # probability and 1-sigma ellipses (at 1-5 s). The model is rebuilt from a run directory
-# (`gava_lab.runs.load_run`) and run forward on a few scenes only. The scenes are chosen with
+# (`gava_lab.runs.load_run`) and run forward on a few scenes only. Ahead is up and the target's
+# right is right, as in notebooks 01 and 07. The scenes are chosen with
 # the labels (a lane change: `lat_label != 0`; a braking event: `lon_label == 1`); the labels
 # pick which scenes to show and never enter the model; every scene shows another vehicle. By
-# default the run is the best GAVA training run under `RESULTS_ROOT`, the main job `gava-lab
-# train` / `make demo` (`table1_gava`) included. Vehicles are drawn 4.5 m x 1.8 m: the batches
+# default the run is the best GAVA training run under `RESULTS_ROOT` (the committed campaigns and
+# `logs/` together; of the setting most runs share, so a committed run before the demo's). Vehicles are drawn 4.5 m x 1.8 m: the batches
 # carry no vehicle sizes.
 
 # %% tags=["parameters"]
-RESULTS_ROOT = None  # a directory holding run directories; None: ../logs if it holds a run newer than ../results, else ../results
+RESULTS_ROOT = None  # run directories under one folder or a list; None: ../results and ../logs together
 QUICK = False  # fewer scenes, fewer samples searched
 OUT_DIR = "../outputs/notebooks"  # figures (PNG) and tables (CSV + markdown) go here
 RUN_DIR = None  # the run to show; None: the MODEL run of EXPERIMENTS with the lowest 5 s RMSE
@@ -44,7 +45,7 @@ from IPython.display import display
 from gava_lab.reporting import experiments, runinfo, scenes
 from gava_lab.reporting.outputs import NotebookOutputs
 
-RESULTS_ROOT = RESULTS_ROOT or runinfo.default_results_root()
+ROOTS = runinfo.results_roots(RESULTS_ROOT)
 from gava_lab.runs import RunDir, load_run
 
 out = NotebookOutputs("04_qualitative", Path(OUT_DIR), dpi=80 if QUICK else 150)
@@ -52,11 +53,11 @@ search = 1024 if QUICK else 8192
 extra = EXTRA_SCENES[:1] if QUICK else EXTRA_SCENES
 
 
-run_dir = str(RUN_DIR) if RUN_DIR is not None else runinfo.best_run_with_checkpoint(RESULTS_ROOT, EXPERIMENTS, MODEL)
+run_dir = str(RUN_DIR) if RUN_DIR is not None else runinfo.best_run_with_checkpoint(ROOTS, EXPERIMENTS, MODEL)
 model = cfg = store_dir = None
 if run_dir is None:
     out.missing(f"a {MODEL} run with a checkpoint", experiments.MAIN_JOB + "   # or make demo",
-                f"None of {EXPERIMENTS} under {RESULTS_ROOT}.")
+                f"None of {EXPERIMENTS} under {' or '.join(map(str, ROOTS))}.")
 else:
     model, cfg = load_run(run_dir, CHECKPOINT)
     run = RunDir(run_dir)
@@ -88,7 +89,7 @@ if picked:
     output = scenes.predict(model, batch)
     kinds = [kind for kind, _ in picked]
     table = scenes.scene_table(batch, output, kinds)
-    titles = [f"{r.kind}: {SPLIT} sample {r.sample_index}, {r.speed_kmh:.0f} km/h, labels {r.lat_label}/{r.lon_label}, "
+    titles = [f"{r.kind}: {SPLIT} sample {r.sample_index}\n{r.speed_kmh:.0f} km/h, labels {r.lat_label}/{r.lon_label}, "
               f"{r.neighbours} neighbours" for r in table.itertuples()]
     fig = scenes.qualitative_figure(batch, output, titles)
     fig_title = (f"{cfg.model.get('name')} ({run.experiment or 'no experiment'}, seed {run.seed}): "

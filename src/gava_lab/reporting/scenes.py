@@ -3,8 +3,8 @@ every predicted mode with its probability and 1-sigma ellipses.
 
 Scenes are picked with the labels (a lane change, a braking event): the labels choose WHICH
 scenes to show and are never given to the model, which sees the batch contract's history keys
-only (see ``gava_lab.data.batch``). Plots put the direction of travel to the right and the
-target's left up: plot coordinates ``(u, v) = (y, -x)``.
+only (see ``gava_lab.data.batch``). Plots are drawn in the batch frame, x lateral (right +) and
+y ahead, with ahead up, as notebooks 01 and 07 draw their scenes.
 """
 
 from __future__ import annotations
@@ -113,23 +113,22 @@ def predict(model: torch.nn.Module, batch: dict[str, torch.Tensor]) -> dict[str,
     return model(batch)
 
 
-def _uv(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    return xy[..., 1], -xy[..., 0]
+def _xy(track: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return track[..., 0], track[..., 1]
 
 
 def _ellipse(ax, mu_x, mu_y, sx, sy, rho, colour, alpha) -> None:
-    """1-sigma ellipse of N((mu_x, mu_y), [[sx^2, rho sx sy], [rho sx sy, sy^2]]) in plot
-    coordinates (u, v) = (y, -x): covariance [[sy^2, -rho sx sy], [-rho sx sy, sx^2]]."""
-    cov = np.array([[sy * sy, -rho * sx * sy], [-rho * sx * sy, sx * sx]])
+    """1-sigma ellipse of N((mu_x, mu_y), [[sx^2, rho sx sy], [rho sx sy, sy^2]])."""
+    cov = np.array([[sx * sx, rho * sx * sy], [rho * sx * sy, sy * sy]])
     values, vectors = np.linalg.eigh(cov)
     values = np.clip(values, 0.0, None)
     angle = np.degrees(np.arctan2(vectors[1, 1], vectors[0, 1]))
-    ax.add_patch(Ellipse((mu_y, -mu_x), 2 * np.sqrt(values[1]), 2 * np.sqrt(values[0]), angle=angle,
+    ax.add_patch(Ellipse((mu_x, mu_y), 2 * np.sqrt(values[1]), 2 * np.sqrt(values[0]), angle=angle,
                          facecolor=colour, edgecolor=colour, alpha=alpha, linewidth=0.8))
 
 
-def _vehicle(ax, u: float, v: float, facecolour, zorder: int = 4) -> None:
-    ax.add_patch(Rectangle((u - VEHICLE_LENGTH_M / 2, v - VEHICLE_WIDTH_M / 2), VEHICLE_LENGTH_M, VEHICLE_WIDTH_M,
+def _vehicle(ax, x: float, y: float, facecolour, zorder: int = 4) -> None:
+    ax.add_patch(Rectangle((x - VEHICLE_WIDTH_M / 2, y - VEHICLE_LENGTH_M / 2), VEHICLE_WIDTH_M, VEHICLE_LENGTH_M,
                            facecolor=facecolour, edgecolor="black", linewidth=0.7, zorder=zorder))
 
 
@@ -144,15 +143,15 @@ def draw_scene(ax, batch: dict[str, torch.Tensor], output: dict[str, torch.Tenso
     present = (batch["nbrs_cell_mask"][i] & batch["nbrs_mask"][i, :, -1]).numpy()
     for g in np.flatnonzero(present):
         track = batch["nbrs"][i, g, :, :2].numpy()[batch["nbrs_mask"][i, g].numpy()]
-        u, v = _uv(track)
-        ax.plot(u, v, color="grey", linewidth=0.8, alpha=0.7)
-        _vehicle(ax, u[-1], v[-1], "lightgrey")
-    u, v = _uv(hist[hist_ok])
-    ax.plot(u, v, color="black", linewidth=1.5, label="history (3 s)")
+        x, y = _xy(track)
+        ax.plot(x, y, color="grey", linewidth=0.8, alpha=0.7)
+        _vehicle(ax, x[-1], y[-1], "lightgrey")
+    x, y = _xy(hist[hist_ok])
+    ax.plot(x, y, color="black", linewidth=1.5, label="history (3 s)")
     fut = batch["fut"][i].numpy()[batch["fut_mask"][i].numpy()]
     if len(fut):
-        u, v = _uv(fut)
-        ax.plot(u, v, color="red", linestyle="--", linewidth=1.8, label="ground truth", zorder=5)
+        x, y = _xy(fut)
+        ax.plot(x, y, color="red", linestyle="--", linewidth=1.8, label="ground truth", zorder=5)
     traj = output["traj"][i].numpy()
     probs = mode_probabilities(output)[i].numpy()
     n_modes = traj.shape[0]
@@ -161,8 +160,8 @@ def draw_scene(ax, batch: dict[str, torch.Tensor], output: dict[str, torch.Tenso
         p = float(probs[m])
         colour = palette.colour(mode_name(int(m), n_modes))  # a mode keeps its colour in every panel
         strength = 0.25 + 0.75 * p / max(float(probs.max()), 1e-9)
-        u, v = _uv(traj[m, :, :2])
-        ax.plot(u, v, color=colour, linewidth=0.8 + 2.5 * strength if m == best else 0.6 + 1.5 * strength,
+        x, y = _xy(traj[m, :, :2])
+        ax.plot(x, y, color=colour, linewidth=0.8 + 2.5 * strength if m == best else 0.6 + 1.5 * strength,
                 alpha=strength, label=f"{mode_name(int(m), n_modes)}: p={p:.2f}" + (" (most probable)" if m == best else ""))
         for s in ellipse_seconds:
             t = s * STEPS_PER_SECOND - 1
@@ -170,21 +169,21 @@ def draw_scene(ax, batch: dict[str, torch.Tensor], output: dict[str, torch.Tenso
                 mx, my, sx, sy, rho = traj[m, t]
                 _ellipse(ax, mx, my, sx, sy, rho, colour, alpha=0.15 * strength)
     _vehicle(ax, 0.0, 0.0, "yellow", zorder=6)
-    ax.set_xlabel("longitudinal (m, direction of travel →)")
-    ax.set_ylabel("lateral (m, left +)")
+    ax.set_xlabel("lateral x (m, right +)")
+    ax.set_ylabel("longitudinal y (m, ahead ↑)")
     ax.set_title(title, fontsize=9)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    ax.legend(fontsize=6, loc="upper center", bbox_to_anchor=(0.5, -0.08), borderaxespad=0.0)
 
 
 def qualitative_figure(batch: dict[str, torch.Tensor], output: dict[str, torch.Tensor],
                        titles: Sequence[str], lateral_half_width_m: float = 9.0):
-    """One row per scene of ``batch`` (already the picked samples)."""
+    """One column per scene of ``batch`` (already the picked samples), ahead up."""
     n = batch["hist"].shape[0]
-    fig, axes = plt.subplots(n, 1, figsize=(11, 3.3 * n), squeeze=False)
+    fig, axes = plt.subplots(1, n, figsize=(3.6 * n, 9.5), squeeze=False)
     for i in range(n):
-        draw_scene(axes[i, 0], batch, output, i, titles[i])
-        axes[i, 0].set_ylim(-lateral_half_width_m, lateral_half_width_m)
+        draw_scene(axes[0, i], batch, output, i, titles[i])
+        axes[0, i].set_xlim(-lateral_half_width_m, lateral_half_width_m)
     fig.tight_layout()
     return fig
 
