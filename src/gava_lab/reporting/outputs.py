@@ -1,4 +1,5 @@
-"""What a notebook writes: figures (PNG), tables (CSV + markdown), the pieces it lacked.
+"""What a notebook writes: figures (PNG, or HTML for an interactive plotly figure), tables
+(CSV + markdown), the pieces it lacked.
 
 Every file is written to a temporary sibling and renamed into place. :class:`NotebookOutputs`
 also records what it wrote and which results were missing (with the command that produces
@@ -47,6 +48,11 @@ def save_figure(fig, path: str | os.PathLike, dpi: int = 150) -> Path:
     return _atomic(Path(path), lambda tmp: fig.savefig(tmp, dpi=dpi, bbox_inches="tight", format="png"))
 
 
+def save_html(fig, path: str | os.PathLike) -> Path:
+    """Save a plotly figure as one HTML page with plotly.js inside (opens offline; tmp + rename)."""
+    return _atomic(Path(path), lambda tmp: fig.write_html(tmp, include_plotlyjs=True, full_html=True))
+
+
 def write_table(frame: pd.DataFrame, path_stem: str | os.PathLike, floatfmt: str = ".3f",
                 title: str | None = None, display: pd.DataFrame | None = None) -> tuple[Path, Path]:
     """``<stem>.csv`` (``frame`` at full precision) and ``<stem>.md`` (``title`` line, then a
@@ -85,6 +91,12 @@ class NotebookOutputs:
 
     def figure(self, fig, stem: str) -> Path:
         path = save_figure(fig, self.out_dir / f"{stem}.png", dpi=self.dpi)
+        self.written.append(path.name)
+        return path
+
+    def html(self, fig, stem: str) -> Path:
+        """``<stem>.html``: the plotly figure ``fig`` for a plain browser (:func:`save_html`)."""
+        path = save_html(fig, self.out_dir / f"{stem}.html")
         self.written.append(path.name)
         return path
 

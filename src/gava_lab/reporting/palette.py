@@ -55,3 +55,14 @@ def colour(name) -> tuple:
 def colours(names: Iterable) -> dict:
     """``{name: colour}`` for every distinct name."""
     return {name: colour(name) for name in dict.fromkeys(names)}
+
+
+def distinct_colours(names: Iterable) -> list[tuple]:
+    """One colour per entry of ``names`` (in order), each different: an entry keeps
+    :func:`colour` of its name unless an earlier entry took that colour (two runs of one model),
+    then it gets the first tab10 colour not yet taken."""
+    taken: list[tuple] = []
+    for name in names:
+        own = tuple(colour(name))
+        taken.append(own if own not in taken else next(c for c in (*_TAB10, *_TAB20) if tuple(c) not in taken))
+    return taken
