@@ -1,7 +1,8 @@
 """The scene explorer in a real browser: JupyterLab on a free 127.0.0.1 port opens
 notebooks/07_scene_explorer.py as `make lab` does (jupytext, the settings override), runs it
 with its defaults against a results root laid out as after training (tiny GAVA and GAVA (-VM)
-runs), and headless Chromium checks that the slider and a figure rendered, that stepping, the
+runs), and headless Chromium checks that the slider and the interactive (plotly) figure
+rendered, with its time slider, its frames and the neighbours' hover text, that stepping, the
 5% worst filter and the two runs side by side answer, and that no cell reported an error.
 
 Needs Debian's ``chromium`` and ``chromium-driver`` (``.ci/run`` installs them); skipped, with
@@ -121,6 +122,17 @@ return errors;
 """
 
 
+# the plotly figure in the explorer's output widget, as plotly.js holds it (null before it is drawn)
+PLOTLY_FIGURE = """
+const plot = document.querySelector('.widget-output .js-plotly-plot');
+if (!plot || !plot.data || !plot._transitionData) return null;
+const runs = [...new Set(plot.data.filter(t => t.meta && t.meta.run).map(t => t.meta.run))].sort();
+const neighbours = plot.data.find(t => t.meta && t.meta.part === 'neighbours');
+return {title: plot.layout.title.text, frames: plot._transitionData._frames.length, runs: runs,
+        sliders: plot.querySelectorAll('.slider-container').length, hover: neighbours ? neighbours.text : []};
+"""
+
+
 def click_button(driver, text: str) -> None:
     from selenium.webdriver.common.by import By
 
@@ -159,14 +171,18 @@ def drive_the_explorer(lab, browser):
 
     wait_for(lambda: "scene 1 of" in status(), 60, "the explorer's status line")
     assert browser.find_elements(By.CSS_SELECTOR, ".widget-slider")
-    figure = lambda: browser.find_elements(By.CSS_SELECTOR, ".widget-output img")  # noqa: E731
-    wait_for(figure, 30, "the figure in the output widget")
-    assert "GAVA (table1_gava, seed 1)" in status() and "GAVA (-VM) (table2_no_vm, seed 1)" in status()  # A and B
-    first = figure()[0].get_attribute("src")
+    wait_for(lambda: browser.execute_script(PLOTLY_FIGURE), 60, "the plotly figure in the output widget")
+    drawn = browser.execute_script(PLOTLY_FIGURE)
+    assert drawn["sliders"] == 1 and drawn["frames"] == 41  # the time slider: 3 s history + 5 s future at 5 Hz
+    assert drawn["runs"] == ["GAVA (-VM) (table2_no_vm, seed 1)", "GAVA (table1_gava, seed 1)"]  # A and B
+    assert drawn["hover"] and all("speed" in text and "attention" in text for text in drawn["hover"])
+    assert "GAVA (table1_gava, seed 1)" in status() and "GAVA (-VM) (table2_no_vm, seed 1)" in status()
+    first = drawn["title"]
 
     click_button(browser, "next ▶")
     wait_for(lambda: "scene 2 of" in status(), 30, "the next scene")
-    wait_for(lambda: figure() and figure()[0].get_attribute("src") != first, 30, "a redrawn figure")
+    wait_for(lambda: (browser.execute_script(PLOTLY_FIGURE) or {}).get("title") not in (None, first), 30,
+             "a redrawn figure")
     click_button(browser, "5% worst of A")
     wait_for(lambda: "worst first, top 5%" in status() and "scene 1 of" in status(), 30, "the 5% worst scenes")
     click_button(browser, "5% largest A-B gap")

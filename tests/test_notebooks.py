@@ -208,7 +208,9 @@ def test_06_mixed_autonomy(tiny_results):
 
 def test_07_scene_explorer(tiny_results):
     out, manifest = execute("07_scene_explorer", tiny_results)
-    expect(manifest, "explorer_worst_scenes.csv", "explorer_worst_scenes.md")
+    expect(manifest, "explorer_worst_scenes.csv", "explorer_worst_scenes.md", "explorer_default_scene.html")
+    page = (out / "explorer_default_scene.html").read_text()
+    assert "Plotly.newPlot" in page and '<script src="http' not in page  # plotly.js inside: opens offline
     pngs = [f for f in manifest["written"] if f.startswith("explorer_worst_") and f.endswith(".png")]
     worst = pd.read_csv(out / "explorer_worst_scenes.csv")
     gava = [c for c in worst.columns if c.startswith("GAVA (") and c.endswith(": ade") and "(-VM)" not in c]
