@@ -420,7 +420,7 @@ def test_the_explorer_switches_between_raw_and_calibrated_regions(tiny_run, tmp_
     from gava_lab.reporting import explorer as ex
 
     home, run = tiny_run
-    explorer = ex.SceneExplorer({"gava": run}, "gava", split="val", max_scenes=40)
+    explorer = ex.SceneExplorer({"gava": run}, "gava", split="val", max_scenes=40, interactive=False)  # the PNG's patches
     explorer.widget()
     c = explorer.controls
     raw = explorer.last_views[0]

@@ -2,7 +2,7 @@ paths:
   root_dir: .
   data_dir: data
   log_dir: logs
-  output_dir: results/zero_shot/table1_core_gava_seed1
+  output_dir: zs/table1_core_gava_seed1
 simulation:
   name: default
   seed: 42
@@ -176,6 +176,9 @@ data:
   mmap: true
   val_subset: 10240
   val_subset_seed: 0
+  train_fraction: null
+  train_subset_seed: null
+  min_epoch_batches: null
 model:
   net:
     interaction:
@@ -295,7 +298,7 @@ baselines:
       min_k: null
 trainer:
   _target_: lightning.pytorch.Trainer
-  default_root_dir: results/zero_shot/table1_core_gava_seed1
+  default_root_dir: zs/table1_core_gava_seed1
   accelerator: cpu
   devices: 1
   max_epochs: 2
@@ -310,7 +313,7 @@ trainer:
 callbacks:
   model_checkpoint:
     _target_: lightning.pytorch.callbacks.ModelCheckpoint
-    dirpath: results/zero_shot/table1_core_gava_seed1/checkpoints
+    dirpath: zs/table1_core_gava_seed1/checkpoints
     filename: best
     monitor: val/rmse_5s
     mode: min
@@ -320,7 +323,7 @@ callbacks:
     auto_insert_metric_name: false
   last_checkpoint:
     _target_: gava_lab.callbacks.LastCheckpoint
-    dirpath: results/zero_shot/table1_core_gava_seed1/checkpoints
+    dirpath: zs/table1_core_gava_seed1/checkpoints
     every_n_train_steps: 200
   early_stopping:
     _target_: lightning.pytorch.callbacks.EarlyStopping
@@ -337,12 +340,12 @@ callbacks:
 logger:
   csv:
     _target_: lightning.pytorch.loggers.CSVLogger
-    save_dir: results/zero_shot/table1_core_gava_seed1
+    save_dir: zs/table1_core_gava_seed1
     name: csv
     version: null
   tensorboard:
     _target_: lightning.pytorch.loggers.TensorBoardLogger
-    save_dir: results/zero_shot/table1_core_gava_seed1
+    save_dir: zs/table1_core_gava_seed1
     name: tensorboard
     version: ''
     default_hp_metric: false

@@ -180,7 +180,7 @@ def qualitative_figure(batch: dict[str, torch.Tensor], output: dict[str, torch.T
                        titles: Sequence[str], lateral_half_width_m: float = 9.0):
     """One column per scene of ``batch`` (already the picked samples), ahead up."""
     n = batch["hist"].shape[0]
-    fig, axes = plt.subplots(1, n, figsize=(3.6 * n, 9.5), squeeze=False)
+    fig, axes = plt.subplots(1, n, figsize=(3.5 * n, 9.5), squeeze=False)
     for i in range(n):
         draw_scene(axes[0, i], batch, output, i, titles[i])
         axes[0, i].set_xlim(-lateral_half_width_m, lateral_half_width_m)

@@ -1,6 +1,6 @@
 hydra:
   run:
-    dir: results/zero_shot/table1_core_gava_seed1
+    dir: zs/table1_core_gava_seed1
   sweep:
     dir: ${paths.log_dir}/multiruns/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}_${task_name}
@@ -106,11 +106,13 @@ hydra:
   env: {}
   mode: RUN
   searchpath: []
-  callbacks: {}
+  callbacks:
+    check_resume:
+      _target_: gava_lab.cli.CheckResume
   output_subdir: .hydra
   overrides:
     hydra:
-    - hydra.run.dir=results/zero_shot/table1_core_gava_seed1
+    - hydra.run.dir=zs/table1_core_gava_seed1
     - hydra.mode=RUN
     task:
     - run_dir=results/table1_core/gava/seed1
@@ -145,7 +147,7 @@ hydra:
     - path: ''
       schema: structured
       provider: schema
-    output_dir: results/zero_shot/table1_core_gava_seed1
+    output_dir: zs/table1_core_gava_seed1
     choices:
       recipe: balanced_clip_mse
       experiment: table1_gava

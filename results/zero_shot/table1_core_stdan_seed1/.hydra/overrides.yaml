@@ -1,0 +1,4 @@
+- run_dir=results/table1_core/stdan/seed1
+- use_run_data=false
+- dataset=ngsim
+- dataset.paths=[../shared/data/ngsim-i80-first-minute/i80-0400-first-minute-interp10hz.txt]
