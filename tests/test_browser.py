@@ -13,6 +13,7 @@ docs/notebooks.md)."""
 
 import json
 import os
+import re
 import secrets
 import shutil
 import socket
@@ -169,18 +170,24 @@ def drive_the_explorer(lab, browser):
         found = browser.find_elements(By.CSS_SELECTOR, ".widget-html-content")
         return " ".join(e.text for e in found)
 
-    wait_for(lambda: "scene 1 of" in status(), 60, "the explorer's status line")
+    def scene_number() -> int | None:
+        found = re.search(r"scene (\d+) of \d+ selected", status())
+        return int(found.group(1)) if found else None
+
+    wait_for(lambda: scene_number() is not None, 60, "the explorer's status line")
+    opened = scene_number()  # run A's worst scene with neighbours, wherever it sits in the pool
     assert browser.find_elements(By.CSS_SELECTOR, ".widget-slider")
     wait_for(lambda: browser.execute_script(PLOTLY_FIGURE), 60, "the plotly figure in the output widget")
     drawn = browser.execute_script(PLOTLY_FIGURE)
     assert drawn["sliders"] == 1 and drawn["frames"] == 41  # the time slider: 3 s history + 5 s future at 5 Hz
-    assert drawn["runs"] == ["GAVA (-VM) (table2_no_vm, seed 1)", "GAVA (table1_gava, seed 1)"]  # A and B
+    # A and B, each labelled with where it comes from
+    assert [run.split(", seed 1")[0] for run in drawn["runs"]] == ["GAVA (-VM) (table2_no_vm", "GAVA (table1_gava"]
     assert drawn["hover"] and all("speed" in text and "attention" in text for text in drawn["hover"])
-    assert "GAVA (table1_gava, seed 1)" in status() and "GAVA (-VM) (table2_no_vm, seed 1)" in status()
+    assert "GAVA (table1_gava, seed 1" in status() and "GAVA (-VM) (table2_no_vm, seed 1" in status()
     first = drawn["title"]
 
     click_button(browser, "next ▶")
-    wait_for(lambda: "scene 2 of" in status(), 30, "the next scene")
+    wait_for(lambda: scene_number() == opened + 1, 30, "the next scene")
     wait_for(lambda: (browser.execute_script(PLOTLY_FIGURE) or {}).get("title") not in (None, first), 30,
              "a redrawn figure")
     click_button(browser, "5% worst of A")
