@@ -5,7 +5,7 @@
 # validation only (test=false) every 250 steps on the fixed 10,240-sample subset, once with the
 # inherited recipe and once per change of one thing: the learning rate halved or doubled, the
 # published clip of 10, and the pre-training schedule (none, or 750 of the 1,000 steps).
-# No checkpoints are kept (validation-only screen, as recipe_screen). docs/training.md, "The
+# Each run keeps its slim best checkpoint (CS-LSTM 2.4 MB, S-LSTM larger). docs/training.md, "The
 # baselines' recipe screen", reads it with
 #   gava-lab curves results/baseline_recipe_screen/*/seed1 --table
 #   gava-lab campaign baseline_recipe_screen [--workers 2] [--status]
