@@ -15,6 +15,8 @@ area) into ``--export-dir`` (exported there when missing, ``gava_lab.export.expo
   planner holds): the live-scene builder plus the model on all of them in one batch (batches of
   ``--frame-batch`` for a static model with more than 64 slots); the median, the builder's share
   and the vehicle counts;
+- ``--tiers``: one export of several capacities under ONNX Runtime, each scene (and each vehicle
+  of a frame) run on the smallest tier that holds its neighbours (``gava_lab.export.TieredNetwork``);
 - correctness: the largest difference of ONNX Runtime and of the static path from the training
   path over the timed scenes and frames (the tolerance of ``tests/test_export.py`` is 1e-4).
 
@@ -23,6 +25,7 @@ average is printed before and after and with every row: other processes slow eve
 report figures only from an idle machine. Example::
 
     python benchmarks/deploy_speed.py --threads 1 --capacities 0 48 --out deploy_speed.json
+    python benchmarks/deploy_speed.py --capacities 32 --tiers 8 12 16 20 24 28 32   # capacity tiers
     python benchmarks/deploy_speed.py --scenes 5 --frames 2 --capacities 48   # a quick correctness run
 """
 
@@ -63,10 +66,11 @@ def load_line(label: str) -> str:
     return f"load average {label} (1/5/15 min): {one:.2f} {five:.2f} {fifteen:.2f} on {os.cpu_count()} cores"
 
 
-def exported(run: Path, export_dir: Path, capacity: int | None) -> Path:
-    """The run's export at ``capacity`` (None: one slot per cell) under ``export_dir``, exported
-    when missing or of other weights."""
-    out = export_dir / f"capacity-{capacity if capacity is not None else 'cells'}"
+def exported(run: Path, export_dir: Path, capacity: int | list[int] | None) -> Path:
+    """The run's export at ``capacity`` (None: one slot per cell; a list: those tiers) under
+    ``export_dir``, exported when missing or of other weights."""
+    name = "cells" if capacity is None else "-".join(map(str, capacity)) if isinstance(capacity, list) else capacity
+    out = export_dir / (f"tiers-{name}" if isinstance(capacity, list) else f"capacity-{name}")
     if (out / MODEL_FILE).is_file() and read_record(out / MODEL_FILE)["run"]["weights_sha256"] == checkpoint_digest(run):
         return out / MODEL_FILE
     print(f"  exporting {run} with capacity {capacity or 'one per cell'} into {out} ...", flush=True)
@@ -115,6 +119,8 @@ def main() -> None:
     parser.add_argument("--store", type=Path, default=None, help="its test store (default: the run's own)")
     parser.add_argument("--capacities", type=int, nargs="+", default=[0, 48],
                         help="neighbour slots of the static path; 0: one per cell of the detection area")
+    parser.add_argument("--tiers", type=int, nargs="*", default=[],
+                        help="also time one export of these capacity tiers (each scene on the smallest that holds it)")
     parser.add_argument("--export-dir", type=Path, default=Path("logs") / "deploy_speed",
                         help="where the exports are (made when missing)")
     parser.add_argument("--threads", type=int, default=1)
@@ -182,6 +188,10 @@ def main() -> None:
                                   reference)[0])
         onnx = Predictor.from_onnx(exported(args.run, args.export_dir, slots), threads=args.threads)
         results.append(scene_rows("ONNX Runtime", onnx, reference)[0])
+    if args.tiers:
+        tiered = Predictor.from_onnx(exported(args.run, args.export_dir, sorted(set(args.tiers))), threads=args.threads)
+        row = scene_rows(f"ONNX Runtime, tiers {'/'.join(map(str, sorted(set(args.tiers))))}", tiered, reference)[0]
+        results.append({**row, "tiers": sorted(set(args.tiers))})
     load_after = os.getloadavg()
     print(load_line("after"))
     if args.out:

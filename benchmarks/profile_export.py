@@ -36,6 +36,7 @@ from gava_lab.runs import RunDir, load_run
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_RUN = REPO / "results" / "table1_core" / "gava" / "seed1"
+POOL = 256  # test scenes drawn, of which each capacity takes those it holds
 
 
 def median_ms(call, repeats: int) -> float:
@@ -130,12 +131,15 @@ def main() -> None:
     model, cfg = load_run(args.run)
     store = SampleStore.load(RunDir(args.run).store_dir)
     test = StoreBatches(store, "test", list(cfg.data.features))
-    pick = np.random.default_rng(args.seed).choice(len(test), 4 * max(args.batches), replace=False)
+    pick = np.random.default_rng(args.seed).choice(len(test), max(POOL, 4 * max(args.batches)), replace=False)
     pool = test[[int(i) for i in pick]]
     counts = neighbours_present(pool).sum(1)
     print(f"run {args.run.name}; load average {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     for capacity in args.capacities:
         fits = torch.nonzero(counts <= capacity).flatten()
+        if fits.numel() < 2:
+            raise SystemExit(f"capacity {capacity}: {fits.numel()} of the {len(pick)} drawn test scenes have at most "
+                             "that many neighbours; expected at least 2 (the export needs them)")
         static_shapes(model, capacity)
         inputs = model_inputs(model)
         with tempfile.TemporaryDirectory() as tmp:

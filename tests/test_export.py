@@ -210,6 +210,47 @@ def test_a_capacity_below_the_cells_refuses_scenes_with_more_neighbours(exported
     assert (predictor.predict(scene).traj - Predictor.from_run(run).predict(scene).traj).abs().max() <= TOLERANCE_M
 
 
+def test_capacity_tiers_run_each_scene_on_the_smallest_tier_that_holds_it(tmp_path, monkeypatch):
+    from gava_lab.export import OnnxNetwork, TieredNetwork
+
+    run = make_run(tmp_path, "table1_cslstm", [])
+    path = export_onnx(run, tmp_path / "out", capacity=[3, 1, 5])
+    record = read_record(path)
+    assert [(t["capacity"], t["file"]) for t in record["tiers"]] == [(1, "model-1.onnx"), (3, "model-3.onnx"),
+                                                                       (5, MODEL_FILE)]
+    assert record["capacity"] == 5 and all(t["checked"]["max_abs_difference"] <= TOLERANCE_M for t in record["tiers"])
+    predictor = Predictor.from_onnx(path, threads=1)
+    assert isinstance(predictor.model, TieredNetwork) and predictor.capacity == 5
+    batch, _ = check_scenes(_config(run), None)
+    counts = neighbours_present(batch).sum(1)
+    held = counts <= 5
+    assert all(bool(((counts >= low) & (counts <= high)).any()) for low, high in ((0, 1), (2, 3), (4, 5), (6, 190))), \
+        "the check scenes span every tier and beyond"
+    # which tier ran each row: the rows each network was called on, by their neighbour counts
+    calls = []
+    original = OnnxNetwork.__call__
+    monkeypatch.setattr(OnnxNetwork, "__call__", lambda self, b: calls.append(
+        (self.path.name, neighbours_present(b).sum(1).tolist())) or original(self, b))
+    part = {k: v[held] for k, v in batch.items()}
+    got = predictor.model(part)
+    for name, seen in calls:
+        low, high = {"model-1.onnx": (0, 1), "model-3.onnx": (2, 3), MODEL_FILE: (4, 5)}[name]
+        assert all(low <= c <= high for c in seen), (name, seen)
+    assert sum(len(seen) for _, seen in calls) == int(held.sum()) and len(calls) == 3
+    with torch.inference_mode():
+        expected = Predictor.from_run(run).model(part)
+    for key in expected:
+        assert float((got[key] - expected[key]).abs().max()) <= TOLERANCE_M, key
+    crowded = int(torch.nonzero(~held)[0])
+    with pytest.raises(SceneError, match=r"neighbours present; expected at most 5"):
+        predictor.predict({k: v[crowded] for k, v in batch.items()})
+    with pytest.raises(ValueError, match=r"a scene with \d+ neighbours present; expected at most 5"):
+        predictor.model({k: v[crowded:crowded + 1] for k, v in batch.items()})
+    (tmp_path / "out" / "model-1.onnx").write_bytes(b"altered")
+    with pytest.raises(ValueError, match="model-1.onnx: its SHA-256 is not the one model.json records"):
+        Predictor.from_onnx(path)
+
+
 def test_a_failed_export_leaves_the_previous_one_and_nothing_half_written(exported_run, tmp_path, monkeypatch):
     import shutil
 
@@ -242,6 +283,7 @@ def test_the_export_command(tmp_path):
     for args, message in (((f"run_dir={run}", "format=tflite"), "format: 'tflite'; expected one of ['onnx']"),
                           (("format=onnx",), "run_dir: missing"),
                           ((f"run_dir={run}", "capacity=many"), "capacity: 'many'; expected a number"),
+                          ((f"run_dir={run}", "capacity=8,x"), "capacity: '8,x'; expected a number"),
                           ((f"run_dir={run}", "--fast"), "--fast: expected one of run_dir=..."),
                           ((f"run_dir={tmp_path / 'nowhere'}",), "does not exist")):
         failed = run_cli("export", *args)

@@ -1,5 +1,5 @@
 """A run's model as a file a planner runs: ``gava-lab export run_dir=<run> [format=onnx]
-[capacity=N] [out_dir=DIR] [checkpoint=best]``.
+[capacity=N | capacity=N1,N2,...] [out_dir=DIR] [checkpoint=best]``.
 
 What is exported is the run's LightningModule (the network and its output form: means in
 metres, the constant-velocity prior of ``kinematic_prior``) on its static-shape path
@@ -11,6 +11,13 @@ them (atan2 at signed zeros) are rewritten in operators it translates faithfully
 beside it (:func:`export_record`) names the inputs and outputs with their shapes and dtypes, the
 detection area, features and preprocessing, the capacity, and the run it came from (its
 directory relative to the export, experiment, seed, checkpoint and weights digest).
+
+Capacity tiers: ``capacity=8,16,24,32`` exports the model once per capacity (each graph's cost
+grows with its slots, GAVA's pair tensor with their square) into ``model.onnx`` (the largest,
+the most neighbours the export answers) and ``model-<slots>.onnx`` beside it (the smaller
+ones), all listed in the record's ``tiers``. :class:`TieredNetwork` runs each scene on the
+smallest tier that holds its neighbours: the outputs are those of the largest tier (every tier
+equals the training path), at the cost of the scene's own size class, as shape bucketing does.
 
 Before anything is renamed into place (default ``<run>/export/``, both files written into a
 temporary directory first), ONNX Runtime runs the file on scenes: the run's test split when its
@@ -29,6 +36,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import sys
 import warnings
 from collections.abc import Mapping, Sequence
@@ -54,6 +62,7 @@ CHECK_SCENES = 64
 CHECK_CHUNK = 8  # scenes per ONNX Runtime call of the check (one GAVA scene's pairs over 191 slots: ~40 MB)
 MAX_BATCH = 4096  # the dynamic batch dimension's upper bound (torch.export needs one)
 OPTIONS = {"run_dir": None, "format": "onnx", "capacity": None, "out_dir": None, "checkpoint": "best"}
+TIER_FILE = "model-{slots}.onnx"  # a smaller capacity tier, beside model.onnx (the largest)
 _aten = torch.ops.aten
 
 
@@ -243,6 +252,44 @@ class OnnxNetwork:
         return dict(zip(OUTPUTS, (torch.from_numpy(o) for o in self.session.run(list(OUTPUTS), feeds))))
 
 
+class TieredNetwork:
+    """Networks of one model at several neighbour capacities (``tiers``: (slots, network) pairs),
+    called like one network: each scene of ``batch`` runs on the smallest tier whose slots hold
+    its present neighbours, and the outputs come back in the batch's row order. A scene with
+    more neighbours than the largest tier is refused (ValueError naming the count)."""
+
+    def __init__(self, tiers: Sequence[tuple[int, Any]]) -> None:
+        if not tiers:
+            raise ValueError("TieredNetwork: expected at least one (capacity, network) tier")
+        tiers = sorted(tiers, key=lambda t: t[0])
+        self.capacities = torch.tensor([int(c) for c, _ in tiers])
+        self.networks = [net for _, net in tiers]
+        self.inputs = getattr(self.networks[-1], "inputs", None)
+
+    def eval(self) -> "TieredNetwork":
+        return self
+
+    def __call__(self, batch: Mapping[str, Any]) -> dict[str, torch.Tensor]:
+        counts = torch.as_tensor(neighbours_present(batch)).sum(1)  # (B,)
+        tier = torch.searchsorted(self.capacities, counts)  # (B,): the first capacity >= the count
+        if bool((tier == len(self.networks)).any()):
+            raise ValueError(f"TieredNetwork: a scene with {int(counts.max())} neighbours present; expected at most "
+                             f"{int(self.capacities[-1])}, the largest tier's slots")
+        used = torch.unique(tier)
+        if used.numel() == 1:
+            return self.networks[int(used)](batch)
+        out: dict[str, torch.Tensor] = {}
+        for t in used.tolist():
+            rows = torch.nonzero(tier == t).flatten()
+            index = rows if isinstance(batch["hist"], torch.Tensor) else rows.numpy()
+            part = self.networks[t]({k: v[index] for k, v in batch.items()})
+            for key, value in part.items():
+                if key not in out:
+                    out[key] = value.new_empty((counts.numel(), *value.shape[1:]))
+                out[key][rows] = value
+        return out
+
+
 def read_record(path: str | os.PathLike) -> dict[str, Any]:
     """The JSON of an export (``model.json``, or the one beside a ``model.onnx``), checked: its
     format, and the ONNX file's SHA-256 against the one it records (a file exported later or
@@ -260,13 +307,26 @@ def read_record(path: str | os.PathLike) -> dict[str, Any]:
     if not isinstance(record, dict) or record.get("format") != EXPORT_FORMAT:
         raise ValueError(f"{record_path}: format {record.get('format') if isinstance(record, dict) else None!r}; "
                          f"expected {EXPORT_FORMAT!r}")
-    model = record_path.with_name(record["file"])
-    if not model.is_file():
-        raise FileNotFoundError(f"{model}: missing; expected the ONNX file {record_path.name} describes")
-    if file_sha256(model) != record["sha256"]:
-        raise ValueError(f"{model}: its SHA-256 is not the one {record_path.name} records; expected the file of "
-                         f"that export (export again: gava-lab export run_dir=<run>)")
+    for tier in export_tiers(record):
+        model = record_path.with_name(tier["file"])
+        if not model.is_file():
+            raise FileNotFoundError(f"{model}: missing; expected the ONNX file {record_path.name} describes")
+        if file_sha256(model) != tier["sha256"]:
+            raise ValueError(f"{model}: its SHA-256 is not the one {record_path.name} records; expected the file of "
+                             f"that export (export again: gava-lab export run_dir=<run>)")
     return record
+
+
+def export_tiers(record: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """The capacity tiers of an export record, smallest first (an export of one capacity: one)."""
+    return list(record.get("tiers") or [{"capacity": record["capacity"], "file": record["file"],
+                                         "sha256": record["sha256"]}])
+
+
+def is_export_file(name: str) -> bool:
+    """Whether ``name`` is a file an export writes: the record, ``model.onnx`` or a tier's file."""
+    return name in (MODEL_FILE, RECORD_FILE) or re.fullmatch(TIER_FILE.format(slots=r"\d+").replace(".", r"\."),
+                                                            name) is not None
 
 
 def check_out_dir(out_dir: Path) -> None:
@@ -274,11 +334,12 @@ def check_out_dir(out_dir: Path) -> None:
     whole."""
     if not out_dir.exists():
         return
-    others = sorted(p.name for p in out_dir.iterdir() if p.name not in (MODEL_FILE, RECORD_FILE)) \
+    others = sorted(p.name for p in out_dir.iterdir() if not is_export_file(p.name)) \
         if out_dir.is_dir() else [out_dir.name]
     if others:
         raise ValueError(f"out_dir: {out_dir} holds {others[:3]}; expected a new directory or an earlier export "
-                         f"(only {MODEL_FILE} and {RECORD_FILE}), which the export replaces whole")
+                         f"(only {MODEL_FILE}, {TIER_FILE.format(slots='<slots>')} and {RECORD_FILE}), which the "
+                         "export replaces whole")
 
 
 def run_reference(run_dir: Path, out_dir: Path) -> dict[str, str]:
@@ -302,10 +363,12 @@ def checkpoint_digest(run_dir: str | os.PathLike, checkpoint: str = "best") -> s
     return weights_digest(read_checkpoint(path)["state_dict"] if path is not None else {})
 
 
-def export_onnx(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = None, capacity: int | None = None,
-                checkpoint: str = "best", scenes: int = CHECK_SCENES) -> Path:
+def export_onnx(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = None,
+                capacity: int | Sequence[int] | None = None, checkpoint: str = "best",
+                scenes: int = CHECK_SCENES) -> Path:
     """Export the run's model (see the module docstring) into ``out_dir`` (default
-    ``<run_dir>/export``); returns the path of ``model.onnx``."""
+    ``<run_dir>/export``) at ``capacity`` neighbour slots (None: one per cell), or at each of
+    several capacities (tiers); returns the path of ``model.onnx`` (the largest)."""
     from omegaconf import OmegaConf
 
     from gava_lab.data.scene_checks import SceneSpec
@@ -313,6 +376,7 @@ def export_onnx(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = 
     from gava_lab.models.static import neighbour_capacity, static_shapes
     from gava_lab.runs import RunDir, find_checkpoint, load_run
 
+    capacities = requested_capacities(capacity)
     run_dir = Path(run_dir)
     out_dir = Path(out_dir) if out_dir is not None else run_dir / EXPORT_DIR
     check_out_dir(out_dir)
@@ -324,30 +388,23 @@ def export_onnx(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = 
     batch, source = check_scenes(plain, run.store_dir if run is not None else None, scenes)
     with torch.inference_mode():
         reference = model(batch)  # the training path, as the run was tested
-    static_shapes(model, capacity)
-    slots = neighbour_capacity(model)
-    fits = torch.ones(batch["hist"].shape[0], dtype=torch.bool) if slots is None else \
-        neighbours_present(batch).sum(1) <= slots
-    if int(fits.sum()) < 2:
-        raise ValueError(f"capacity={capacity}: fewer than 2 of the {fits.numel()} check scenes ({source}) have at "
-                         f"most that many neighbours; expected a capacity that holds the scenes the model will see")
-    example = {k: v[fits] for k, v in batch.items()}
-    program = export_program(model, example)
     inputs = model_inputs(model)
     n_modes, n_lon = reference["traj"].shape[1], reference["lon_prob"].shape[1]
     with atomic_dir(out_dir) as tmp:
-        opset = write_onnx(program, inputs, tmp / MODEL_FILE)
-        network, n = OnnxNetwork(tmp / MODEL_FILE), int(fits.sum())
-        parts = [network({k: v[i:i + CHECK_CHUNK] for k, v in example.items()}) for i in range(0, n, CHECK_CHUNK)]
-        ort_out = {k: torch.cat([part[k] for part in parts]) for k in OUTPUTS}
-        error = compare({k: v[fits] for k, v in reference.items()}, ort_out)
-        if error > TOLERANCE_M:
-            raise ValueError(f"{run_dir}: ONNX Runtime differs from the torch model by {error:.2e} on {source}; "
-                             f"expected at most {TOLERANCE_M:g} (m and probabilities)")
+        tiers = []
+        for i, requested in enumerate(capacities):
+            static_shapes(model, requested)
+            slots = neighbour_capacity(model)
+            if slots is None and len(capacities) > 1:
+                raise ValueError(f"capacity={list(capacities)}: this model reads no neighbours; expected one capacity "
+                                 "or none")
+            name = MODEL_FILE if i == len(capacities) - 1 else TIER_FILE.format(slots=slots)
+            opset, network, checked = export_tier(model, batch, reference, slots, tmp / name, source, run_dir)
+            tiers.append({"capacity": slots, "file": name, "sha256": file_sha256(tmp / name), "checked": checked})
         record = {
             "format": EXPORT_FORMAT,
             "file": MODEL_FILE,
-            "sha256": file_sha256(tmp / MODEL_FILE),
+            "sha256": tiers[-1]["sha256"],
             "opset": opset,
             **io_record(network.inputs, spec, n_modes, n_lon, int(reference["traj"].shape[2])),
             "batch_axis": {"name": "batch", "min": 1, "max": MAX_BATCH},
@@ -357,17 +414,51 @@ def export_onnx(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = 
             "hist_steps": spec.hist_steps,
             "detection_area": plain["preprocessing"]["detection_area"],
             "preprocessing": plain["preprocessing"],
-            "capacity": slots,
+            "capacity": tiers[-1]["capacity"],
+            "tiers": tiers,
             "model": {"name": plain["model"].get("name"), "experiment": run.experiment if run is not None else None},
             "run": {**run_reference(run_dir, out_dir), "seed": plain.get("seed"),
                     "checkpoint": os.path.relpath(used.resolve(), run_dir.resolve()) if used else None,
                     "weights_sha256": checkpoint_digest(run_dir, checkpoint)},
             "torch": torch.__version__,
-            "checked": {"scenes": int(fits.sum()), "source": source, "max_abs_difference": error,
-                        "tolerance": TOLERANCE_M, "against": "the run's model in torch (its training path)"},
+            "checked": tiers[-1]["checked"],
         }
         (tmp / RECORD_FILE).write_text(json.dumps(record, indent=2) + "\n")
     return out_dir / MODEL_FILE
+
+
+def requested_capacities(capacity: int | Sequence[int] | None) -> list[int | None]:
+    """``capacity`` as the export's tiers, smallest first: [None] (one slot per cell), one
+    capacity, or several distinct ones."""
+    if capacity is None or isinstance(capacity, int):
+        return [capacity]
+    capacities = sorted({int(c) for c in capacity})
+    if not capacities:
+        raise ValueError("capacity: an empty list; expected neighbour slots, a list of them, or null (one per cell)")
+    return capacities
+
+
+def export_tier(model: nn.Module, batch: dict[str, torch.Tensor], reference: dict[str, torch.Tensor],
+                slots: int | None, path: Path, source: str, run_dir: Path) -> tuple[int, "OnnxNetwork", dict]:
+    """``model`` (on its static path at ``slots``) written to ``path`` and checked under ONNX
+    Runtime against the training path's ``reference`` on the check scenes with at most
+    ``slots`` neighbours; returns the opset, the network and the check's record."""
+    fits = torch.ones(batch["hist"].shape[0], dtype=torch.bool) if slots is None else \
+        neighbours_present(batch).sum(1) <= slots
+    if int(fits.sum()) < 2:
+        raise ValueError(f"capacity={slots}: fewer than 2 of the {fits.numel()} check scenes ({source}) have at "
+                         f"most that many neighbours; expected a capacity that holds the scenes the model will see")
+    example = {k: v[fits] for k, v in batch.items()}
+    opset = write_onnx(export_program(model, example), model_inputs(model), path)
+    network, n = OnnxNetwork(path), int(fits.sum())
+    parts = [network({k: v[i:i + CHECK_CHUNK] for k, v in example.items()}) for i in range(0, n, CHECK_CHUNK)]
+    error = compare({k: v[fits] for k, v in reference.items()},
+                    {k: torch.cat([part[k] for part in parts]) for k in OUTPUTS})
+    if error > TOLERANCE_M:
+        raise ValueError(f"{run_dir}: ONNX Runtime differs from the torch model by {error:.2e} on {source} (capacity "
+                         f"{slots}); expected at most {TOLERANCE_M:g} (m and probabilities)")
+    return opset, network, {"scenes": n, "source": source, "max_abs_difference": error, "tolerance": TOLERANCE_M,
+                            "against": "the run's model in torch (its training path)"}
 
 
 def parse_options(argv: Sequence[str]) -> dict[str, Any]:
@@ -383,11 +474,13 @@ def parse_options(argv: Sequence[str]) -> dict[str, Any]:
     if options["format"] not in FORMATS:
         raise ValueError(f"format: {options['format']!r}; expected one of {list(FORMATS)}")
     if options["capacity"] is not None:
+        values = options["capacity"].strip("[]").split(",")
         try:
-            options["capacity"] = int(options["capacity"])
+            slots = [int(v) for v in values]
         except ValueError:
-            raise ValueError(f"capacity: {options['capacity']!r}; expected a number of neighbour slots or null "
-                             "(one per cell)") from None
+            raise ValueError(f"capacity: {options['capacity']!r}; expected a number of neighbour slots, a list of "
+                             "them (capacity=8,16,32: one export per tier), or null (one per cell)") from None
+        options["capacity"] = slots[0] if len(slots) == 1 else slots
     return options
 
 
@@ -396,6 +489,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     path = export_onnx(options["run_dir"], options["out_dir"], options["capacity"], options["checkpoint"] or "best")
     record = read_record(path)
     checked = record["checked"]
+    tiers = export_tiers(record)
     print(f"{path} ({path.stat().st_size / 1e6:.1f} MB, opset {record['opset']}, {record['capacity']} neighbour "
           f"slots) and {path.with_name(RECORD_FILE).name}: ONNX Runtime within {checked['max_abs_difference']:.1e} "
           f"of torch on {checked['scenes']} scenes ({checked['source']})")
+    for tier in tiers[:-1]:
+        print(f"  tier {tier['file']} ({tier['capacity']} slots): within {tier['checked']['max_abs_difference']:.1e} "
+              f"on the {tier['checked']['scenes']} scenes it holds")

@@ -187,17 +187,19 @@ class Predictor:
                   calibration: Calibration | None = None, calibrated: bool = False) -> "Predictor":
         """An export of ``gava-lab export`` (its ``model.onnx``, with ``model.json`` beside it)
         under ONNX Runtime with ``threads`` intra-op threads (default: torch's); the scene spec,
-        the live-scene builder and the capacity come from the JSON."""
+        the live-scene builder and the capacity come from the JSON. An export of several
+        capacity tiers runs each scene on the smallest tier that holds it (``TieredNetwork``)."""
         from gava_lab.data.grid import DetectionArea
         from gava_lab.data.pipeline import settings_from_config
-        from gava_lab.export import OnnxNetwork, read_record
+        from gava_lab.export import OnnxNetwork, TieredNetwork, export_tiers, read_record
 
         path = Path(path)
         record = read_record(path)
         features = tuple(record["features"])
         spec = SceneSpec(record["hist_steps"], features, DetectionArea.from_config(record["detection_area"]).n_cells)
         builder = SceneBuilder(settings_from_config(record["preprocessing"]), features)
-        network = OnnxNetwork(path.with_name(record["file"]), threads)
+        tiers = [(t["capacity"], OnnxNetwork(path.with_name(t["file"]), threads)) for t in export_tiers(record)]
+        network = tiers[0][1] if len(tiers) == 1 else TieredNetwork(tiers)
         return cls(network, spec, calibration, calibrated, builder, record["capacity"])
 
     @classmethod

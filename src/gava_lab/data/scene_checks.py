@@ -115,8 +115,9 @@ def _codes(key: str, value: torch.Tensor, low: int) -> torch.Tensor:
         raise SceneError(key, f"dtype {_name(value.dtype)}", "integer automation codes")
     value = value.to(torch.int64)
     high = len(AUTOMATION_NAMES) - 1
-    bad = value[(value < low) | (value > high)].flatten()[:1].tolist()
-    if bad:
+    outside = (value < low) | (value > high)
+    if bool(outside.any()):
+        bad = value[outside].flatten()[:1].tolist()
         raise SceneError(key, f"code {bad[0]}", f"codes {low} .. {high} ({', '.join(AUTOMATION_NAMES)}"
                          f"{', -1 for an empty cell' if low < 0 else ''})")
     return value
@@ -130,10 +131,9 @@ def _shape(key: str, value: torch.Tensor, expected: Sequence[int], names: str) -
 def _check_steps(key: str, states: torch.Tensor, valid: torch.Tensor, features: Sequence[str]) -> None:
     """Every valid step of ``states`` (..., T_h, F) under ``valid`` (..., T_h) finite and within
     :data:`MAX_STATE_MAGNITUDE`."""
-    finite = torch.isfinite(states)
-    bad = valid[..., None] & ~(finite & (states.abs() <= MAX_STATE_MAGNITUDE))
-    if not bad.any():
+    if bool((states[valid].abs() <= MAX_STATE_MAGNITUDE).all()):  # NaN and inf compare False
         return
+    bad = valid[..., None] & ~(torch.isfinite(states) & (states.abs() <= MAX_STATE_MAGNITUDE))
     where = [int(i) for i in torch.nonzero(bad)[0]]
     value = float(states[tuple(where)])
     *cell, step, feature = where
