@@ -18,6 +18,8 @@ defaults:
   - _self_
   - experiment: table1_gava
   - recipe: balanced_clip_mse   # after the experiment: the training recipe of every model (conf/recipe/)
+  # after the recipe: an experiment's own change to it, where it has one: conf/experiment_recipe/<experiment>.yaml
+  - optional experiment_recipe: ${experiment}
   # after the recipe: a model's own recipe at a budget (+budget=campaign), where it has one:
   # conf/budget/model/<budget>_<model>.yaml, read by the campaigns and a single run alike
   - optional budget/model: ${oc.select:budget,none}_${model}

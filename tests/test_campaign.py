@@ -316,3 +316,22 @@ def test_one_run_at_the_campaign_budget_is_the_campaigns_run() -> None:
         assert single[section] == campaign_run.config()[section], section
     assert single.model.scheduler.gamma == 0.91  # not the exponential schedule's 0.6 per epoch
     assert compose("train", ["experiment=table1_stdan"]).model.scheduler.gamma == 0.6  # other budgets: as published
+
+
+def test_an_experiment_changes_the_shared_recipe_only_through_its_own_recipe_file() -> None:
+    """The recipe (conf/recipe/) comes after the experiment, so an experiment's own change to it
+    is conf/experiment_recipe/<experiment>.yaml, read after the recipe: CS-LSTM (clip 10) clips at
+    10 with or without the campaign budget, every other setting as CS-LSTM's, and the other
+    experiments keep the recipe's clip of 100."""
+    from gava_lab.config import compose
+
+    for budget in ([], ["+budget=campaign"]):
+        screened = compose("train", [*budget, "experiment=table1_cslstm_clip10"])
+        inherited = compose("train", [*budget, "experiment=table1_cslstm"])
+        assert screened.trainer.gradient_clip_val == 10.0 and inherited.trainer.gradient_clip_val == 100.0
+        for a, b in ((screened, inherited), (inherited, screened)):
+            assert [k for k in a.trainer if k not in b.trainer or a.trainer._get_node(k) != b.trainer._get_node(k)] \
+                == ["gradient_clip_val"]
+        screened.model.name = inherited.model.name
+        assert screened.model == inherited.model
+        assert compose("train", [*budget, "experiment=table1_stdan_lr_double"]).trainer.gradient_clip_val == 100.0

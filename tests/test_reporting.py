@@ -392,7 +392,8 @@ from gava_lab.reporting import experiments, palette, plots  # noqa: E402
 
 def test_tables_are_read_from_the_experiment_configs():
     assert experiments.table_experiments(1) == {"GAVA": "table1_gava", "STDAN": "table1_stdan",
-                                                "STDAN (lr 1e-3)": "table1_stdan_lr_double", "CS-LSTM": "table1_cslstm", "CS-LSTM(M)": "table1_cslstm_m",
+                                                "STDAN (lr 1e-3)": "table1_stdan_lr_double", "CS-LSTM": "table1_cslstm",
+                                                "CS-LSTM (clip 10)": "table1_cslstm_clip10", "CS-LSTM(M)": "table1_cslstm_m",
                                                 "S-LSTM": "table1_slstm"}
     # the paper's column order, ours last; GAVA's column is Table I's run (one config, one run)
     assert experiments.table_experiments(2) == {

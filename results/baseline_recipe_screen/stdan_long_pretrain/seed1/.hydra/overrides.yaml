@@ -1,0 +1,11 @@
+- trainer.max_epochs=4
+- trainer.limit_train_batches=250
+- model.loss.pretrain_epochs=2
+- data.val_subset=10240
+- ~callbacks.early_stopping
+- test=false
+- experiment=table1_stdan
+- model.scheduler.gamma=0.954
+- model.loss.pretrain_epochs=3
+- seed=1
+- ckpt_path=auto
