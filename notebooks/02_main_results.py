@@ -104,6 +104,15 @@ else:
     out.table(summary, "table1_uncertainty", title=uncertainty_title, display=uncertainty)
     display(Markdown(f"**{uncertainty_title}**"))
     display(uncertainty)
+    # the recipe each row trained with, read from its runs' configs (issue 35: the baselines'
+    # screen, docs/training.md); the shared recipe's other settings (CE weight 3, 0.1 x MSE) are
+    # every row's
+    recipes = runinfo.recipe_labels(runs)
+    recipe_table = pd.DataFrame({"model": [m for m in order if m in recipes],
+                                 "recipe": [recipes[m] for m in order if m in recipes]})
+    out.table(recipe_table, "table1_recipes", title="Table I, the recipe of each row")
+    display(Markdown("**Table I, the recipe of each row**"))
+    display(recipe_table)
     measured_datasets = set(summary["dataset"])
     for dataset, part in summary.groupby("dataset", sort=False):
         paper_name = experiments.paper_dataset(dataset)

@@ -443,7 +443,10 @@ def test_missing_runs_of_the_simulated_data_name_the_campaign_that_trains_them()
     assert experiments.table_command(2, ["GAVA", "GAVA (-VM)"]) == "gava-lab campaign table1_core && gava-lab campaign table2_core"
     # the rows of campaign 4 of issue 19; the whole table: every campaign with a row of it
     assert experiments.table_command(1, ["CS-LSTM(M)"]) == "gava-lab campaign tables_extra"
-    assert experiments.table_command(1) == "gava-lab campaign table1_core && gava-lab campaign tables_extra"
+    assert experiments.table_command(1) == ("gava-lab campaign baseline_retrain && gava-lab campaign table1_core && "
+                                            "gava-lab campaign tables_extra")
+    # the rows of the baselines' screened recipes (issue 35)
+    assert experiments.table_command(1, ["STDAN (lr 1e-3)", "CS-LSTM (clip 10)"]) == "gava-lab campaign baseline_retrain"
     assert experiments.table_command(1, dataset="NGSIM").startswith("gava-lab train -m +multirun=table1_models")
     assert experiments.table_command(2, ["GAVA (-IaM)", "GAVA (-pairwise)"]) == (
         "gava-lab campaign table2_core && gava-lab campaign tables_extra")

@@ -212,14 +212,19 @@ def scenario_runs(frame: pd.DataFrame) -> pd.DataFrame:
 
 # --- sections ---------------------------------------------------------------------------------
 
-def _model_table(runs: pd.DataFrame, order: list[str], title: str, root: Path) -> str:
+def _model_table(runs: pd.DataFrame, order: list[str], title: str, root: Path, recipes: bool = False) -> str:
+    """One model per row; ``recipes``: a column with each row's training recipe, read from its
+    runs' configs (:func:`gava_lab.reporting.runinfo.recipe_labels`)."""
+    from gava_lab.reporting import runinfo
+
     summary = results.summarize(runs) if len(runs) else pd.DataFrame()
     baseline = _row(summary, CONSTANT_VELOCITY)
     names = order + [m for m in (summary["model"] if len(summary) else []) if m not in order and m != CONSTANT_VELOCITY]
+    recipe = runinfo.recipe_labels(runs) if recipes and len(runs) else {}
     rows = [[name, _rmse(_row(summary, name)), _seeds(_row(summary, name)), _below(_row(summary, name), baseline)]
-            for name in names]
-    rows.append([CONSTANT_VELOCITY, _rmse(baseline), _seeds(baseline), ""])
-    header = ["model", f"{HORIZON_S} s RMSE (m)", "seeds (n)", "below constant velocity"]
+            + ([recipe.get(name, "")] if recipes else []) for name in names]
+    rows.append([CONSTANT_VELOCITY, _rmse(baseline), _seeds(baseline), ""] + ([""] if recipes else []))
+    header = ["model", f"{HORIZON_S} s RMSE (m)", "seeds (n)", "below constant velocity"] + (["recipe"] if recipes else [])
     return _caption(title, runs, root) + "\n\n" + _table(header, rows)
 
 
@@ -227,7 +232,7 @@ def table1_section(frame: pd.DataFrame, root: Path) -> str:
     from gava_lab.reporting import experiments
 
     return _model_table(table1_runs(frame), list(experiments.table_experiments(1)),
-                        "Table I, the models (notebook 02)", root)
+                        "Table I, the models (notebook 02)", root, recipes=True)
 
 
 def table2_section(frame: pd.DataFrame, root: Path) -> str:

@@ -40,6 +40,39 @@ def add_config_columns(frame: pd.DataFrame, columns: Mapping[str, str]) -> pd.Da
     return out
 
 
+RECIPE_KEYS = {"optimizer": "model.optimizer._target_", "lr": "model.optimizer.lr",
+               "decay": "model.scheduler.gamma", "clip": "trainer.gradient_clip_val",
+               "mse_epochs": "model.loss.pretrain_epochs", "epoch_steps": "trainer.limit_train_batches"}
+
+
+def recipe_label(config: Mapping) -> str:
+    """What a run's training recipe sets that models may differ in, from its config:
+    ``'Adam 5e-4, x0.91 per 500 steps, clip 100, 500 MSE steps'``."""
+    value = {name: config_value(config, key) for name, key in RECIPE_KEYS.items()}
+    steps = value["epoch_steps"] if isinstance(value["epoch_steps"], int) else None
+    parts = [f"{str(value['optimizer'] or '?').rsplit('.', 1)[-1]} {value['lr']:g}" if value["lr"] is not None else "?"]
+    if value["decay"] is not None:
+        parts.append(f"x{value['decay']:g} per {steps} steps" if steps else f"x{value['decay']:g} per epoch")
+    if value["clip"] is not None:
+        parts.append(f"clip {value['clip']:g}")
+    if value["mse_epochs"]:
+        parts.append(f"{value['mse_epochs'] * steps} MSE steps" if steps else f"{value['mse_epochs']} MSE epochs")
+    return ", ".join(parts)
+
+
+def recipe_labels(frame: pd.DataFrame) -> dict[str, str]:
+    """``{model: recipe}`` of a ``collect`` frame's trained runs (:func:`recipe_label`; the
+    labels of a model's runs joined with " / " where its seeds differ)."""
+    trained = frame[frame["kind"] == "trained"] if "kind" in frame else frame
+    labels: dict[str, list[str]] = {}
+    for model, run_dir in zip(trained["model"], trained["run_dir"]):
+        label = recipe_label(run_config(run_dir))
+        labels.setdefault(model, [])
+        if label not in labels[model]:
+            labels[model].append(label)
+    return {model: " / ".join(found) for model, found in labels.items()}
+
+
 def with_av_penetration(frame: pd.DataFrame) -> pd.DataFrame:
     """A copy with ``av_penetration`` (``simulation.vehicles.av_penetration`` of SUMO runs, as
     ``collect`` reads it) as floats, NaN for other datasets, so that it sorts and plots."""
