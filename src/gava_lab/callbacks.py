@@ -15,6 +15,8 @@ import numpy as np
 import torch
 from lightning.pytorch.callbacks import Checkpoint
 
+from gava_lab.modules.vision import SECTOR_METRIC_PREFIX
+
 
 class RunConfigInCheckpoint(L.Callback):
     """Stores ``config`` (the resolved run config, a plain dict) as ``checkpoint['run_config']``,
@@ -71,8 +73,11 @@ def set_rng_states(states: dict[str, Any]) -> None:
 
 class ValidationHistory(L.Callback):
     """``history``: one entry per validation epoch (the sanity check excluded), its epoch, the
-    global step of the weights it scored and every ``val/*`` scalar that validation logged. The history is part
+    global step of the weights it scored and every ``val/*`` scalar that validation logged, with
+    the learned sector's ``sector/*`` geometry where the network has one. The history is part
     of every checkpoint, so a resumed run still knows the scores of the epochs before the kill."""
+
+    PREFIXES = ("val/", SECTOR_METRIC_PREFIX)
 
     def __init__(self) -> None:
         self.history: list[dict[str, float]] = []
@@ -87,7 +92,7 @@ class ValidationHistory(L.Callback):
         # only what this validation logged: callback_metrics keeps keys of earlier epochs (e.g.
         # the pre-training phase's val/mse), whose values belong to other weights
         values = {k: float(v) for k, v in trainer.callback_metrics.items()
-                  if k.startswith("val/") and self._before.get(k) is not v}
+                  if k.startswith(self.PREFIXES) and self._before.get(k) is not v}
         self.history.append({"epoch": trainer.current_epoch, "step": trainer.global_step, **values})
 
     def at_step(self, step: int) -> dict[str, float]:

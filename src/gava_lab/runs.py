@@ -5,7 +5,8 @@ A run directory (``cfg.paths.output_dir``, one per Hydra run) holds::
     config.yaml          resolved config of the run (the model is rebuilt from ``model``)
     metrics.json         test metrics of the model and the baselines (written atomically) and
                          the run's record: kind (train/eval), experiment, seed, git commit,
-                         trainer budget, thread counts, the absolute sample store path
+                         trainer budget, thread counts, the absolute sample store path, and
+                         for a learned visual sector its geometry per speed bin (``learned_sector``)
     calibration.json     optional: the post-hoc calibration of the best checkpoint, fitted on
                          the validation split (``gava-lab calibrate``, docs/calibration.md)
     checkpoints/         best.ckpt (lowest val/rmse_5s, saved when validation scored it) and
@@ -47,6 +48,7 @@ CHECKPOINT_DIR = "checkpoints"
 BEST_CHECKPOINT = "best.ckpt"
 LAST_CHECKPOINT = "last.ckpt"
 CALIBRATION_FILE = "calibration.json"
+LEARNED_SECTOR = "learned_sector"  # metrics.json's key of the learned visual sector's geometry
 # overrides that do not make a run's setting (gava_lab.reporting.runinfo.comparable_runs):
 # multirun presets sweep experiment and seed, ckpt_path says where a run resumes from
 NOT_A_SETTING = ("experiment", "seed", "multirun", "ckpt_path")
@@ -453,6 +455,13 @@ class RunDir:
 
     def checkpoint(self, which: str = "best") -> Path | None:
         return find_checkpoint(self.path, which)
+
+    @property
+    def learned_sector(self) -> list[dict[str, Any]] | None:
+        """The learned visual sector of the best checkpoint per speed bin, as ``metrics.json``
+        records it (rows of :func:`gava_lab.modules.vision.sector_geometry`); None for a run
+        without a learned sector or recorded before runs wrote it."""
+        return self.metrics.get(LEARNED_SECTOR)
 
     @property
     def has_checkpoint(self) -> bool:

@@ -6,7 +6,9 @@ the run to continue); ``ckpt_path=auto`` resumes from it when it exists and star
 otherwise (what ``gava-lab campaign`` runs); any other value is a checkpoint path. A resume with
 other settings than the checkpoint's is refused first (:mod:`gava_lab.resume`).
 ``test=false`` skips testing (a study on the validation split: ``metrics.json`` then holds no
-test metrics, and ``tested`` is null).
+test metrics, and ``tested`` is null). A network with a learned visual sector also records its
+geometry per speed bin, at every validation in the logs and ``validation_history``
+(``sector/*``) and for the best checkpoint's weights in ``metrics.json``'s ``learned_sector``.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from gava_lab.callbacks import RandomStateInCheckpoint, RunConfigInCheckpoint, V
 from gava_lab.models.lit import TrajectoryPredictor
 from gava_lab.record import git_state, run_record, trainer_budget
 from gava_lab.resume import check_resume, resolve_ckpt_path
-from gava_lab.runs import TRAIN, read_checkpoint, save_config, save_metrics
+from gava_lab.runs import LEARNED_SECTOR, TRAIN, read_checkpoint, save_config, save_metrics
 from gava_lab.settings import check_train_settings, check_training_budget
 from gava_lab.tasks import build_datamodule, instantiate_group, report, route_lightning_logs_to_root, test_baselines
 
@@ -51,6 +53,16 @@ def tested_checkpoint(checkpoint: ModelCheckpoint | None) -> str | None:
         raise FileNotFoundError(f"{checkpoint.best_model_path}: the best checkpoint of this run is missing; expected "
                                 f"it in the run's checkpoints/ (it is tested, never silently replaced)")
     return checkpoint.best_model_path
+
+
+def tested_sector(model: TrajectoryPredictor, best: str | None) -> list[dict[str, float | str]] | None:
+    """The learned sector per speed bin of the weights the run stands for (the best checkpoint's,
+    else the final ones); None for a network without a learned sector."""
+    if model.learned_visual_matrix() is None:
+        return None
+    if best:  # after the fit the model holds the final weights (test=false) or testing's
+        model.load_state_dict(read_checkpoint(best)["state_dict"])
+    return model.learned_sector()
 
 
 def build_trainer(cfg: DictConfig, callbacks: list[Any]) -> L.Trainer:
@@ -114,6 +126,7 @@ def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None, kind: str =
     budget = trainer_budget(cfg.trainer, epochs=trainer.current_epoch,
                             train_batches=trainer.num_training_batches if trainable else None,
                             test_samples=(model.test_results or {}).get("num_samples"))
+    sector = tested_sector(model, best)
     summary = run_record(
         kind, cfg, experiment=cfg.get("task_name"), seed=cfg.seed, git=code, budget=budget, model=model.name,
         datamodule=datamodule, results=results,
@@ -128,6 +141,7 @@ def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None, kind: str =
         validation=history.at_step(tested_step) if trainable else {},
         validation_history=history.history if trainable else [],
         detection_area=datamodule.dataset("test").detection_area.to_dict() if hasattr(datamodule, "dataset") else None,
+        **({LEARNED_SECTOR: sector} if sector is not None else {}),
     )
     if trainer.is_global_zero:
         save_metrics(summary, run_dir)

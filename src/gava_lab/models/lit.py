@@ -3,7 +3,9 @@
 The network is any ``nn.Module`` with ``forward(batch) -> {"traj", "lat_prob", "lon_prob"}``
 (:mod:`gava_lab.data.batch`); optimizer and scheduler come as ``functools.partial`` objects
 from Hydra (``_partial_: true``). Validation logs ``val/rmse_1s``..``val/rmse_5s`` (the sweep
-objective is ``val/rmse_5s``); testing fills :attr:`test_results` with the full metric set of
+objective is ``val/rmse_5s``) and, for a network with a learned visual sector, its geometry per
+speed bin (``sector/central_radius_m/45kmh``, ...: :func:`gava_lab.modules.vision.sector_metrics`);
+testing fills :attr:`test_results` with the full metric set of
 :class:`gava_lab.metrics.TrajectoryMetrics`.
 
 ``kinematic_prior`` makes the network's means offsets from a constant-velocity rollout of the
@@ -36,6 +38,7 @@ from gava_lab.losses import TrajectoryLoss, masked_mse, mixture_step_nll
 from gava_lab.metrics import ManeuverHeads, ModeReadings, TrajectoryMetrics, horizon_values
 from gava_lab.metrics.recalibration import CalibratedScores, Calibration
 from gava_lab.models.constant_velocity import ConstantVelocity
+from gava_lab.modules.vision import LearnedVisualMatrix, sector_geometry, sector_metrics
 
 SCALAR_TEST_KEYS = ("ade", "fde", "nll_best", "nll_mixture", "lat_acc", "lon_acc")
 # ManeuverScores key -> the suffix of its val/<head>_<suffix> log
@@ -160,8 +163,20 @@ class TrajectoryPredictor(L.LightningModule):
         if "val/rmse_5s" in values:
             self.log("val/rmse_5s", values.pop("val/rmse_5s"), prog_bar=True)
         self.log_dict(values)
+        learned = self.learned_visual_matrix()
+        if learned is not None:
+            self.log_dict(sector_metrics(learned))
         self.val_readings.reset()
         self.val_maneuver.reset()
+
+    def learned_visual_matrix(self) -> LearnedVisualMatrix | None:
+        """The network's learned visual sector, or None where it has none."""
+        return next((m for m in self.net.modules() if isinstance(m, LearnedVisualMatrix)), None)
+
+    def learned_sector(self) -> list[dict[str, float | str]] | None:
+        """The learned sector of the present weights per speed bin (:func:`sector_geometry`), or None."""
+        learned = self.learned_visual_matrix()
+        return sector_geometry(learned) if learned is not None else None
 
     def test_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> None:
         output = self(batch)

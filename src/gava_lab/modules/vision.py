@@ -3,6 +3,8 @@
 Visual matrices map (positions (B, N, 2) at the present step, target speed (B,) m/s) to
 V (B, N) in [0, 1]; node-feature modules combine H_conv (B, N, d) with V. Positions are
 relative to the target (x lateral to the right, y ahead, metres); node 0 is the target.
+:func:`sector_geometry` reads a sector per speed bin; :func:`sector_metrics` names those numbers
+as training logs them for a learned sector.
 """
 
 from __future__ import annotations
@@ -14,8 +16,11 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from gava_lab.data.speed import DEFAULT_SPEED_THRESHOLDS_KMH, KMH_PER_MS, speed_bin
+from gava_lab.data.speed import DEFAULT_SPEED_THRESHOLDS_KMH, KMH_PER_MS, speed_bin, speed_bin_labels
 from gava_lab.layers import DenseGATLayer
+
+SECTOR_QUANTITIES = ("central_radius_m", "central_half_angle_deg", "fringe_radius_m", "fringe_half_angle_deg")
+SECTOR_METRIC_PREFIX = "sector/"
 
 class AdaptiveVisualMatrix(nn.Module):
     """Speed-adaptive visual sectors: central, fringe and peripheral field weights.
@@ -249,6 +254,58 @@ class LearnedVisualMatrix(nn.Module):
 
 def _inv_softplus(x: torch.Tensor) -> torch.Tensor:
     return x + torch.log(-torch.expm1(-x))
+
+
+def sector_thresholds_kmh(vm: nn.Module) -> list[float]:
+    """The speed thresholds that bin a visual matrix's sector (the paper's for a learned one,
+    whose sector has no bins of its own)."""
+    return [float(v) for v in getattr(vm, "thresholds_kmh", DEFAULT_SPEED_THRESHOLDS_KMH)]
+
+
+def bin_speeds_kmh(vm: nn.Module) -> list[float]:
+    """A representative speed per bin: the midpoint of each bin, half the first threshold for
+    the lowest and the last threshold plus half the last bin width (or +15) for the highest."""
+    t = sector_thresholds_kmh(vm)
+    last = (t[-1] - t[-2]) / 2 if len(t) > 1 else 15.0
+    return [t[0] / 2] + [(a + b) / 2 for a, b in zip(t[:-1], t[1:])] + [t[-1] + last]
+
+
+@torch.no_grad()
+def sector_geometry(vm: nn.Module) -> list[dict[str, float | str]]:
+    """The sector of an adaptive or learned visual matrix per speed bin, at the bin's
+    representative speed (:func:`bin_speeds_kmh`): one row per bin with ``speed_bin`` (its
+    label), ``speed_kmh`` and the :data:`SECTOR_QUANTITIES` (the module's own ``sector``)."""
+    speeds = bin_speeds_kmh(vm)
+    device = next(vm.buffers()).device  # both sectors keep their speeds (thresholds, knots) as buffers
+    radii, angles = vm.sector(torch.tensor(speeds, device=device) / KMH_PER_MS)
+    return [{"speed_bin": label, "speed_kmh": speed, "central_radius_m": r, "central_half_angle_deg": a,
+             "fringe_radius_m": r * vm.fringe_radius_factor,
+             "fringe_half_angle_deg": min(a + vm.fringe_extra_half_angle_deg, 180.0)}
+            for label, speed, r, a in zip(speed_bin_labels(sector_thresholds_kmh(vm)), speeds, radii.tolist(),
+                                          angles.tolist())]
+
+
+def sector_metric_key(quantity: str, speed_kmh: float) -> str:
+    """The logged name of one quantity of the sector at one speed: ``sector/central_radius_m/45kmh``."""
+    return f"{SECTOR_METRIC_PREFIX}{quantity}/{speed_kmh:g}kmh"
+
+
+def parse_sector_metric_key(key: str) -> tuple[str, float] | None:
+    """``sector/central_radius_m/45kmh`` -> ``('central_radius_m', 45.0)``; None for other names."""
+    if not key.startswith(SECTOR_METRIC_PREFIX):
+        return None
+    quantity, _, speed = key.removeprefix(SECTOR_METRIC_PREFIX).partition("/")
+    if quantity not in SECTOR_QUANTITIES or not speed.endswith("kmh"):
+        return None
+    try:
+        return quantity, float(speed.removesuffix("kmh"))
+    except ValueError:
+        return None
+
+
+def sector_metrics(vm: nn.Module) -> dict[str, float]:
+    """:func:`sector_geometry` as named scalars (:func:`sector_metric_key`), what training logs."""
+    return {sector_metric_key(q, row["speed_kmh"]): row[q] for row in sector_geometry(vm) for q in SECTOR_QUANTITIES}
 
 
 class UniformVisualMatrix(nn.Module):

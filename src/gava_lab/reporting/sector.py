@@ -19,7 +19,8 @@ from matplotlib.patches import Rectangle, Wedge
 
 from gava_lab.data.batch import neighbours_present
 from gava_lab.data.grid import LANE_WIDTH_M, DetectionArea
-from gava_lab.data.speed import DEFAULT_SPEED_THRESHOLDS_KMH, KMH_PER_MS, speed_bin, speed_bin_labels
+from gava_lab.data.speed import KMH_PER_MS, speed_bin, speed_bin_labels
+from gava_lab.modules.vision import bin_speeds_kmh, sector_geometry, sector_thresholds_kmh
 
 VEHICLE_LENGTH_M = 4.5
 VEHICLE_WIDTH_M = 1.8
@@ -51,33 +52,11 @@ def busiest_scene(batch: dict[str, torch.Tensor]) -> int:
     return int(torch.argmax(present))
 
 
-def _thresholds(vm) -> list[float]:
-    """The speed thresholds of a visual matrix (the paper's for a learned one)."""
-    return [float(v) for v in getattr(vm, "thresholds_kmh", DEFAULT_SPEED_THRESHOLDS_KMH)]
-
-
-def bin_speeds_kmh(vm) -> list[float]:
-    """A representative speed per bin: the midpoint of each bin, half the first threshold for
-    the lowest and the last threshold plus half the last bin width (or +15) for the highest."""
-    t = _thresholds(vm)
-    last = (t[-1] - t[-2]) / 2 if len(t) > 1 else 15.0
-    return [t[0] / 2] + [(a + b) / 2 for a, b in zip(t[:-1], t[1:])] + [t[-1] + last]
-
-
 def sector_parameters(vm) -> pd.DataFrame:
-    """Per speed bin (at its representative speed): label, central radius and half-angle, fringe
-    radius and half-angle, and the central/fringe/peripheral weights (the module's own)."""
-    labels = speed_bin_labels(_thresholds(vm))
+    """Per speed bin (at its representative speed): the module's
+    :func:`~gava_lab.modules.vision.sector_geometry` and its central/fringe/peripheral weights."""
     w_c, w_f, w_p = vm.weights
-    with torch.no_grad():
-        radii, angles = vm.sector(torch.tensor(bin_speeds_kmh(vm)) / KMH_PER_MS)
-    rows = []
-    for label, r, a in zip(labels, radii.tolist(), angles.tolist()):
-        rows.append({"speed_bin": label, "central_radius_m": r, "central_half_angle_deg": a,
-                     "fringe_radius_m": r * vm.fringe_radius_factor,
-                     "fringe_half_angle_deg": min(a + vm.fringe_extra_half_angle_deg, 180.0),
-                     "central_weight": w_c, "fringe_weight": w_f, "peripheral_weight": w_p})
-    return pd.DataFrame(rows)
+    return pd.DataFrame(sector_geometry(vm)).assign(central_weight=w_c, fringe_weight=w_f, peripheral_weight=w_p)
 
 
 @torch.no_grad()
@@ -94,7 +73,7 @@ def visual_matrix_on_grid(vm, speeds_kmh, lane_width_m: float = LANE_WIDTH_M,
     """V at every cell centre of the detection area for each speed: columns speed_kmh, speed_bin,
     cell, lane (0 leftmost), row (0 behind), x, y, V. The target's own cell is V=1 as node 0."""
     area = DetectionArea.from_config(area)
-    thresholds = _thresholds(vm)
+    thresholds = sector_thresholds_kmh(vm)
     labels = speed_bin_labels(thresholds)
     centres = area.cell_centres(lane_width_m)
     rows = []
@@ -205,7 +184,7 @@ def sector_figure(vm, scene: Scene, lane_width_m: float = LANE_WIDTH_M, resoluti
     same speed. Returns (figure, grid frame)."""
     area = DetectionArea.from_config(area)
     speeds = list(speeds_kmh) if speeds_kmh is not None else bin_speeds_kmh(vm)
-    thresholds = _thresholds(vm)
+    thresholds = sector_thresholds_kmh(vm)
     labels = speed_bin_labels(thresholds)
 
     def bin_of(speed_ms: float) -> int:
@@ -248,18 +227,20 @@ def sector_curves(vm, speeds_kmh=None) -> pd.DataFrame:
 
 def sector_parameter_figure(vms, max_speed_kmh: float | None = None):
     """Central radius and half-angle against the target speed for one visual matrix or a
-    ``{label: visual matrix}`` of several (e.g. hand-set and learned), each from its ``sector``."""
+    ``{label: visual matrix}`` of several (e.g. hand-set and learned), each from its ``sector``.
+    A value may also be a per-bin table (:func:`~gava_lab.modules.vision.sector_geometry`'s rows,
+    e.g. a run's ``learned_sector`` record), drawn as points at its bins' speeds."""
     vms = vms if isinstance(vms, dict) else {"hand-set": vms}
     top = max_speed_kmh or 130.0
     speeds = np.linspace(0, top, 400)
     fig, (ax_r, ax_a) = plt.subplots(1, 2, figsize=(9.0, 3.4))
     styles = ["-", "--", "-.", ":"]
     for k, (label, vm) in enumerate(vms.items()):
-        curves = sector_curves(vm, speeds)
-        ax_r.plot(curves["speed_kmh"], curves["central_radius_m"], color="tab:red", linestyle=styles[k % 4],
-                  label=label)
-        ax_a.plot(curves["speed_kmh"], curves["central_half_angle_deg"], color="tab:blue",
-                  linestyle=styles[k % 4], label=label)
+        table = isinstance(vm, pd.DataFrame)
+        curves = vm if table else sector_curves(vm, speeds)
+        style = {"linestyle": "none", "marker": "o"} if table else {"linestyle": styles[k % 4]}
+        ax_r.plot(curves["speed_kmh"], curves["central_radius_m"], color="tab:red", label=label, **style)
+        ax_a.plot(curves["speed_kmh"], curves["central_half_angle_deg"], color="tab:blue", label=label, **style)
         for v in getattr(vm, "thresholds_kmh", []):
             ax_r.axvline(float(v), color="grey", linewidth=0.5, linestyle=":")
     ax_r.set(xlabel="target speed (km/h)", ylabel="central radius r (m)", title="radius")
