@@ -25,8 +25,8 @@
 # detection area's cells is shown as a heat map. Every V value is computed by the module itself
 # (`gava_lab.reporting.sector.visual_weights` calls its `forward`). Then: the share of
 # neighbours per field and speed bin and the speed sensitivity (what `gava-lab sector-stats`
-# prints), the sector a `visual_matrix=learned` run learned, beside the hand-set one, and what a
-# trained GAVA does with V: its test error with V, the speed bin or a field's neighbours changed.
+# prints), the sector a `visual_matrix=learned` run learned, beside the hand-set one, and how it
+# moved over training, and what a trained GAVA does with V: its test error with V, the speed bin or a field's neighbours changed.
 
 # %% tags=["parameters"]
 RESULTS_ROOT = None  # searched for runs (their stores; learned visual sectors), one folder or a list; None: ../results and ../logs together
@@ -56,6 +56,7 @@ from gava_lab.data.datamodule import store_detection_area
 from gava_lab.data.store import SampleStore
 from gava_lab.models.gava import compose_net_config
 from gava_lab.reporting import experiments, probes, runinfo, scenes, sector, sector_stats
+from gava_lab.reporting.curves import sector_training_figure
 from gava_lab.reporting.outputs import NotebookOutputs
 
 ROOTS = runinfo.results_roots(RESULTS_ROOT)
@@ -157,23 +158,46 @@ if sensitivity:
 # `visual_matrix=learned` makes the radius and half-angle smooth functions of speed, initialised
 # at the hand-set values and trained with the rest of the network. Does the data make the
 # driver's focus narrow and lengthen with speed? The curves below answer it for one run
-# (`gava-lab train experiment=table2_learned_vm`).
+# (`gava-lab train experiment=table2_learned_vm`): the module of its best checkpoint where the
+# run holds it, else the per-bin record of those weights in its `metrics.json`
+# (`learned_sector`, drawn as points).
 
 # %%
 learned_run = Path(RUN_DIR) if RUN_DIR is not None else runinfo.newest_learned_run(ROOTS)
 curves = {"hand-set (paper at the ends, linear between)": vm}
 if learned_run is None:
     out.missing("a run with the learned visual sector", "gava-lab train experiment=table2_learned_vm",
-                f"No run under {' or '.join(map(str, ROOTS))} has visual_matrix=learned and a checkpoint.")
+                f"No run under {' or '.join(map(str, ROOTS))} has visual_matrix=learned and a checkpoint "
+                f"or a learned_sector record.")
 else:
-    learned = runinfo.learned_visual_matrix(learned_run)
-    curves[f"learned ({learned_run.name})"] = learned
-    learned_table = sector.sector_parameters(learned)
+    learned_table, learned = runinfo.learned_sector(learned_run)
+    source = "best checkpoint" if learned is not None else "metrics.json record"
+    curves[f"learned ({learned_run.name})"] = learned if learned is not None else learned_table
     out.table(learned_table, "fig1_learned_sector", floatfmt=".1f",
-              title=f"Learned visual sector per speed bin (run {learned_run.name})")
+              title=f"Learned visual sector per speed bin (run {learned_run.name}, its {source})")
     display(learned_table)
 fig = sector.sector_parameter_figure(curves)
 out.figure(fig, "fig1_sector_vs_speed")
+
+# %% [markdown]
+# ### The learned sector over training
+#
+# The central radius and half-angle at each bin's representative speed, as training logged them
+# at every validation (`sector/*` in the run's `metrics.json` `validation_history` and in its
+# CSV log; `gava-lab curves <run>` draws the same beside the learning curves).
+
+# %%
+if learned_run is not None:
+    history = runinfo.learned_sector_history(learned_run)
+    if len(history):
+        out.figure(sector_training_figure(history, f"Learned visual sector over training (run {learned_run.name})"),
+                   "fig1_learned_sector_training")
+        out.table(history, "fig1_learned_sector_training", floatfmt=".2f",
+                  title=f"Learned visual sector at each validation (run {learned_run.name})")
+    else:
+        out.missing("the learned sector over training", "gava-lab train experiment=table2_learned_vm",
+                    f"{learned_run}: its validation_history holds no sector/* values (recorded before "
+                    f"training logged them).")
 
 # %% [markdown]
 # ## What a trained GAVA does with V: probes

@@ -1,7 +1,8 @@
 # @package _global_
 # GAVA with a learned visual sector (not in the paper): radius and half-angle as smooth functions
 # of speed, initialised at the paper's sectors and trained; read it with
-# gava_lab.reporting.sector.learned_visual_matrix(run_dir) or notebook 01.
+# gava_lab.reporting.runinfo.learned_visual_matrix(run_dir), metrics.json's learned_sector,
+# gava-lab curves <run> (over training) or notebook 01.
 defaults:
   - override /model: gava
   - override /model/net/visual_matrix: learned

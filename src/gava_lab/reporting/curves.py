@@ -6,8 +6,10 @@ overlap, as they belong to the weights that went on).
 - :func:`run_figure`: one run in six panels: validation RMSE at 5 s and 1 s for the predicted
   mode, the true maneuver's mode and the best of the modes; maneuver accuracy and balanced
   accuracy and cross-entropy beside the base-rate values; gradient norms per module before
-  clipping (with the clip); the training loss and learning rate.
+  clipping (with the clip); the training loss and learning rate. A run with a learned visual
+  sector gets a row of two more: its central radius and half-angle per speed bin.
 - :func:`study_figure`, :func:`study_table`: several runs (a recipe study) side by side.
+- :func:`sector_over_training`, :func:`sector_table`: the learned sector's logged geometry.
 
 ``gava-lab curves <run> [<run> ...] [--out PNG] [--table]`` draws them from the command line.
 """
@@ -20,10 +22,12 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib.pyplot as plt
+import numpy as np
 import pandas as pd
 import yaml
 
 from gava_lab.data.prediction import READING_PREFIXES, horizon_column
+from gava_lab.modules.vision import SECTOR_QUANTITIES, parse_sector_metric_key
 
 READINGS = {READING_PREFIXES[reading]: label for reading, label in
             (("predicted", "predicted mode"), ("true", "true maneuver's mode"), ("oracle", "best of the modes"))}
@@ -68,11 +72,60 @@ def _clip_value(run_dir: Path) -> float | None:
     return float(value) if value else None
 
 
+def sector_over_training(curves: pd.DataFrame) -> pd.DataFrame:
+    """The learned sector's geometry as logged at each validation (``sector/<quantity>/<speed>kmh``
+    columns of :func:`read_curves` or of a ``validation_history``) in long form: columns step,
+    speed_kmh and the :data:`SECTOR_QUANTITIES`, one row per validation and speed bin, speed then
+    step ascending; empty for a run that logged none."""
+    logged = {key: parsed for key in curves.columns if (parsed := parse_sector_metric_key(key)) is not None}
+    parts = []
+    for speed in sorted({speed for _, speed in logged.values()}):
+        names = {key: quantity for key, (quantity, at) in logged.items() if at == speed}
+        part = curves[["step", *names]].rename(columns=names).dropna(how="all", subset=list(names.values()))
+        parts.append(part.assign(speed_kmh=speed).reindex(columns=["step", "speed_kmh", *SECTOR_QUANTITIES]))
+    if not parts:
+        return pd.DataFrame(columns=["step", "speed_kmh", *SECTOR_QUANTITIES])
+    return pd.concat(parts, ignore_index=True).sort_values(["speed_kmh", "step"], ignore_index=True)
+
+
+def draw_sector_over_training(ax_radius, ax_angle, sector: pd.DataFrame) -> None:
+    """The central radius and half-angle of :func:`sector_over_training` against step, one line
+    per speed bin (the fringe follows them by the module's fixed factor and margin)."""
+    for speed, rows in sector.groupby("speed_kmh"):
+        ax_radius.plot(rows["step"], rows["central_radius_m"], marker="o", ms=3, label=f"{speed:g} km/h")
+        ax_angle.plot(rows["step"], rows["central_half_angle_deg"], marker="o", ms=3, label=f"{speed:g} km/h")
+    ax_radius.set(title="learned sector: central radius (validation)", xlabel="step", ylabel="m")
+    ax_angle.set(title="learned sector: central half-angle (validation)", xlabel="step", ylabel="degrees")
+    ax_radius.legend(fontsize=7, title="target speed", title_fontsize=7)
+
+
+def sector_training_figure(sector: pd.DataFrame, title: str = ""):
+    """The two panels of :func:`draw_sector_over_training` on their own."""
+    fig, (ax_radius, ax_angle) = plt.subplots(1, 2, figsize=(10, 3.6), constrained_layout=True)
+    draw_sector_over_training(ax_radius, ax_angle, sector)
+    fig.suptitle(title)
+    return fig
+
+
+def _panels(with_sector: bool):
+    """A figure, its 2 x 3 panels and, ``with_sector``, a row of two more below them."""
+    rows = 3 if with_sector else 2
+    fig = plt.figure(figsize=(15, 4 * rows), constrained_layout=True)
+    grid = fig.add_gridspec(rows, 6)
+    axes = np.array([[fig.add_subplot(grid[row, 2 * col:2 * col + 2]) for col in range(3)] for row in range(2)])
+    extra = (fig.add_subplot(grid[2, :3]), fig.add_subplot(grid[2, 3:])) if with_sector else ()
+    return fig, axes, extra
+
+
 def run_figure(run_dir: str | Path, title: str | None = None):
-    """The six-panel learning-curve figure of one run (see the module docstring)."""
+    """The learning-curve figure of one run: six panels, eight with a learned sector (see the
+    module docstring)."""
     run_dir = Path(run_dir)
     curves = read_curves(run_dir)
-    fig, axes = plt.subplots(2, 3, figsize=(15, 8), constrained_layout=True)
+    sector = sector_over_training(curves)
+    fig, axes, sector_axes = _panels(with_sector=len(sector) > 0)
+    if sector_axes:
+        draw_sector_over_training(*sector_axes, sector)
     for ax, horizon in zip(axes[0, :2], (5, 1)):
         for (prefix, label), colour in zip(READINGS.items(), ("C0", "C1", "C2")):
             _plot(ax, curves, "val/" + horizon_column(horizon, prefix), color=colour, marker="o", ms=3, label=label)
@@ -151,14 +204,18 @@ def study_figure(run_dirs: Sequence[str | Path], labels: Sequence[str] | None = 
 STUDY_COLUMNS = ("rmse_1s", "rmse_5s", "rmse_true_5s", "rmse_oracle_5s", "lat_bacc", "lon_bacc", "lat_ce", "lon_ce")
 
 
+def _table_labels(run_dirs: Sequence[str | Path], labels: Sequence[str] | None) -> list[str]:
+    return list(labels) if labels else [Path(r).parent.name for r in run_dirs]
+
+
 def study_table(run_dirs: Sequence[str | Path], labels: Sequence[str] | None = None) -> pd.DataFrame:
     """One row per run: steps trained, the step of the lowest validation 5 s RMSE (predicted
     mode), and at the last validation the :data:`STUDY_COLUMNS` and the heads' base rates."""
     rows = []
-    for i, run_dir in enumerate(run_dirs):
+    for run_dir, label in zip(run_dirs, _table_labels(run_dirs, labels)):
         curves = read_curves(run_dir)
         val = curves.dropna(subset=["val/rmse_5s"]) if "val/rmse_5s" in curves else curves.iloc[:0]
-        row = {"run": labels[i] if labels else Path(run_dir).parent.name, "steps": int(curves["step"].max())}
+        row = {"run": label, "steps": int(curves["step"].max())}
         if len(val):
             best = val.loc[val["val/rmse_5s"].idxmin()]
             last = val.iloc[-1]
@@ -173,12 +230,28 @@ def study_table(run_dirs: Sequence[str | Path], labels: Sequence[str] | None = N
     return pd.DataFrame(rows)
 
 
+def sector_table(run_dirs: Sequence[str | Path], labels: Sequence[str] | None = None) -> pd.DataFrame:
+    """The learned sector at each run's last validation, one row per run and speed bin: run,
+    step, speed_kmh and the :data:`SECTOR_QUANTITIES`; runs without a learned sector have none."""
+    parts = []
+    for run_dir, label in zip(run_dirs, _table_labels(run_dirs, labels)):
+        sector = sector_over_training(read_curves(run_dir))
+        if len(sector):
+            parts.append(sector[sector["step"] == sector["step"].max()].assign(run=label))
+    if not parts:
+        return pd.DataFrame(columns=["run", "step", "speed_kmh", *SECTOR_QUANTITIES])
+    return pd.concat(parts, ignore_index=True)[["run", "step", "speed_kmh", *SECTOR_QUANTITIES]]
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="gava-lab curves", description="learning curves of training runs")
-    parser.add_argument("runs", nargs="+", help="run directories (one: its six panels; several: side by side)")
+    parser.add_argument("runs", nargs="+", help="run directories (one: its six panels, eight with a learned "
+                                                "sector; several: side by side)")
     parser.add_argument("--out", help="PNG to write (default: <run>/curves.png for one run, curves.png for several)")
     parser.add_argument("--labels", nargs="*", help="a label per run (default: the experiment folder's name)")
-    parser.add_argument("--table", action="store_true", help="also print the study table (markdown)")
+    parser.add_argument("--table", action="store_true",
+                        help="also print the study table (markdown) and, for runs with a learned sector, its "
+                             "geometry at the last validation")
     args = parser.parse_args(argv)
     if args.labels and len(args.labels) != len(args.runs):
         raise ValueError(f"--labels: {len(args.labels)} labels for {len(args.runs)} runs")
@@ -194,3 +267,6 @@ def main(argv: list[str] | None = None) -> None:
     print(f"learning curves: {out}")
     if args.table:
         print(to_markdown(study_table(args.runs, args.labels)))
+        sectors = sector_table(args.runs, args.labels)
+        if len(sectors):
+            print(f"learned sector at the last validation:\n\n{to_markdown(sectors, floatfmt='.2f')}")

@@ -176,20 +176,47 @@ LEARNED_VISUAL_MATRIX = "gava_lab.modules.vision.LearnedVisualMatrix"
 def newest_learned_run(roots) -> Path | None:
     """The newest finished run directory under ``roots`` trained with the learned visual sector
     (its config names :class:`~gava_lab.modules.vision.LearnedVisualMatrix`) that holds its best
-    checkpoint, or None. A run still training (no ``metrics.json`` yet) is passed over."""
+    checkpoint or records the sector in ``metrics.json``, or None. A run still training (no
+    ``metrics.json`` yet) is passed over."""
     found = [run.path for root in map(Path, roots) if root.is_dir() for run in RunDir.find(root)
-             if run.value(VISUAL_MATRIX_TARGET_KEY) == LEARNED_VISUAL_MATRIX and run.has_checkpoint]
+             if run.value(VISUAL_MATRIX_TARGET_KEY) == LEARNED_VISUAL_MATRIX
+             and (run.has_checkpoint or run.learned_sector)]
     return max(found, key=lambda d: d.stat().st_mtime) if found else None
 
 
 def learned_visual_matrix(run_dir):
     """The trained visual matrix of a run (``load_run``) when it is learned, else None."""
-    from gava_lab.modules.vision import LearnedVisualMatrix
     from gava_lab.runs import load_run
 
     model, _ = load_run(run_dir)
-    vm = getattr(getattr(getattr(model, "net", None), "vision", None), "visual_matrix", None)
-    return vm if isinstance(vm, LearnedVisualMatrix) else None
+    return model.learned_visual_matrix()
+
+
+def learned_sector(run_dir) -> tuple[pd.DataFrame, Any]:
+    """A learned run's sector per speed bin (the rows of
+    :func:`~gava_lab.modules.vision.sector_geometry`) and its trained visual matrix: from the best
+    checkpoint where the run holds it, else from ``metrics.json``'s record (visual matrix None)."""
+    from gava_lab.modules.vision import sector_geometry
+
+    run = RunDir(run_dir)
+    if run.has_checkpoint:
+        vm = learned_visual_matrix(run_dir)
+        if vm is None:
+            raise ValueError(f"{run_dir}: its network has no learned visual sector (visual_matrix=learned)")
+        return pd.DataFrame(sector_geometry(vm)), vm
+    if run.learned_sector:
+        return pd.DataFrame(run.learned_sector), None
+    raise FileNotFoundError(f"{run_dir}: neither a best checkpoint nor a learned_sector record in metrics.json "
+                            f"(train it with gava-lab train experiment=table2_learned_vm)")
+
+
+def learned_sector_history(run_dir) -> pd.DataFrame:
+    """The learned sector at each validation of a run, from ``metrics.json``'s
+    ``validation_history`` (:func:`~gava_lab.reporting.curves.sector_over_training`'s frame;
+    empty for runs recorded before training logged it)."""
+    from gava_lab.reporting.curves import sector_over_training
+
+    return sector_over_training(pd.DataFrame(RunDir(run_dir).metrics.get("validation_history") or []))
 
 
 def runs_with_checkpoint(roots, experiments=None, models=None) -> pd.DataFrame:
