@@ -489,6 +489,44 @@ def test_a_toy_baseline_needs_no_edit_under_reporting(tmp_path):
     assert model.name == "Toy" and sum(p.numel() for p in model.parameters()) > 0
 
 
+def test_a_toy_ablation_from_the_contributing_page_is_a_table2_column(tmp_path):
+    """docs/contributing.md's Table II recipe with its own YAML blocks filled in: a settings-only
+    visual-matrix variant (its group config), its experiment and the campaign for its seeds."""
+    import re
+    import shutil
+    import textwrap
+
+    from gava_lab.campaign import load_campaign
+    from gava_lab.config import CONF_DIR, compose
+
+    page = (Path(__file__).resolve().parents[1] / "docs" / "contributing.md").read_text()
+    section = page.split("## A vision-module ablation", 1)[1].split("\n## ", 1)[0]
+    fill = {"<part>": "visual_matrix", "<variant>": "toy_sight", "<label>": "toy sight", "<place>": "6",
+            "<name>": "toy"}
+    blocks = []
+    for block in re.findall(r"```yaml\n(.*?)```", section, re.S):
+        for placeholder, value in fill.items():
+            block = block.replace(placeholder, value)
+        blocks.append(textwrap.dedent(block))
+    group, experiment, campaign = blocks
+    conf = tmp_path / "conf"
+    shutil.copytree(CONF_DIR, conf)
+    (conf / "model" / "net" / "visual_matrix" / "toy_sight.yaml").write_text(group)
+    (conf / "experiment" / "table2_toy_sight.yaml").write_text(experiment)
+    (conf / "campaign" / "toy.yaml").write_text(campaign)
+
+    columns = experiments.table_experiments(2, conf)
+    assert list(columns)[-1] == "GAVA (toy sight)" and columns["GAVA (toy sight)"] == "table2_toy_sight"
+    cfg, gava = compose("train", ["experiment=table2_toy_sight"], conf), compose("train", [], conf)
+    assert cfg.task_name == "table2_toy_sight" and cfg.model.name == "GAVA (toy sight)"
+    vm, base = cfg.model.net.visual_matrix, gava.model.net.visual_matrix
+    assert vm._target_ == base._target_ and list(vm.central_radii_m) != list(base.central_radii_m)
+    assert {k: v for k, v in vm.items() if k != "central_radii_m"} == {k: v for k, v in base.items() if k != "central_radii_m"}
+    spec = load_campaign(str(conf / "campaign" / "toy.yaml"))
+    assert spec["root"] == "results/toy" and spec["experiments"] == {"toy_sight": ["experiment=table2_toy_sight"]}
+    assert "GAVA (toy sight)" not in experiments.table_experiments(2)  # the real conf/ is untouched
+
+
 def test_colours_are_fixed_per_model_whatever_the_figure():
     first = palette.colours(["GAVA", "STDAN", "GAVA (-VM)"])
     second = palette.colours(["GAVA (-VM)", "Constant velocity", "GAVA"])

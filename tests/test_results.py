@@ -232,6 +232,24 @@ def test_a_relative_store_path_resolves_from_the_notebooks_folder(tmp_path, monk
     assert RunDir(run).store_dir is None
 
 
+def test_one_store_is_one_path_through_a_linked_data_folder(tmp_path, monkeypatch):
+    """A checkout whose data/ links to a shared folder: a new run records the store's resolved
+    path (record.store_record), a committed run its path from the root; both name one store, so
+    the explorer can put them side by side."""
+    from gava_lab.record import store_record
+
+    shared = tmp_path / "shared" / "data"
+    (shared / "cache" / "sumo-x").mkdir(parents=True)
+    clone = tmp_path / "clone"
+    clone.mkdir()
+    (clone / "data").symlink_to(shared, target_is_directory=True)
+    committed = _write_run(clone / "results" / "table1_core" / "gava" / "seed1", store="data/cache/sumo-x")
+    new = _write_run(clone / "logs" / "table2_x" / "runs" / "t",
+                     store=store_record(clone / "data" / "cache" / "sumo-x", clone)["store_dir"])
+    monkeypatch.chdir(tmp_path)  # never resolved from the current directory
+    assert RunDir(committed).store_dir == RunDir(new).store_dir == (shared / "cache" / "sumo-x").resolve()
+
+
 def test_results_on_a_missing_path_is_one_line(tmp_path):
     result = run_cli("results", tmp_path / "nope", timeout=120)
     assert result.returncode != 0

@@ -422,12 +422,14 @@ class RunDir:
     def store_dir(self) -> Path | None:
         """The sample store the run was tested on, or None when it no longer exists: the
         recorded absolute path, else its path from the run root (``store_from_root``; a tree
-        of ``logs/`` and ``data/`` moved as a whole)."""
+        of ``logs/`` and ``data/`` moved as a whole). Resolved (links followed), as
+        ``record.store_record`` writes it: one store is one path however it is reached, e.g. a
+        new run and a committed one on a ``data/`` that is a link to a shared folder."""
         for key in ("store_dir", "store_from_root"):
             recorded = self.metrics.get(key)
             found = self._resolve(recorded) if recorded else None
             if found is not None:
-                return found
+                return found.resolve()
         return None
 
     @property
