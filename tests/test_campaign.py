@@ -316,3 +316,43 @@ def test_one_run_at_the_campaign_budget_is_the_campaigns_run() -> None:
         assert single[section] == campaign_run.config()[section], section
     assert single.model.scheduler.gamma == 0.91  # not the exponential schedule's 0.6 per epoch
     assert compose("train", ["experiment=table1_stdan"]).model.scheduler.gamma == 0.6  # other budgets: as published
+
+
+def _exported_best(conf: Path) -> Path:
+    """An exported best trial of the visual-sector study, as gava-lab sweep writes it."""
+    path = conf / "experiment" / "best" / "visual_sector.yaml"
+    path.parent.mkdir(parents=True)
+    path.write_text("# @package _global_\ndefaults:\n- /experiment/gava_sumo\n- _self_\ntask_name: visual_sector\n"
+                    "model:\n  name: GAVA (tuned sector)\n  net:\n    visual_matrix:\n"
+                    "      speed_thresholds_kmh: [40, 70, 100]\n")
+    return conf
+
+
+def test_the_sector_confirmation_reads_the_study_s_best_and_pairs_with_table1_core_s_gava(tmp_path) -> None:
+    """sector_confirm trains the exported best trial at table1_core's budget and seeds, so that its
+    runs differ from table1_core's GAVA runs in the visual sector and the model's name only."""
+    from omegaconf import OmegaConf
+
+    from gava_lab.campaign import REPO_ROOT, dry_run
+
+    spec = load_campaign("sector_confirm")
+    (folder,) = spec["searchpath"]
+    if not (REPO_ROOT / folder).is_dir():  # before the study is committed: refused, naming the folder
+        with pytest.raises(FileNotFoundError, match=f"searchpath {re.escape(str(REPO_ROOT / folder))} does not exist"):
+            campaign_runs(spec)
+    spec["searchpath"] = [str(_exported_best(tmp_path / "conf"))]
+    core = load_campaign("table1_core")
+    assert spec["seeds"] == core["seeds"] and spec["overrides"] == core["overrides"]
+    tuned = {r.seed: r.config() for r in campaign_runs(spec)}
+    gava = {r.seed: r.config() for r in campaign_runs(core, ["gava"])}
+    assert tuned.keys() == gava.keys()
+    for seed, cfg in tuned.items():
+        for section in ("trainer", "data", "seed", "test", "simulation", "preprocessing"):
+            assert cfg[section] == gava[seed][section], section
+        assert cfg.model.name == "GAVA (tuned sector)" and list(cfg.model.net.visual_matrix.speed_thresholds_kmh) == [40, 70, 100]
+        model = OmegaConf.to_container(cfg.model, resolve=True)  # a copy: the composed config is cached
+        model["name"] = "GAVA"
+        model["net"]["visual_matrix"]["speed_thresholds_kmh"] = model["metrics"]["speed_thresholds_kmh"] = [30.0, 60.0, 90.0]
+        assert model == OmegaConf.to_container(gava[seed].model, resolve=True)
+    shown = dry_run(campaign_runs(spec), cwd=tmp_path)
+    assert f"'hydra.searchpath=[file://conf]' experiment=best/visual_sector seed=1" in shown

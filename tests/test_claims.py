@@ -106,8 +106,8 @@ def test_the_ledger_reads_one_setting_of_the_committed_runs():
 
     read = {(ROOT / d).resolve() for d in claims.default_runs(ROOT / "results")["run_dir"]}
     assert finished("table1_core") and finished("table2_core")
-    assert finished("table1_core") | finished("table2_core") <= read
-    assert read <= finished("table1_core") | finished("table2_core") | finished("tables_extra")
+    assert finished("table1_core") | finished("table2_core") | finished("sector_confirm") <= read
+    assert read <= finished("table1_core") | finished("table2_core") | finished("tables_extra") | finished("sector_confirm")
     assert not read & (finished("time_stride") | finished("mixed_autonomy"))
 
 
@@ -173,3 +173,57 @@ def test_the_committed_ledger_says_what_its_intervals_cover_and_where_each_run_w
     gava = frame[frame["model"] == "GAVA"].sort_values("seed")
     steps = ", ".join(f"s{int(r.seed)} {int(r.tested_step):,}" for r in gava.itertuples())
     assert f"GAVA {steps};" in block
+
+
+def test_the_tuned_sector_claim_fails_when_the_study_s_best_beats_gava_and_is_not_run_without_it():
+    def verdict(tuned):
+        return verdicts(runs({"GAVA": [5.0, 5.1, 4.9], claims.TUNED_SECTOR: tuned}))["paper_sector_as_good"]
+
+    assert verdict([4.6, 4.7, 4.5]) == claims.FAILS  # the tuned sector better on every seed
+    assert verdict([5.4, 5.5, 5.3]) == claims.HOLDS
+    assert verdict([4.7, 5.5, 5.0]) == claims.INCONCLUSIVE
+    assert verdicts(runs({"GAVA": [5.0, 5.1, 4.9]}))["paper_sector_as_good"] == claims.NOT_RUN
+    row = claims.comparisons(runs({"GAVA": [5.0, 5.1, 4.9], claims.TUNED_SECTOR: [4.6, 4.7, 4.5]})).set_index(
+        "claim").loc["paper_sector_as_good"]
+    assert row["paired"] and row["seeds"] == 3 and math.isnan(row["paper_effect"])  # ours: no paper number
+    assert row["effect"] == pytest.approx((4.6 - 5.0) / 4.6)
+
+
+def test_the_tuned_sector_claim_is_not_run_until_the_confirmation_runs_exist():
+    line = claims.ledger(claims.default_runs(ROOT / "results")).iloc[-1]
+    assert line["claim"].startswith("The paper's speed thresholds are as good as the best found")
+    confirmed = list((ROOT / "results" / "sector_confirm").rglob("metrics.json"))
+    assert (line["verdict"] == claims.NOT_RUN) == (not confirmed)
+    assert "The paper's speed thresholds are as good as the best found" in claims.read_block(ROOT / "results" / "README.md")
+
+
+def test_confirmation_runs_pair_by_seed_with_table1_core_s_gava(tmp_path):
+    """Records of sector_confirm runs (table1_core's GAVA records renamed to the tuned sector, as
+    its runs will be: the exported experiment, the same command-line setting) join the ledger's
+    runs and pair with GAVA's by seed."""
+    import json
+    import shutil
+
+    import yaml
+
+    for seed in (1, 2, 3):
+        source = ROOT / "results" / "table1_core" / "gava" / f"seed{seed}"
+        for campaign, name in (("table1_core/gava", "GAVA"), ("sector_confirm/tuned", claims.TUNED_SECTOR)):
+            run = tmp_path / campaign / f"seed{seed}"
+            shutil.copytree(source, run, ignore=shutil.ignore_patterns("checkpoints", "*.log", "calibration.json"))
+            if name == "GAVA":
+                continue
+            metrics = json.loads((run / "metrics.json").read_text())
+            metrics["model"], metrics["experiment"] = name, "visual_sector"
+            metrics["models"][name] = metrics["models"].pop("GAVA")
+            metrics["models"][name]["rmse_5s"] -= 0.5  # the tuned sector 0.5 m better at 5 s on every seed
+            (run / "metrics.json").write_text(json.dumps(metrics))
+            overrides = run / ".hydra" / "overrides.yaml"
+            listed = [o if not o.startswith("experiment=") else "experiment=best/visual_sector"
+                      for o in yaml.safe_load(overrides.read_text())]
+            overrides.write_text(yaml.safe_dump(listed))
+    frame = claims.default_runs(tmp_path)
+    assert sorted(frame["model"].unique()) == ["GAVA", claims.TUNED_SECTOR]
+    row = claims.comparisons(frame).set_index("claim").loc["paper_sector_as_good"]
+    assert row["paired"] and row["seeds"] == 3 and row["difference_m"] == pytest.approx(-0.5)
+    assert claims.ledger(frame).iloc[-1]["verdict"] == claims.FAILS

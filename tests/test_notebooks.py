@@ -189,7 +189,11 @@ def test_05_optuna(tiny_results):
     assert len(trials) == 3
     assert (trials["state"] == "COMPLETE").sum() >= 2, f"the tiny sweep's trials: {trials['state'].tolist()}"
     expect(manifest, "optuna_tiny_sweep_test_history.png", "optuna_tiny_sweep_test_parallel_coordinate.png",
-           "optuna_tiny_sweep_test_importances.png")
+           "optuna_tiny_sweep_test_importances.png", "optuna_studies.csv")
+    (shown,) = pd.read_csv(out / "optuna_studies.csv").to_dict("records")
+    assert (shown["study"], shown["target"], shown["finished"], shown["state"]) == ("tiny_sweep_test", 3, 3, "complete")
+    assert shown["complete"] == (trials["state"] == "COMPLETE").sum()
+    assert not any("unfinished trials" in m["piece"] for m in manifest["missing"])
 
 
 def test_06_mixed_autonomy(tiny_results):

@@ -448,7 +448,8 @@ def test_missing_runs_of_the_simulated_data_name_the_campaign_that_trains_them()
         "gava-lab campaign table2_core && gava-lab campaign tables_extra")
     # a campaign's variants of an experiment (other output form, other data) are not its table row
     assert experiments.table_command(1, ["GAVA", "STDAN"]) == "gava-lab campaign table1_core"
-    assert experiments.preset_command("speed_thresholds") == "gava-lab campaign tables_extra"
+    # the thresholds' campaign rows are replaced by the visual-sector study: the preset's own multirun
+    assert experiments.preset_command("speed_thresholds") == "gava-lab train -m +multirun=speed_thresholds"
     assert experiments.preset_command("table1_published") == "gava-lab campaign tables_extra"
 
 

@@ -131,10 +131,14 @@ def test_every_committed_campaign_run_and_experiment_passes_the_checks():
     from gava_lab.config import CONF_DIR
     from gava_lab.settings import check_train_settings
 
+    from gava_lab.campaign import searchpath_override
+
     commands = set()
     for path in sorted((CONF_DIR / "campaign").glob("*.yaml")):
         spec = OmegaConf.to_container(OmegaConf.load(path))
-        commands |= {(*spec.get("overrides", []), *own) for own in spec["experiments"].values()}
+        if not all((CONF_DIR.parent / folder).is_dir() for folder in spec.get("searchpath", [])):
+            continue  # reads a study not committed yet (tests/test_sweep.py checks it on a tiny one)
+        commands |= {(*spec.get("overrides", []), *searchpath_override(spec), *own) for own in spec["experiments"].values()}
     commands |= {(f"experiment={path.stem}",) for path in (CONF_DIR / "experiment").glob("*.yaml")}
     for overrides in sorted(commands):
         check_train_settings(check_command_line("train", list(overrides)))

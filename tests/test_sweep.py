@@ -147,6 +147,11 @@ def test_killed_study_resumes_with_completed_trials_kept(tmp_path, cleanup_best)
     study = load(sweep_dir)
     assert best.model.optimizer.lr == pytest.approx(study.best_trial.params["model.optimizer.lr"])
     assert best.trainer.max_epochs == 2
+    printed = result.stdout.strip().splitlines()[-1].split()  # the command the sweep prints, as a user runs it
+    assert printed[:2] == ["gava-lab", "train"]
+    trained = subprocess.run([sys.executable, "-m", "gava_lab.cli", "train", *(a.strip("'") for a in printed[2:]),
+                              f"hydra.run.dir={tmp_path / 'best'}"], capture_output=True, text=True, timeout=400)
+    assert trained.returncode == 0, trained.stderr[-3000:]
 
 
 @pytest.mark.slow
@@ -210,3 +215,89 @@ def test_a_sweep_without_a_completed_trial_exits_1(tmp_path, cleanup_best):
     last = result.stderr.strip().splitlines()[-1]
     assert last.startswith("gava-lab sweep: error: no trial of study tiny_sweep_test completed (2 failed)"), last
     assert "data.batch_size" in last
+
+
+VISUAL_SECTOR = CONF_DIR.parent / "sweeps" / "visual_sector.yaml"
+
+
+def test_the_visual_sector_study_is_committed_at_the_demo_budget_and_starts_at_gava_s_sector():
+    """Issue 35, item 5: the study lands under results/, at the demo budget (the defaults),
+    validation only, with pruning, 24 trials; its first trial is GAVA's default sector, and its
+    runs carry the model name the claims ledger reads."""
+    from gava_lab.reporting.claims import TUNED_SECTOR
+    from gava_lab.sweep import CHECKOUT
+
+    spec = SweepSpec.load(VISUAL_SECTOR)
+    assert spec.directory == CHECKOUT / "results" / "optuna" / "visual_sector"
+    assert spec.n_trials == 24 and spec.objective == "val/rmse_5s" and "MedianPruner" in spec.pruner["_target_"]
+    trial = compose("train", spec.base_overrides + spec.trial_overrides + ["paths.output_dir=."])
+    demo = compose("train", ["paths.output_dir=."])
+    assert trial.trainer == demo.trainer and trial.data == demo.data and trial.model.loss == demo.model.loss
+    assert trial.test is False and trial.model.name == TUNED_SECTOR
+    (first,) = spec.enqueue
+    default = compose("train", spec.base_overrides + [f"{k}={v}" for k, v in first.items()] + ["paths.output_dir=."])
+    assert default.model.net == demo.model.net  # the enqueued trial is GAVA's own sector
+
+
+SECTOR_PARAMS = {"model.net.visual_matrix.speed_thresholds_kmh": "[40,70,100]",
+                 "model.net.visual_matrix.central_radii_m": "[20,40,60,80]", "model.net.visual_matrix.fringe_weight": 0.5,
+                 "model.net.visual_matrix.peripheral_weight": 0.1, "model.net.vision.nearby_radius_m": 12.5}
+
+
+def _study_with_one_trial(tmp_path, spec, params):
+    """A journal study of ``spec`` with one complete trial of ``params`` (no training)."""
+    from optuna.distributions import CategoricalDistribution, FloatDistribution
+    from optuna.storages.journal import JournalFileBackend
+
+    storage = optuna.storages.JournalStorage(JournalFileBackend(str(tmp_path / "study.journal")))
+    study = optuna.create_study(study_name=spec.study_name, storage=storage)
+    space = {name: CategoricalDistribution(d["choices"]) if d["type"] == "categorical"
+             else FloatDistribution(d["low"], d["high"]) for name, d in spec.search_space.items() if name in params}
+    overrides = spec.base_overrides + suggest_overrides(optuna.trial.FixedTrial(params), spec.search_space)
+    study.add_trial(optuna.trial.create_trial(params=params, distributions=space, value=6.0,
+                                              user_attrs={"overrides": overrides}))
+    study.set_user_attr("n_trials", spec.n_trials)
+    return study
+
+
+def test_the_exported_best_holds_the_searched_settings_not_the_trial_budget_and_says_how_far_the_study_is(tmp_path):
+    import yaml
+
+    from gava_lab.sweep import export_best
+
+    spec = SweepSpec.load(VISUAL_SECTOR)
+    study = _study_with_one_trial(tmp_path, spec, SECTOR_PARAMS)
+    path = export_best(study, spec, tmp_path)
+    text = path.read_text()
+    assert "1 of 24 trials finished (1 complete, 0 pruned), partial" in text.splitlines()[1]
+    assert "test" not in yaml.safe_load(text)
+    best = compose("train", ["+budget=campaign", "experiment=best/visual_sector", "paths.output_dir=.",
+                             f"hydra.searchpath=[file://{tmp_path / 'conf'}]"])
+    assert best.test is True and best.trainer.max_epochs == 4  # the campaign's budget, not the trial's
+    assert list(best.model.net.visual_matrix.speed_thresholds_kmh) == [40, 70, 100]
+    assert best.model.net.vision.nearby_radius_m == 12.5 and best.task_name == "visual_sector"
+
+
+def test_a_partial_study_says_how_many_of_its_trials_finished(tmp_path):
+    from gava_lab.reporting.study import progress
+
+    spec = SweepSpec.load(VISUAL_SECTOR)
+    study = _study_with_one_trial(tmp_path, spec, SECTOR_PARAMS)
+    pruned = study.ask()
+    study.tell(pruned, state=TrialState.PRUNED)
+    study.tell(study.ask(), state=TrialState.FAIL)
+    done = progress(study)
+    assert (done.finished, done.target, done.partial) == (2, 24, True)
+    assert done.text == "2 of 24 trials finished (1 complete, 1 pruned; 1 failed), partial"
+    assert not progress(study, target=2).partial and progress(study, target=2).text.endswith("1 failed)")
+    study.set_user_attr("n_trials", None)
+    assert progress(study).partial and progress(study).text.endswith("target unknown")
+
+
+def test_paths_inside_the_checkout_are_recorded_relative_to_it(tmp_path):
+    from gava_lab.sweep import CHECKOUT, recorded_location, recorded_path
+
+    inside = CHECKOUT / "results" / "optuna" / "visual_sector" / "trials" / "0000"
+    assert recorded_path(inside) == "results/optuna/visual_sector/trials/0000"
+    assert recorded_location(recorded_path(inside)) == inside
+    assert recorded_path(tmp_path) == str(tmp_path) and recorded_location(str(tmp_path)) == tmp_path

@@ -1,10 +1,11 @@
 # Issue 19, campaign 4: the rows run "as the budget allows", in the issue's order, 3 seeds each at
 # the campaign budget on the default data. Until a row has runs, the tables and results/README.md
-# list it as not run.
+# list it as not run. Its two speed-threshold rows are replaced by the visual-sector study and its
+# confirmation (sweeps/visual_sector.yaml, conf/campaign/sector_confirm.yaml).
 #   gava-lab campaign tables_extra [--workers 2] [--status]
 root: results/tables_extra
 seeds: [1, 2, 3]
-serves: [table1, table2, table1_published, speed_thresholds]
+serves: [table1, table2, table1_published]
 overrides:
   - +budget=campaign
 experiments:
@@ -14,5 +15,3 @@ experiments:
   gava_published: [experiment=table1_gava, model/output_form=published]
   stdan_published: [experiment=table1_stdan, model/output_form=published]
   cslstm_published: [experiment=table1_cslstm, model/output_form=published]
-  gava_thresholds_20_50_80: [experiment=table1_gava, "model.net.visual_matrix.speed_thresholds_kmh=[20,50,80]"]
-  gava_thresholds_40_70_100: [experiment=table1_gava, "model.net.visual_matrix.speed_thresholds_kmh=[40,70,100]"]

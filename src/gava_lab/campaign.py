@@ -6,6 +6,8 @@ A campaign is ``conf/campaign/<name>.yaml``::
     root: results/<name>            # where the runs go (relative to the checkout)
     seeds: [1, 2, 3]
     overrides: [...]                # every run: the budget and what the campaign holds fixed
+    searchpath: [...]               # optional: config folders Hydra searches besides conf/ (relative
+                                    # to the checkout), e.g. a study's exported best trial
     experiments:                    # name -> its own overrides, in the order they run
       gava: [experiment=table1_gava]
 
@@ -72,7 +74,8 @@ class CampaignRun:
 
     def config(self):
         """The run's training config as the campaign composes it now (composed once per run)."""
-        return _compose_run(tuple(o for o in self.overrides if not o.startswith(("hydra.", "ckpt_path="))))
+        return _compose_run(tuple(o for o in self.overrides if o.startswith("hydra.searchpath=")
+                                  or not o.startswith(("hydra.", "ckpt_path="))))
 
     def planned_steps(self) -> int | None:
         trainer = self.config().trainer
@@ -101,6 +104,17 @@ def load_campaign(name: str) -> dict[str, Any]:
     return spec
 
 
+def searchpath_override(spec: dict[str, Any]) -> list[str]:
+    """``hydra.searchpath=[file://<folder>,...]`` of the campaign's ``searchpath`` folders (none:
+    no override); a folder that does not exist is refused, naming it."""
+    folders = [Path(f) if Path(f).is_absolute() else REPO_ROOT / f for f in spec.get("searchpath") or []]
+    for folder in folders:
+        if not folder.is_dir():
+            raise FileNotFoundError(f"{spec.get('path', 'campaign')}: searchpath {folder} does not exist (yet); "
+                                    f"the campaign file's comment says what makes it")
+    return [f"hydra.searchpath=[{','.join(f'file://{f}' for f in folders)}]"] if folders else []
+
+
 def campaign_runs(spec: dict[str, Any], only: list[str] | None = None) -> list[CampaignRun]:
     """The campaign's runs, seeds outermost; with ``only``, those of the experiments that match one
     of its fnmatch patterns (a pattern that matches none is an error naming the experiments)."""
@@ -113,11 +127,12 @@ def campaign_runs(spec: dict[str, Any], only: list[str] | None = None) -> list[C
         experiments = {e: o for e, o in experiments.items() if any(fnmatch.fnmatchcase(e, p) for p in only)}
     root = Path(spec["root"])
     root = root if root.is_absolute() else REPO_ROOT / root
+    searchpath = searchpath_override(spec)
     runs = []
     for seed in spec["seeds"]:
         for exp, own in experiments.items():
             run_dir = root / exp / f"seed{seed}"
-            overrides = (*spec.get("overrides", []), *own, f"seed={seed}", f"hydra.run.dir={run_dir}",
+            overrides = (*spec.get("overrides", []), *searchpath, *own, f"seed={seed}", f"hydra.run.dir={run_dir}",
                          "ckpt_path=auto")
             runs.append(CampaignRun(exp, int(seed), run_dir, tuple(str(o) for o in overrides)))
     return runs
@@ -232,6 +247,8 @@ def shell_command(run: CampaignRun, cwd: Path | None = None) -> str:
             path = Path(override.split("=", 1)[1])
             if path.is_relative_to(cwd):
                 override = f"hydra.run.dir={path.relative_to(cwd)}"
+        elif override.startswith("hydra.searchpath="):
+            override = f"'{override.replace(f'file://{cwd}/', 'file://')}'"
         shown.append(override)
     return f"OMP_NUM_THREADS=1 gava-lab train {' '.join(shown)}"
 

@@ -233,9 +233,11 @@ def _with_checked_overrides(command: str, task: Callable[[DictConfig], object]) 
         from gava_lab.settings import check_overrides
 
         hydra_cfg = HydraConfig.get()
+        # the config folders the job was given (an Optuna study's exported best trial)
+        searchpath = [o for o in hydra_cfg.overrides.hydra if o.startswith("hydra.searchpath=")]
 
         def defaults(structural: list[str]) -> DictConfig:  # inside the app: Hydra's own compose
-            return compose(hydra_cfg.job.config_name, structural)
+            return compose(hydra_cfg.job.config_name, [*searchpath, *structural])
 
         check_overrides(cfg, list(hydra_cfg.overrides.task), defaults, COMMAND_OPTIONS.get(command))
         return task(cfg)

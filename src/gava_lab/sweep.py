@@ -1,14 +1,19 @@
 """Optuna studies over Hydra configs: ``gava-lab sweep sweeps/<name>.yaml [--workers N]``.
 
-A sweep file names the base experiment (Hydra overrides), the search space, the objective
-(a validation metric logged by the LightningModule, ``val/rmse_5s`` by default), its
-direction, the sampler, the pruner and the number of trials. Each trial composes the training
-config with its overrides, trains with Optuna's Lightning pruning callback reporting the
-objective after every validation epoch, and records its run directory under the sweep
-directory. Storage is an Optuna journal file in the sweep directory by default (safe for many
+A sweep file names the base experiment (Hydra overrides), the overrides of each trial's
+budget that the exported best leaves out (``trial_overrides``, e.g. ``test=false``), the search
+space, the objective (a validation metric logged by the LightningModule, ``val/rmse_5s`` by
+default), its direction, the sampler, the pruner, the number of trials, the trials to run first
+(``enqueue``: parameter values, e.g. the default settings) and the sweep directory
+(``sweep_dir``, relative to the checkout; default ``logs/sweeps/<study>``). Each trial composes
+the training config with its overrides, trains with Optuna's Lightning pruning callback reporting
+the objective after every validation epoch, and records its run directory under the sweep
+directory (paths inside the checkout as relative ones, in the journal and in the run's records).
+Storage is an Optuna journal file in the sweep directory by default (safe for many
 local processes) or any RDB URL (``sqlite:///...``, ``postgresql://...``) shared by machines,
 with heartbeats so that trials of a killed worker are failed and redone. Rerunning the same
-command resumes the study until ``n_trials`` trials are complete or pruned: a trial killed after
+command resumes the study until ``n_trials`` trials are complete or pruned (the study records
+that target, so a partial study says "n of N"): a trial killed after
 its run wrote ``metrics.json`` is recorded from it, one killed earlier is marked FAIL and its
 parameters are tried once more (journal storage). A sweep in which no trial completed exits
 with status 1. The best trial is exported as an experiment config under the study's own directory,
@@ -52,10 +57,26 @@ from optuna.trial import TrialState
 
 from gava_lab.config import CONF_DIR, compose, composition_message
 from gava_lab.files import write_atomic
-from gava_lab.runs import METRICS_FILE
+from gava_lab.reporting.study import TARGET_ATTR, progress
+from gava_lab.runs import METRICS_FILE, make_portable
 
 log = logging.getLogger(__name__)
 FINISHED = (TrialState.COMPLETE, TrialState.PRUNED)
+CHECKOUT = CONF_DIR.parent
+
+
+def recorded_path(path: str | os.PathLike) -> str:
+    """A path as the study records it: relative to the checkout when inside it."""
+    path = Path(path).absolute()
+    return str(path.relative_to(CHECKOUT)) if path.is_relative_to(CHECKOUT) else str(path)
+
+
+def recorded_location(text: str) -> Path:
+    """The path :func:`recorded_path` recorded."""
+    path = Path(text)
+    return path if path.is_absolute() else CHECKOUT / path
+
+
 _ENTRY_KEYS = {
     "float": ("type", "low", "high", "log", "step", "when"),
     "int": ("type", "low", "high", "log", "step", "when"),
@@ -119,6 +140,22 @@ def _values(dist: dict[str, Any]) -> list[Any]:
     return list(dist["choices"]) if dist["type"] == "categorical" else [dist["low"], dist["high"]]
 
 
+def _check_enqueued(index: int, params: Any, space: dict[str, dict[str, Any]]) -> None:
+    """Refuse an ``enqueue`` entry that names no search-space entry or lies outside one."""
+    where = f"enqueue[{index}]"
+    if not isinstance(params, dict) or not params:
+        raise ValueError(f"{where}: expected a mapping of search-space entries to values, got {params!r}")
+    for name, value in params.items():
+        if name not in space:
+            raise ValueError(f"{where}: {name} is no entry of the search space")
+        dist = space[name]
+        if dist["type"] == "categorical":
+            if value not in dist["choices"]:
+                raise ValueError(f"{where}: {name}={value!r} is none of its choices {dist['choices']}")
+        elif not _number(value, integer=dist["type"] == "int") or not dist["low"] <= value <= dist["high"]:
+            raise ValueError(f"{where}: {name}={value!r} lies outside [{dist['low']}, {dist['high']}]")
+
+
 @dataclass
 class SweepSpec:
     study_name: str
@@ -126,12 +163,14 @@ class SweepSpec:
     n_trials: int = 20
     config_name: str = "train"
     base_overrides: list[str] = field(default_factory=list)
+    trial_overrides: list[str] = field(default_factory=list)
     objective: str = "val/rmse_5s"
     direction: str = "minimize"
     sampler: dict[str, Any] = field(default_factory=lambda: {"_target_": "optuna.samplers.TPESampler", "seed": 0})
     pruner: dict[str, Any] = field(default_factory=lambda: {"_target_": "optuna.pruners.MedianPruner"})
     storage: str | None = None
     sweep_dir: str | None = None
+    enqueue: list[dict[str, Any]] = field(default_factory=list)
     source: str = ""
 
     @classmethod
@@ -173,16 +212,29 @@ class SweepSpec:
                              f"every trial would train the same settings")
         if raw.get("direction", "minimize") not in ("minimize", "maximize"):
             raise ValueError(f"{path}: direction must be 'minimize' or 'maximize'")
-        if not isinstance(raw.get("base_overrides", []), list):
-            raise ValueError(f"{path}: base_overrides must be a list of Hydra overrides")
+        for key in ("base_overrides", "trial_overrides"):
+            if not isinstance(raw.get(key, []), list):
+                raise ValueError(f"{path}: {key} must be a list of Hydra overrides")
+        if not isinstance(raw.get("enqueue", []), list):
+            raise ValueError(f"{path}: enqueue must be a list of parameter mappings")
+        for index, params in enumerate(raw.get("enqueue", [])):
+            try:
+                _check_enqueued(index, params, space)
+            except ValueError as err:
+                raise ValueError(f"{path}: {err}") from None
         spec = cls(**raw, source=str(path))
         spec.base_overrides = list(spec.base_overrides) + list(extra_overrides or [])
         return spec
 
     @property
+    def recorded_source(self) -> str:
+        """The sweep file, relative to the checkout when inside it."""
+        return recorded_path(self.source) if self.source else ""
+
+    @property
     def directory(self) -> Path:
         if self.sweep_dir:
-            return Path(self.sweep_dir)
+            return recorded_location(self.sweep_dir)
         cfg = compose(self.config_name, self.base_overrides + ["paths.output_dir=."])
         return Path(cfg.paths.log_dir) / "sweeps" / self.study_name
 
@@ -218,11 +270,12 @@ def check_sweep(spec: SweepSpec) -> None:
         except ValueError as err:
             raise ValueError(f"{spec.source}: {where}: {err}") from None
 
-    check(list(spec.base_overrides), "overrides")
+    base = list(spec.base_overrides) + list(spec.trial_overrides)
+    check(base, "overrides")
     for name, dist in spec.search_space.items():
         conditions = [f"{key}={value}" for key, value in (dist.get("when") or {}).items()]
         for value in _values(dist):
-            check(list(spec.base_overrides) + conditions + [f"{name}={value}"], f"search_space.{name}={value}")
+            check(base + conditions + [f"{name}={value}"], f"search_space.{name}={value}")
 
 
 def suggest_overrides(trial: optuna.Trial, space: dict[str, dict[str, Any]]) -> list[str]:
@@ -256,9 +309,9 @@ def _objective(spec: SweepSpec, directory: Path):
     def objective(trial: optuna.Trial) -> float:
         overrides = spec.base_overrides + suggest_overrides(trial, spec.search_space)
         run_dir = directory / "trials" / f"{trial.number:04d}"
-        cfg = compose(spec.config_name, overrides + [f"paths.output_dir={run_dir}"])
+        cfg = compose(spec.config_name, overrides + spec.trial_overrides + [f"paths.output_dir={run_dir}"])
         trial.set_user_attr("overrides", overrides)
-        trial.set_user_attr("run_dir", str(run_dir))
+        trial.set_user_attr("run_dir", recorded_path(run_dir))
         pruning = PyTorchLightningPruningCallback(trial, monitor=spec.objective)
         try:
             summary = train(cfg, extra_callbacks=[pruning], kind="trial")
@@ -266,6 +319,9 @@ def _objective(spec: SweepSpec, directory: Path):
             if not isinstance(err, optuna.TrialPruned):
                 trial.set_user_attr("error", user_error_message(err) or f"{type(err).__name__}: {err}")
             raise
+        finally:
+            if run_dir.absolute().is_relative_to(CHECKOUT):
+                make_portable(run_dir, CHECKOUT)
         value = summary.get("validation", {}).get(spec.objective)
         if value is None:
             raise RuntimeError(f"trial {trial.number}: the run logged no {spec.objective!r}")
@@ -331,7 +387,7 @@ def recover_interrupted_trials(study: optuna.Study, objective: str) -> tuple[int
     interrupted too is not retried again). Returns (recorded, failed)."""
     recorded = failed = 0
     for trial in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
-        run_dir = Path(trial.user_attrs["run_dir"]) if trial.user_attrs.get("run_dir") else None
+        run_dir = recorded_location(trial.user_attrs["run_dir"]) if trial.user_attrs.get("run_dir") else None
         value = finished_value(run_dir, objective) if run_dir is not None else None
         if value is not None:
             study._storage.set_trial_user_attr(trial._trial_id, "recovered", True)
@@ -355,7 +411,11 @@ def run_sweep(spec: SweepSpec, workers: int = 1) -> optuna.Study:
     study = optuna.create_study(
         study_name=spec.study_name, storage=storage, direction=spec.direction, load_if_exists=True
     )
-    study.set_user_attr("sweep_file", spec.source)
+    study.set_user_attr("sweep_file", spec.recorded_source)
+    study.set_user_attr(TARGET_ATTR, spec.n_trials)
+    if not study.trials:
+        for params in spec.enqueue:
+            study.enqueue_trial(params)
     if not spec.storage:
         recorded, failed = recover_interrupted_trials(study, spec.objective)
         if recorded:
@@ -365,7 +425,7 @@ def run_sweep(spec: SweepSpec, workers: int = 1) -> optuna.Study:
     done = len(study.get_trials(deepcopy=False, states=FINISHED))
     remaining = max(0, spec.n_trials - done)
     print(f"study {spec.study_name}: {done} of {spec.n_trials} trials finished; running {remaining} "
-          f"with {workers} worker(s); storage {spec.storage or directory / 'study.journal'}", flush=True)
+          f"with {workers} worker(s); storage {spec.storage or recorded_path(directory / 'study.journal')}", flush=True)
     shares = [remaining // workers + (i < remaining % workers) for i in range(workers)]
     if workers == 1:
         _worker(spec, str(directory), shares[0], 0, done)
@@ -389,8 +449,9 @@ def run_sweep(spec: SweepSpec, workers: int = 1) -> optuna.Study:
                          f"failed){first}")
     if complete:
         path = export_best(study, spec, directory)
-        print(f"best trial {study.best_trial.number}: {spec.objective} = {study.best_value:.4f}; "
-              f"experiment config {path}; run it with\n  {best_command(spec, directory)}")
+        print(f"best trial {study.best_trial.number}; {progress(study, spec.n_trials).text}: {spec.objective} = "
+              f"{study.best_value:.4f}; experiment config {recorded_path(path)}; run it with\n  "
+              f"{best_command(spec, directory)}")
     return study
 
 
@@ -400,13 +461,15 @@ def best_search_path(directory: Path) -> Path:
 
 
 def best_command(spec: SweepSpec, directory: Path) -> str:
-    return (f"gava-lab {spec.config_name} 'hydra.searchpath=[file://{best_search_path(directory)}]' "
+    """The command that trains the exported best trial (from the checkout, when the study is in it)."""
+    return (f"gava-lab {spec.config_name} 'hydra.searchpath=[file://{recorded_path(best_search_path(directory))}]' "
             f"experiment=best/{spec.study_name}")
 
 
 def export_best(study: optuna.Study, spec: SweepSpec, directory: Path, conf_dir: Path = CONF_DIR) -> Path:
     """Write the best trial as an experiment config of the study's directory:
-    ``<directory>/conf/experiment/best/<study>.yaml``."""
+    ``<directory>/conf/experiment/best/<study>.yaml``: its experiment and parameters, without
+    the ``trial_overrides`` of its budget."""
     overrides = study.best_trial.user_attrs.get("overrides") or (
         spec.base_overrides + [f"{k}={v}" for k, v in study.best_trial.params.items()]
     )
@@ -427,7 +490,8 @@ def export_best(study: optuna.Study, spec: SweepSpec, directory: Path, conf_dir:
     body = {"defaults": [*groups, "_self_"], **values}
     header = (
         "# @package _global_\n"
-        f"# Best trial {study.best_trial.number} of Optuna study '{spec.study_name}' ({spec.source}):\n"
+        f"# Best trial {study.best_trial.number} of Optuna study '{spec.study_name}' ({spec.recorded_source}), "
+        f"{progress(study, spec.n_trials).text}:\n"
         f"# {spec.objective} = {study.best_value:.6g}. Generated by gava-lab sweep; run it with\n"
         f"#   {best_command(spec, directory)}\n"
     )
@@ -452,5 +516,5 @@ def main(argv: list[str] | None = None) -> None:
     if args.n_trials is not None:
         spec.n_trials = args.n_trials
     if args.sweep_dir:
-        spec.sweep_dir = args.sweep_dir
+        spec.sweep_dir = str(Path(args.sweep_dir).absolute())
     run_sweep(spec, workers=args.workers)

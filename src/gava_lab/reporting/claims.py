@@ -14,7 +14,15 @@ every campaign does; Welch's interval otherwise), divided by B's mean. Verdicts:
 
 A claim over several comparisons (``A`` worst of several, ``A`` best at every horizon) holds
 when each of its comparisons holds, does not hold when any does not, and is inconclusive
-otherwise. Beside that verdict:
+otherwise.
+
+One claim is ours, not the paper's: that GAVA's default visual sector (the paper's speed
+thresholds and end sectors, Sec. III-C) is as good as the best sector of the Optuna study
+(``sweeps/visual_sector.yaml``; its best trial trained at the campaign budget by the campaign
+``sector_confirm``, model :data:`TUNED_SECTOR`), paired by seed with ``table1_core``'s GAVA. As
+every comparison it is judged by the sign of the interval: it does not hold when the tuned sector
+is better, holds when it is worse, and an inconclusive verdict says that these seeds see no
+difference, within the minimum detectable effect beside it. Beside that verdict:
 
 - the paper's effect: ``rejected`` when the interval of our relative effect excludes the one
   the paper's NGSIM tables give (our data and budget are not the paper's, so this says that
@@ -77,6 +85,7 @@ def _every_horizon(better: str, others: tuple[str, ...]) -> tuple[Comparison, ..
 
 
 BASELINES = ("STDAN", "CS-LSTM", "S-LSTM")
+TUNED_SECTOR = "GAVA (tuned sector)"  # model.name of the visual-sector study's trials and best trial
 CLAIMS = (
     Claim("gava_below_stdan", "GAVA's 5 s RMSE is below STDAN's, the best baseline (NGSIM: 15.2% in the text, "
           "14.7% in Table I; Sec. V-A)", (Comparison("GAVA", "STDAN"),)),
@@ -93,6 +102,9 @@ CLAIMS = (
           (Comparison("GAVA", "GAVA (-VM)"),)),
     Claim("nvm_worse", "Adding the features the visual matrix did not weigh makes it worse: GAVA (+NVM) is worse "
           "than GAVA at 5 s (Sec. V-C)", (Comparison("GAVA", "GAVA (+NVM)"),)),
+    Claim("paper_sector_as_good", "The paper's speed thresholds are as good as the best found: GAVA (tuned sector), "
+          "the best trial of the Optuna study of the visual sector, is no better than GAVA at 5 s (ours; Sec. III-C)",
+          (Comparison("GAVA", TUNED_SECTOR),)),
 )
 
 

@@ -1,9 +1,11 @@
 """Optuna studies as ``gava-lab sweep`` leaves them (``<sweep_dir>/study.journal``, or an RDB
-URL): finding them, a trials table and the ``optuna.visualization.matplotlib`` figures."""
+URL): finding them, their progress against the trials they are to finish, a trials table and
+the ``optuna.visualization.matplotlib`` figures."""
 
 from __future__ import annotations
 
 import warnings
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -12,12 +14,54 @@ import pandas as pd
 from optuna.trial import TrialState
 
 JOURNAL_FILE = "study.journal"
+TARGET_ATTR = "n_trials"  # the study's user attribute (set by gava-lab sweep): the trials it is to finish
 
 
-def find_journals(root: str | Path) -> list[Path]:
-    """Every ``study.journal`` under ``root`` (sorted)."""
-    root = Path(root)
-    return sorted(root.rglob(JOURNAL_FILE)) if root.exists() else []
+def find_journals(roots) -> list[Path]:
+    """Every ``study.journal`` under ``roots`` (one folder or a list), root by root, each sorted;
+    a journal reached from two roots is listed once."""
+    found: dict[Path, Path] = {}
+    for root in map(Path, [roots] if isinstance(roots, (str, Path)) else roots):
+        for path in sorted(root.rglob(JOURNAL_FILE)) if root.exists() else []:
+            found.setdefault(path.resolve(), path)
+    return list(found.values())
+
+
+@dataclass(frozen=True)
+class Progress:
+    """A study's trials by state against its target (None where the study recorded none)."""
+
+    complete: int
+    pruned: int
+    failed: int
+    running: int
+    target: int | None
+
+    @property
+    def finished(self) -> int:
+        return self.complete + self.pruned
+
+    @property
+    def partial(self) -> bool:
+        """Fewer trials finished than the target, or no target recorded."""
+        return self.target is None or self.finished < self.target
+
+    @property
+    def text(self) -> str:
+        """``'10 of 24 trials finished (8 complete, 2 pruned; 1 failed), partial'``."""
+        others = [f"{n} {name}" for n, name in ((self.failed, "failed"), (self.running, "running")) if n]
+        detail = f"{self.complete} complete, {self.pruned} pruned" + (f"; {', '.join(others)}" if others else "")
+        if self.target is None:
+            return f"{self.finished} trials finished ({detail}), target unknown"
+        return f"{self.finished} of {self.target} trials finished ({detail})" + (", partial" if self.partial else "")
+
+
+def progress(study: optuna.Study, target: int | None = None) -> Progress:
+    """The study's :class:`Progress` against ``target`` (default: the one it recorded)."""
+    counts = Counter(t.state for t in study.get_trials(deepcopy=False))
+    target = target if target is not None else study.user_attrs.get(TARGET_ATTR)
+    return Progress(counts[TrialState.COMPLETE], counts[TrialState.PRUNED], counts[TrialState.FAIL],
+                    counts[TrialState.RUNNING], target)
 
 
 def open_storage(location: str | Path):
@@ -82,6 +126,7 @@ def study_figures(study: optuna.Study, importance_trees: int = 64, seed: int = 0
     from optuna.visualization import matplotlib as ovm
 
     out = StudyFigures()
+    done = progress(study)
     complete = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
     if not complete:
         states = pd.Series([t.state.name for t in study.trials]).value_counts().to_dict()
@@ -108,7 +153,7 @@ def study_figures(study: optuna.Study, importance_trees: int = 64, seed: int = 0
             ax = ax.flat[0] if hasattr(ax, "flat") else ax
             ax.figure.set_size_inches(7, 4.2)
             suffix = f" ({evaluator_name})" if name == "importances" else ""
-            ax.set_title(f"{study.study_name}: {ax.get_title() or name}{suffix}")
+            ax.set_title(f"{study.study_name}, {done.text}\n{ax.get_title() or name}{suffix}", fontsize=9)
             ax.figure.tight_layout()
             out.figures[name] = ax.figure
     return out
