@@ -24,7 +24,8 @@
 # - RMSE against the AV penetration rate of the simulated traffic (SUMO runs at several
 #   `simulation.vehicles.av_penetration`);
 # - where the visual matrix helps: GAVA against GAVA (-VM) on the same data and seed, per speed
-#   bin and automation type (`gain = RMSE(-VM) - RMSE(GAVA)`, positive when the matrix helps).
+#   bin and automation type (`gain = RMSE(-VM) - RMSE(GAVA)`, positive when the matrix helps);
+# - the same pair trained on shares of the training vehicles (issue 35, data efficiency).
 
 # %% tags=["parameters"]
 RESULTS_ROOT = None  # run directories (metrics.json + config.yaml) under one folder or a list; None: ../results (the tables' rows), with the runs under ../logs beside them as rows of their own
@@ -37,6 +38,7 @@ PENETRATION_EXPERIMENTS = ["gava_sumo", "table1_gava", "table2_no_vm"]
 HORIZON_S = 5  # horizon of the figures
 OURS = "GAVA"
 REFERENCE = "GAVA (-VM)"  # the variant without the visual matrix
+SCENARIO = None  # the SUMO scenario (simulation.name) of the runs on shares of the training vehicles; None: the main job's, as in the claims ledger
 
 # %%
 from pathlib import Path
@@ -46,7 +48,7 @@ import pandas as pd
 from IPython.display import display
 
 from gava_lab import results
-from gava_lab.reporting import compare, experiments, groups, plots, runinfo
+from gava_lab.reporting import claims, compare, data_efficiency, experiments, groups, plots, runinfo
 from gava_lab.reporting.outputs import NotebookOutputs
 
 ROOTS = runinfo.results_roots(RESULTS_ROOT)
@@ -171,6 +173,35 @@ elif gain_tables:
     display(gains)
     fig = plots.paired_gain_figure(gains, f"RMSE(-VM) - RMSE(GAVA) at {HORIZON_S} s (m)", what="visual-matrix gain")
     out.figure(plots.add_note(fig, note), "vm_gain")
+
+# %% [markdown]
+# ## The visual matrix against the share of training vehicles
+#
+# GAVA and GAVA (-VM) trained on 5% and 20% of the training vehicles (`data.train_fraction`, the
+# smaller share inside the larger for one seed) at the same budget in steps, beside the whole
+# split (the Table I and II runs), each tested on the whole test split: the runs the claims
+# ledger judges for "the visual matrix helps most when data is scarce" (notebook 03,
+# `results/README.md`). A cell with one seed is a point without an interval; each says how many
+# of the campaign's seeds it has, and a share not run yet stays empty.
+
+# %%
+share_runs = data_efficiency.pair_runs(claims.default_runs(ROOTS[0], scenario=SCENARIO))
+share_summary = data_efficiency.share_summary(share_runs, metric)
+share_gains = data_efficiency.paired_by_share(share_runs, metric)
+unfinished = data_efficiency.unfinished(share_summary)
+if unfinished:
+    out.missing(f"runs of campaign {data_efficiency.CAMPAIGN}", data_efficiency.COMMAND, "; ".join(unfinished) + ".")
+if len(share_summary):
+    out.table(share_summary, "data_efficiency", title=f"RMSE (m) at {HORIZON_S} s against the share of the training "
+              "vehicles, " + plots.ci_phrase(share_summary),
+              display=compare.format_summary(share_summary, ["model", "train_fraction"], [metric]))
+    display(compare.format_summary(share_summary, ["model", "train_fraction"], [metric]))
+    out.table(share_gains, "data_efficiency_gain", title=f"RMSE({data_efficiency.REFERENCE}) - "
+              f"RMSE({data_efficiency.OURS}) at {HORIZON_S} s (m), paired by seed within a share; positive: the "
+              "visual matrix helps")
+    display(share_gains)
+    fig = data_efficiency.figure(share_summary, share_gains, metric)
+    out.figure(plots.add_note(fig, results.budget_note(share_runs)), "data_efficiency")
 
 # %%
 manifest = out.finish()

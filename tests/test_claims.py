@@ -104,11 +104,15 @@ def test_the_ledger_reads_one_setting_of_the_committed_runs():
     def finished(campaign: str) -> set[Path]:
         return {p.parent.resolve() for p in (ROOT / "results" / campaign).rglob("metrics.json")}
 
-    read = {(ROOT / d).resolve() for d in claims.default_runs(ROOT / "results")["run_dir"]}
+    frame = claims.default_runs(ROOT / "results")
+    whole = frame["train_fraction"] == 1.0
+    read = {(ROOT / d).resolve() for d in frame.loc[whole, "run_dir"]}
     assert finished("table1_core") and finished("table2_core")
     assert finished("table1_core") | finished("table2_core") <= read
     assert read <= finished("table1_core") | finished("table2_core") | finished("tables_extra")
     assert not read & (finished("time_stride") | finished("mixed_autonomy"))
+    # the runs on shares of the training vehicles are read as such, for our claim alone
+    assert {(ROOT / d).resolve() for d in frame.loc[~whole, "run_dir"]} == finished("data_efficiency")
 
 
 def test_an_interval_that_excludes_the_paper_effect_rejects_it_and_one_that_holds_it_does_not():
@@ -170,6 +174,116 @@ def test_the_committed_ledger_says_what_its_intervals_cover_and_where_each_run_w
     block = claims.read_block(ROOT / "results" / "README.md")
     assert "training seeds on one simulation (SUMO seed 42)" in block
     frame = claims.default_runs(ROOT / "results")
-    gava = frame[frame["model"] == "GAVA"].sort_values("seed")
+    gava = frame[(frame["model"] == "GAVA") & (frame["train_fraction"] == 1.0)].sort_values("seed")
     steps = ", ".join(f"s{int(r.seed)} {int(r.tested_step):,}" for r in gava.itertuples())
     assert f"GAVA {steps};" in block
+
+
+# --- ours: the visual matrix helps most when data is scarce -----------------------------------
+
+SCARCE = "vm_helps_most_when_scarce"
+PAIR = {"GAVA": "table1_gava", "GAVA (-VM)": "table2_no_vm"}
+
+
+def share_tree(root: Path, rmse: dict[tuple[str, float], list[float]]) -> Path:
+    """Finished run directories as the campaigns leave them, with what the ledger reads:
+    ``{(model, share): [5 s RMSE of seed 1, 2, ...]}``; share 1.0 is the whole split."""
+    import json
+
+    import yaml
+
+    for (model, share), values in rmse.items():
+        experiment = PAIR[model]
+        for seed, value in enumerate(values, start=1):
+            own = [] if share == 1.0 else ["data.min_epoch_batches=500", f"data.train_fraction={share}"]
+            run = root / ("table_core" if share == 1.0 else "data_efficiency") / f"{experiment}_{share}" / f"seed{seed}"
+            (run / ".hydra").mkdir(parents=True)
+            (run / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(
+                ["+budget=campaign", *own, f"experiment={experiment}", f"seed={seed}", "ckpt_path=auto"]))
+            (run / "config.yaml").write_text(yaml.safe_dump({
+                "task_name": experiment, "seed": seed, "dataset": {"name": "sumo"},
+                "data": {"train_fraction": None if share == 1.0 else share},
+                "simulation": {"name": "default", "seed": 42, "vehicles": {"av_penetration": 0.3}}}))
+            (run / "metrics.json").write_text(json.dumps({
+                "kind": "train", "experiment": experiment, "seed": seed, "model": model, "global_step": 2000,
+                "tested": {"global_step": 1000}, "models": {model: {"num_samples": 100, "rmse_5s": value}}}))
+    return root
+
+
+def scarce_line(root: Path) -> pd.Series:
+    frame = claims.default_runs(root)
+    return claims.ledger(frame).set_index(pd.Index([c.key for c in claims.CLAIMS])).loc[SCARCE]
+
+
+WHOLE = {("GAVA", 1.0): [5.40, 5.45, 5.50], ("GAVA (-VM)", 1.0): [5.41, 5.47, 5.50]}  # removing V: +0.2%
+SCARCE_HURTS = {("GAVA", 0.05): [6.00, 6.05, 6.10], ("GAVA (-VM)", 0.05): [6.50, 6.52, 6.60]}  # +7.6%
+
+
+def test_our_claim_holds_when_removing_the_matrix_hurts_most_on_the_scarce_share(tmp_path):
+    tree = share_tree(tmp_path, {**WHOLE, **SCARCE_HURTS})
+    line = scarce_line(tree)
+    assert line["verdict"] == claims.HOLDS and line["claim"].startswith("Ours, not the paper's")
+    assert line["paper"] == line["paper's effect"] == "-"
+    assert line["seeds"] == "5%: 3 of 3, 100%: 3 of 3 (paired)"
+    assert line["detectable"].startswith("5%: ") and line["detectable"].endswith(" pp")
+    # the contrast is the 5% effect minus the 100% one, each the ledger's (B - A) / B
+    every = {**WHOLE, **SCARCE_HURTS}
+    effect = {share: 1 - np.mean(every["GAVA", share]) / np.mean(every["GAVA (-VM)", share]) for share in (0.05, 1.0)}
+    parts = claims.comparisons(claims.default_runs(tree))
+    rows = parts[parts["claim"] == SCARCE]
+    assert rows["effect"].tolist() == pytest.approx([effect[0.05], effect[0.05] - effect[1.0]])
+    assert rows["paired"].all() and rows["difference_m"].isna().tolist() == [False, True]
+    # the paper's claims read the whole split only
+    assert parts.set_index("claim").loc["vm_helps", "effect"] == pytest.approx(effect[1.0])
+
+
+def test_our_claim_does_not_hold_where_the_matrix_helps_less_or_hurts_on_the_scarce_share(tmp_path):
+    helps_at_whole = {("GAVA", 1.0): [5.00, 5.05, 5.10], ("GAVA (-VM)", 1.0): [5.50, 5.52, 5.60]}  # +8.6%
+    smaller = share_tree(tmp_path / "a", {**helps_at_whole, ("GAVA", 0.05): [6.00, 6.05, 6.10],
+                                          ("GAVA (-VM)", 0.05): [6.10, 6.16, 6.20]})  # +1.7%: helps, but less
+    parts = claims.comparisons(claims.default_runs(smaller))
+    rows = parts[parts["claim"] == SCARCE]
+    assert rows["verdict"].tolist() == [claims.HOLDS, claims.FAILS]
+    assert scarce_line(smaller)["verdict"] == claims.FAILS
+    hurts = share_tree(tmp_path / "b", {**WHOLE, ("GAVA", 0.05): SCARCE_HURTS["GAVA (-VM)", 0.05],
+                                        ("GAVA (-VM)", 0.05): SCARCE_HURTS["GAVA", 0.05]})
+    assert scarce_line(hurts)["verdict"] == claims.FAILS
+
+
+def test_our_claim_is_inconclusive_with_one_seed_and_not_run_without_the_share(tmp_path):
+    one_seed = share_tree(tmp_path / "a", {**WHOLE, ("GAVA", 0.05): [6.00], ("GAVA (-VM)", 0.05): [6.50]})
+    line = scarce_line(one_seed)
+    assert line["verdict"] == line["Holm"] == claims.INCONCLUSIVE
+    assert line["seeds"] == "5%: 1 of 3, 100%: 3 of 3"
+    assert line["measured"].startswith("5%: +7.7% (n = 1, no CI); 100%: +0.2% ± ")
+    assert line["measured"].endswith("5% minus 100%: +7.5 pp (n = 1, no CI)") and line["detectable"] == "-"
+    # no interval, no p-value: Holm's family is the paper's comparisons alone
+    parts = claims.comparisons(claims.default_runs(one_seed))
+    assert parts.loc[parts["claim"] == SCARCE, "p_value"].isna().all()
+    line = scarce_line(share_tree(tmp_path / "b", WHOLE))
+    assert line["verdict"] == claims.NOT_RUN and line["seeds"] == "5%: 0 of 3, 100%: 3 of 3"
+    assert line["measured"] == "5%: not run; 100%: +0.2% ± 0.5; 5% minus 100%: not run"
+
+
+def test_the_data_efficiency_figure_shows_each_cell_with_its_seeds(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from gava_lab.reporting import data_efficiency
+
+    runs = claims.default_runs(share_tree(tmp_path, {**WHOLE, ("GAVA", 0.05): [6.00], ("GAVA (-VM)", 0.05): [6.50]}))
+    summary = data_efficiency.share_summary(runs, "rmse_5s")
+    gains = data_efficiency.paired_by_share(runs, "rmse_5s")
+    assert summary[["model", "train_fraction", "n"]].values.tolist() == [
+        ["GAVA", 0.05, 1], ["GAVA", 1.0, 3], ["GAVA (-VM)", 0.05, 1], ["GAVA (-VM)", 1.0, 3]]
+    assert gains["gain"].tolist() == pytest.approx([0.5, np.mean([0.01, 0.02, 0.0])])
+    assert gains["pairs"].tolist() == [1, 3] and np.isnan(gains["gain_ci95"].iloc[0])
+    assert data_efficiency.unfinished(summary) == ["GAVA at 5%: 1 of 3 seeds", "GAVA at 20%: 0 of 3 seeds",
+                                                   "GAVA (-VM) at 5%: 1 of 3 seeds", "GAVA (-VM) at 20%: 0 of 3 seeds"]
+    fig = data_efficiency.figure(summary, gains, "rmse_5s")
+    labels = [t.get_text() for ax in fig.axes for t in ax.texts]
+    assert labels.count("n = 1 of 3, no CI") == 3 and labels.count("n = 3 of 3") == 3
+    assert "not run yet: 20%" in fig._suptitle.get_text()
+    plt.close(fig)

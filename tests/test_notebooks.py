@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 
 from gava_lab import results
-from gava_lab.reporting import claims, compare, experiments
+from gava_lab.reporting import claims, compare, data_efficiency, experiments
 from gava_lab.reporting.notebooks import run_notebook
 from gava_lab.runs import RunDir
 from helpers import TINY, TINY_GAVA, run_cli
@@ -49,7 +49,7 @@ PARAMETERS = {
     "01_visual_sector": lambda home: {"DATA_DIR": str(home / "data")},
     "02_main_results": lambda home: {"HORIZON_S": HORIZON},
     "04_qualitative": lambda home: {"SPLIT": "train"},
-    "06_mixed_autonomy": lambda home: {"HORIZON_S": HORIZON},
+    "06_mixed_autonomy": lambda home: {"HORIZON_S": HORIZON, "SCENARIO": "tiny"},
 }
 _EXECUTED: dict = {}
 
@@ -203,6 +203,14 @@ def test_06_mixed_autonomy(tiny_results):
     assert gain.loc[gain["by"] == "overall", "gain"].item() == pytest.approx(expected)
     # every run is at one penetration rate: the notebook names the command for the others
     assert experiments.preset_command("av_penetration") in [m["command"] for m in manifest["missing"]]
+    # the whole split's cells of the data-efficiency figure, and the campaign for the other shares
+    expect(manifest, "data_efficiency.csv", "data_efficiency.png", "data_efficiency_gain.csv")
+    shares = pd.read_csv(out / "data_efficiency.csv")
+    assert shares["train_fraction"].tolist() == [1.0, 1.0] and shares["n"].tolist() == [2, 2]
+    _same(shares.drop(columns="train_fraction"), _summary(tiny_results, TABLE2, metrics=[column]), ["model"],
+          [column, f"{column}_ci95"])
+    assert pd.read_csv(out / "data_efficiency_gain.csv")["gain"].item() == pytest.approx(expected)
+    assert data_efficiency.COMMAND in [m["command"] for m in manifest["missing"]]
 
 
 def test_07_scene_explorer(tiny_results):

@@ -7,6 +7,8 @@
 - :mod:`~gava_lab.reporting.runinfo`: config facts of run directories (thresholds, AV
   penetration, overrides) and comparable-run selection.
 - :mod:`~gava_lab.reporting.groups`: errors per speed bin / automation type, paired gains.
+- :mod:`~gava_lab.reporting.data_efficiency`: GAVA and GAVA (-VM) against the share of the
+  training vehicles (notebook 06, the claims ledger's row of ours).
 - :mod:`~gava_lab.reporting.plots`, :mod:`~gava_lab.reporting.sector` (Fig. 1),
   :mod:`~gava_lab.reporting.scenes` (Fig. 3), :mod:`~gava_lab.reporting.study` (Optuna).
 - :mod:`~gava_lab.reporting.explorer`: the interactive scene explorer (notebook 07);

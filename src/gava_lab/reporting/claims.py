@@ -1,6 +1,7 @@
 """The claims ledger: each claim of the paper's experiments (Liao et al., ICRA 2024, Sec. V,
 "Experimental Results" and "Ablation Studies") in one line, our measured effect with its 95%
-confidence interval over training seeds, and a verdict computed from the runs.
+confidence interval over training seeds, and a verdict computed from the runs; then the claims
+of ours (marked so), judged the same way.
 
 A claim compares the test RMSE at one horizon of model A against model B (A below B: A is
 better). The effect is ``(B - A) / B`` of the seed means; its interval comes from the per-seed
@@ -14,7 +15,15 @@ every campaign does; Welch's interval otherwise), divided by B's mean. Verdicts:
 
 A claim over several comparisons (``A`` worst of several, ``A`` best at every horizon) holds
 when each of its comparisons holds, does not hold when any does not, and is inconclusive
-otherwise. Beside that verdict:
+otherwise.
+
+A comparison may be of runs trained on a share of the training vehicles (``data.train_fraction``,
+:mod:`gava_lab.reporting.data_efficiency`; the paper's claims are all on the whole split), or a
+contrast of two shares: each seed's relative effect at a share is its ``B - A`` over B's mean
+at that share (over the seeds where both models ran there, so that their mean is the
+comparison's effect), and the contrast is the effects at one share minus those at the other,
+paired by seed where both shares have the same seeds (Welch's interval otherwise); it holds when
+that interval lies above 0. Beside the verdict:
 
 - the paper's effect: ``rejected`` when the interval of our relative effect excludes the one
   the paper's NGSIM tables give (our data and budget are not the paper's, so this says that
@@ -51,7 +60,7 @@ from scipy import optimize, stats
 
 from gava_lab import results
 from gava_lab.data.prediction import HORIZONS_S, horizon_column
-from gava_lab.reporting import paper
+from gava_lab.reporting import data_efficiency, paper
 
 HOLDS, FAILS, INCONCLUSIVE, NOT_RUN = "holds", "does not hold", "inconclusive", "not run"
 REJECTED, NOT_REJECTED = "rejected", "not rejected"  # the paper's effect size against our interval
@@ -63,6 +72,8 @@ class Comparison:
     better: str  # the model claimed to have the lower RMSE
     worse: str
     horizon_s: int = 5
+    share: float = data_efficiency.WHOLE  # of the training vehicles both models trained on
+    against: float | None = None  # another share: the claim is that the effect at ``share`` exceeds the one here
 
 
 @dataclass(frozen=True)
@@ -70,6 +81,7 @@ class Claim:
     key: str
     text: str  # the claim, in our words, with where the paper makes it
     comparisons: tuple[Comparison, ...]
+    ours: bool = False  # a claim of ours, not the paper's: no paper effect to set beside it
 
 
 def _every_horizon(better: str, others: tuple[str, ...]) -> tuple[Comparison, ...]:
@@ -77,6 +89,7 @@ def _every_horizon(better: str, others: tuple[str, ...]) -> tuple[Comparison, ..
 
 
 BASELINES = ("STDAN", "CS-LSTM", "S-LSTM")
+SCARCE = 0.05  # the share of the training vehicles our data-efficiency claim calls scarce
 CLAIMS = (
     Claim("gava_below_stdan", "GAVA's 5 s RMSE is below STDAN's, the best baseline (NGSIM: 15.2% in the text, "
           "14.7% in Table I; Sec. V-A)", (Comparison("GAVA", "STDAN"),)),
@@ -93,6 +106,12 @@ CLAIMS = (
           (Comparison("GAVA", "GAVA (-VM)"),)),
     Claim("nvm_worse", "Adding the features the visual matrix did not weigh makes it worse: GAVA (+NVM) is worse "
           "than GAVA at 5 s (Sec. V-C)", (Comparison("GAVA", "GAVA (+NVM)"),)),
+    Claim("vm_helps_most_when_scarce", "Ours, not the paper's: the visual matrix helps most when data is scarce. "
+          f"Trained on {SCARCE:.0%} of the training vehicles, GAVA (-VM) is worse than GAVA at 5 s, and by more than "
+          f"on all of them: the effect at {SCARCE:.0%} minus the effect at 100%, each seed's B - A over B's mean at "
+          "its share, is above 0 (issue 35)",
+          (Comparison("GAVA", "GAVA (-VM)", share=SCARCE),
+           Comparison("GAVA", "GAVA (-VM)", share=SCARCE, against=data_efficiency.WHOLE)), ours=True),
 )
 
 
@@ -101,12 +120,22 @@ def claim_models() -> list[str]:
     return list(dict.fromkeys(m for claim in CLAIMS for c in claim.comparisons for m in (c.better, c.worse)))
 
 
-def per_seed(frame: pd.DataFrame, model: str, metric: str) -> pd.Series:
-    """``metric`` of ``model``'s trained runs by seed (runs of one seed averaged)."""
+def per_seed(frame: pd.DataFrame, model: str, metric: str, share: float = data_efficiency.WHOLE) -> pd.Series:
+    """``metric`` of ``model``'s trained runs on ``share`` of the training vehicles by seed (runs
+    of one seed averaged)."""
     if frame.empty or metric not in frame:
         return pd.Series(dtype=float)
-    rows = frame[(frame["model"] == model) & frame["seed"].notna()]
+    rows = data_efficiency.at_share(frame, share)
+    rows = rows[(rows["model"] == model) & rows["seed"].notna()]
     return rows.groupby("seed")[metric].mean().dropna()
+
+
+def relative_effects(frame: pd.DataFrame, c: Comparison, share: float) -> pd.Series:
+    """Per seed where both models ran on ``share``: ``B - A`` over B's mean over those seeds."""
+    metric = horizon_column(c.horizon_s)
+    better, worse = per_seed(frame, c.better, metric, share), per_seed(frame, c.worse, metric, share)
+    common = better.index.intersection(worse.index)
+    return (worse[common] - better[common]) / worse[common].mean()
 
 
 @dataclass(frozen=True)
@@ -225,30 +254,41 @@ def _paper_effect(comparison: Comparison, reported: pd.DataFrame) -> float:
 
 
 def comparisons(frame: pd.DataFrame) -> pd.DataFrame:
-    """One row per comparison of every claim: measured difference (m), its interval, the
-    relative effect and its interval, the paper's relative effect and whether our interval
-    rejects it, the minimum detectable relative effect, seeds, pairing, the t-test's p-value,
-    the verdict, and the p-value and verdict after Holm's correction over every comparison."""
-    rows, reported = [], _reported_ngsim()
-    for claim in CLAIMS:
-        for c in claim.comparisons:
-            metric = horizon_column(c.horizon_s)
-            better, worse = per_seed(frame, c.better, metric), per_seed(frame, c.worse, metric)
-            d = difference(better, worse)
-            half = d.half_width()
-            base = float(worse.mean()) if len(worse) else math.nan
-            relative = (lambda v: v / base) if base else (lambda v: math.nan)  # noqa: E731
-            paper_effect = _paper_effect(c, reported)
-            rows.append({"claim": claim.key, "better": c.better, "worse": c.worse, "horizon_s": c.horizon_s,
-                         "difference_m": d.mean, "difference_ci95": half, "effect": relative(d.mean),
-                         "effect_ci95": relative(half), "paper_effect": paper_effect,
-                         "paper": paper_verdict(relative(d.mean), relative(half), paper_effect),
-                         "detectable_m": d.detectable, "detectable": relative(d.detectable),
-                         "seeds": d.seeds, "paired": d.paired, "p_value": d.p_value, "verdict": verdict(d.mean, half)})
+    """One row per comparison of every claim: its share of the training vehicles (and the share
+    a contrast sets it against), measured difference (m), its interval, the relative effect and
+    its interval, the paper's relative effect and whether our interval rejects it, the minimum
+    detectable relative effect, seeds, pairing, the t-test's p-value, the verdict, and the
+    p-value and verdict after Holm's correction over every comparison."""
+    reported = _reported_ngsim()
+    rows = [{"claim": claim.key, **comparison_row(frame, c, math.nan if claim.ours else _paper_effect(c, reported))}
+            for claim in CLAIMS for c in claim.comparisons]
     table = pd.DataFrame(rows)
     table["p_holm"] = holm_adjusted(table["p_value"])
-    table["verdict_holm"] = [tested_verdict(m, p) for m, p in zip(table["difference_m"], table["p_holm"])]
+    table["verdict_holm"] = [tested_verdict(e, p) for e, p in zip(table["effect"], table["p_holm"])]
     return table
+
+
+def comparison_row(frame: pd.DataFrame, c: Comparison, paper_effect: float = math.nan) -> dict:
+    """One row of :func:`comparisons` (without the claim and Holm's columns). A contrast of two
+    shares has its effects' difference as its effect and no difference in metres."""
+    if c.against is not None:
+        d = difference(relative_effects(frame, c, c.against), relative_effects(frame, c, c.share))
+        half = d.half_width()
+        effect = {"difference_m": math.nan, "difference_ci95": math.nan, "effect": d.mean, "effect_ci95": half,
+                  "detectable_m": math.nan, "detectable": d.detectable}
+    else:
+        metric = horizon_column(c.horizon_s)
+        better, worse = per_seed(frame, c.better, metric, c.share), per_seed(frame, c.worse, metric, c.share)
+        d = difference(better, worse)
+        half = d.half_width()
+        base = float(worse.mean()) if len(worse) else math.nan
+        relative = (lambda v: v / base) if base else (lambda v: math.nan)  # noqa: E731
+        effect = {"difference_m": d.mean, "difference_ci95": half, "effect": relative(d.mean),
+                  "effect_ci95": relative(half), "detectable_m": d.detectable, "detectable": relative(d.detectable)}
+    return {"better": c.better, "worse": c.worse, "horizon_s": c.horizon_s, "share": c.share,
+            "against": math.nan if c.against is None else c.against, **effect, "paper_effect": paper_effect,
+            "paper": paper_verdict(effect["effect"], effect["effect_ci95"], paper_effect),
+            "seeds": d.seeds, "paired": d.paired, "p_value": d.p_value, "verdict": verdict(d.mean, half)}
 
 
 def ledger(frame: pd.DataFrame) -> pd.DataFrame:
@@ -259,11 +299,42 @@ def ledger(frame: pd.DataFrame) -> pd.DataFrame:
     lines = []
     for claim in CLAIMS:
         part = parts[parts["claim"] == claim.key]
-        lines.append({"claim": claim.text, "measured": _effect_text(part), "paper": _paper_text(part),
-                      "paper's effect": _paper_verdict_text(part), "detectable": _detectable_text(part),
-                      "seeds": _seeds_text(part), "verdict": _combined(list(part["verdict"])),
+        by_share = part["against"].notna().any()
+        measured, detectable, seeds = (_share_texts(frame, part) if by_share else
+                                       (_effect_text(part), _detectable_text(part), _seeds_text(part)))
+        lines.append({"claim": claim.text, "measured": measured, "paper": _paper_text(part),
+                      "paper's effect": _paper_verdict_text(part), "detectable": detectable,
+                      "seeds": seeds, "verdict": _combined(list(part["verdict"])),
                       "Holm": _combined(list(part["verdict_holm"]))})
     return pd.DataFrame(lines)
+
+
+def _share_texts(frame: pd.DataFrame, part: pd.DataFrame) -> tuple[str, str, str]:
+    """The measured, detectable and seeds cells of a claim contrasting two shares: the effect at
+    each share, their difference (percentage points), and the seeds both models ran at each
+    share out of the data-efficiency campaign's."""
+    contrast = part[part["against"].notna()].iloc[0]
+    scarce, whole = float(contrast["share"]), float(contrast["against"])
+    at = {share: Comparison(contrast["better"], contrast["worse"], int(contrast["horizon_s"]), share)
+          for share in (scarce, whole)}
+    rows = {share: comparison_row(frame, c) for share, c in at.items()}
+    label = data_efficiency.share_label
+    contrast_label = f"{label(scarce)} minus {label(whole)}"
+
+    def cell(mean: float, half: float, unit: str) -> str:
+        if math.isnan(mean):
+            return NOT_RUN
+        return f"{100 * mean:+.1f}{unit}" + (f" ({results.NO_CI})" if math.isnan(half) else f" ± {100 * half:.1f}")
+
+    measured = [f"{label(s)}: {cell(r['effect'], r['effect_ci95'], '%')}" for s, r in rows.items()]
+    measured.append(f"{contrast_label}: {cell(contrast['effect'], contrast['effect_ci95'], ' pp')}")
+    detectable = [f"{name}: {100 * value:.1f}{unit}" for name, value, unit in (
+        (label(scarce), rows[scarce]["detectable"], "%"), (contrast_label, contrast["detectable"], " pp"))
+        if not math.isnan(value)]
+    _, planned_seeds = data_efficiency.planned()
+    seeds = [f"{label(s)}: {len(relative_effects(frame, c, s))} of {planned_seeds}" for s, c in at.items()]
+    return ("; ".join(measured), "; ".join(detectable) or "-",
+            ", ".join(seeds) + (" (paired)" if contrast["paired"] else ""))
 
 
 def _paper_verdict_text(part: pd.DataFrame) -> str:
@@ -330,7 +401,9 @@ def ledger_markdown(frame: pd.DataFrame, dataset: str, scenario: str | None = No
                "effect (its size does not carry over to these data and this budget; it says nothing of NGSIM); "
                "detectable: the smallest true effect a two-sided test at 5% on these seeds finds with 80% power "
                "(noncentral t times the standard error of the difference, Cohen 1988); Holm: the verdict after "
-               f"Holm's correction (Holm 1979) over the {family} comparisons with an interval, family-wise 5%.")
+               f"Holm's correction (Holm 1979) over the {family} comparisons with an interval, family-wise 5%. "
+               "A claim marked ours is not the paper's: it has no paper effect, and its cells give each share of "
+               "the training vehicles (`data.train_fraction`) with the seeds done of those its campaign plans.")
     return "\n\n".join([caption, to_markdown(ledger(frame)).rstrip("\n"), *ledger_notes(frame)])
 
 
@@ -338,7 +411,8 @@ def ledger_notes(frame: pd.DataFrame) -> list[str]:
     """The provenance lines under the ledger: what its intervals cover and the step each run
     of the claims' models was tested at."""
     judged = frame[frame["model"].isin(claim_models())] if "model" in frame else frame
-    return [note for note in (seeds_note(judged), results.checkpoint_steps_note(judged)) if note]
+    steps = results.checkpoint_steps_note(data_efficiency.labelled_by_share(judged))
+    return [note for note in (seeds_note(judged), steps) if note]
 
 
 def seeds_note(frame: pd.DataFrame) -> str | None:
@@ -407,12 +481,14 @@ def default_runs(root: str | Path, dataset: str = "sumo", scenario: str | None =
     data only those of ``scenario`` (``simulation.name``; None: the main job's, ``default``) at
     the default AV penetration (the mixed-autonomy runs at other rates are another study), and
     of those only the runs of the main setting
-    (:func:`~gava_lab.reporting.runinfo.comparable_runs`: the overrides besides experiment, seed
-    and each model's recipe shared by the most experiments), so that no claim averages runs of
-    another budget or option, e.g. issue 18's GAVA runs at the demo budget beside the campaign's."""
+    (:func:`~gava_lab.reporting.runinfo.comparable_runs`: the overrides besides experiment, seed,
+    each model's recipe and the share of the training vehicles shared by the most experiments), so
+    that no claim averages runs of another budget or option, e.g. issue 18's GAVA runs at the demo
+    budget beside the campaign's. Each run's share is its ``train_fraction`` (1.0: the whole
+    split), and only the claims that name a share read the runs of other shares."""
     from gava_lab.config import compose
-    from gava_lab.reporting.runinfo import (NOT_A_SETTING_PREFIXES, PER_MODEL_RECIPE, add_config_columns,
-                                            comparable_runs)
+    from gava_lab.reporting.runinfo import (NOT_A_SETTING, NOT_A_SETTING_PREFIXES, PER_MODEL_RECIPE, SHARE_KEYS,
+                                            add_config_columns, comparable_runs, with_train_fraction)
 
     frame = results.collect(root) if Path(root).exists() else pd.DataFrame(columns=["dataset", "model", "seed"])
     frame = frame[frame["dataset"] == dataset]
@@ -423,6 +499,7 @@ def default_runs(root: str | Path, dataset: str = "sumo", scenario: str | None =
         default = float(compose("train").simulation.vehicles.av_penetration)
         frame = frame[frame["av_penetration"].astype(float).sub(default).abs() < 1e-9]
     if "run_dir" in frame and len(frame):
-        frame = comparable_runs(frame, ignore_prefixes=(*NOT_A_SETTING_PREFIXES, *PER_MODEL_RECIPE))[0]
-        frame = frame.drop(columns="setting")
+        frame = comparable_runs(frame, ignore=(*NOT_A_SETTING, *SHARE_KEYS),
+                                ignore_prefixes=(*NOT_A_SETTING_PREFIXES, *PER_MODEL_RECIPE))[0]
+        frame = with_train_fraction(frame.drop(columns="setting"))
     return frame.reset_index(drop=True)

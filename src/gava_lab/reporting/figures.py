@@ -21,7 +21,7 @@ from gava_lab.files import atomic_path
 DOC_FIGURES: dict[str, tuple[str, ...]] = {
     "02_main_results": ("table1_measured", "table1_rmse_vs_horizon"),
     "03_ablations": ("table2_measured", "table2_ablations"),
-    "06_mixed_autonomy": ("av_penetration", "automation"),
+    "06_mixed_autonomy": ("av_penetration", "automation", "data_efficiency"),
     "01_visual_sector": ("fig1_visual_sector",),
     "04_qualitative": ("fig3_qualitative",),
     "09_realism": ("scenarios_coverage",),

@@ -94,9 +94,9 @@ def paired_gain(
     """How much ``ours`` lowers ``metric`` against ``reference`` (``reference - ours``, metres;
     positive: ours is better), per group, over runs paired on ``pair_on`` (same data, same seed).
 
-    ``prefix`` None compares the overall metric (group ``'all'``). Columns: ``dataset``,
-    ``av_penetration``, ``group``, ``gain``, ``gain_ci95``, ``relative_gain`` (mean of
-    ``gain / reference``), ``pairs``.
+    ``prefix`` None compares the overall metric (group ``'all'``). Columns: the ``pair_on`` keys
+    but the seed (by default ``dataset``, ``av_penetration``), ``group``, ``gain``, ``gain_ci95``,
+    ``relative_gain`` (mean of ``gain / reference``), ``pairs``.
     """
     pair_on = [k for k in pair_on if k in frame.columns]
     if prefix is None:
@@ -117,7 +117,7 @@ def paired_gain(
     paired = paired[np.isfinite(ours_values) & np.isfinite(ref_values)]
     paired = paired.assign(gain=paired[f"{metric}_ref"] - paired[f"{metric}_ours"])
     paired = paired.assign(relative=paired["gain"] / paired[f"{metric}_ref"])
-    by = [k for k in ("dataset", "av_penetration") if k in pair_on] + ["group"]
+    by = [k for k in pair_on if k != "seed"] + ["group"]
     rows = []
     for key, part in paired.groupby(by, dropna=False, sort=False):
         mean, half, n = mean_ci(part["gain"])

@@ -313,9 +313,11 @@ def claims_section(root: Path) -> str:
         known = [v for v in (claims.HOLDS, claims.FAILS, claims.INCONCLUSIVE, claims.NOT_RUN) if v in values]
         return ", ".join(f"{verdict} {int(values[verdict])}" for verdict in [*known, *sorted(set(values.index) - set(known))])
 
-    return (f"**Claims ledger** (`gava-lab claims`, the Table I and II runs): {len(ledger)} claims of the paper; "
-            f"verdicts, each from its own interval: {counts('verdict')}. Each claim, its effect, interval and what "
-            f"else the ledger says of it: `{root.name}/README.md`, \"Claims ledger\".")
+    ours = sum(claim.ours for claim in claims.CLAIMS)
+    return (f"**Claims ledger** (`gava-lab claims`, the Table I and II runs, and for ours the runs on shares of the "
+            f"training vehicles): {len(ledger) - ours} claims of the paper and {ours} of ours; verdicts, each from its "
+            f"own interval: {counts('verdict')}. Each claim, its effect, interval and what else the ledger says of it: "
+            f"`{root.name}/README.md`, \"Claims ledger\".")
 
 
 def headline_markdown(root: str | Path = "results") -> str:

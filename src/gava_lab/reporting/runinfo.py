@@ -15,6 +15,10 @@ from gava_lab.runs import NOT_A_SETTING, NOT_A_SETTING_PREFIXES, RunDir
 THRESHOLDS_KEY = "model.net.visual_matrix.speed_thresholds_kmh"
 VISUAL_MATRIX_TARGET_KEY = "model.net.visual_matrix._target_"
 AV_PENETRATION_KEY = "simulation.vehicles.av_penetration"
+TRAIN_FRACTION_KEY = "data.train_fraction"
+# what makes a run's share of the training vehicles: the share, and the epochs kept as long as the
+# whole split's (a no-op on the whole split)
+SHARE_KEYS = (TRAIN_FRACTION_KEY, "data.min_epoch_batches")
 
 
 def run_config(run_dir: str | Path) -> dict:
@@ -46,6 +50,14 @@ def with_av_penetration(frame: pd.DataFrame) -> pd.DataFrame:
     out = frame.copy()
     values = out["av_penetration"] if "av_penetration" in out else pd.Series([None] * len(out), index=out.index)
     out["av_penetration"] = pd.to_numeric(values, errors="coerce").astype(float)
+    return out
+
+
+def with_train_fraction(frame: pd.DataFrame) -> pd.DataFrame:
+    """A copy with ``train_fraction``: the share of the training vehicles each run trained on
+    (``data.train_fraction``; 1.0 where unset: the whole split)."""
+    out = add_config_columns(frame, {"train_fraction": TRAIN_FRACTION_KEY})
+    out["train_fraction"] = pd.to_numeric(out["train_fraction"], errors="coerce").fillna(1.0).astype(float)
     return out
 
 
