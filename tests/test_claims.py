@@ -100,7 +100,8 @@ def test_a_scenario_s_block_is_written_between_its_own_markers(tmp_path):
 def test_the_ledger_reads_one_setting_of_the_committed_runs():
     """Issue 18's GAVA runs at the demo budget (results/time_stride) are GAVA too, but of another
     budget, and the mixed-autonomy runs are of other data: the ledger reads every finished run of
-    the Table I and II campaigns (and of the extra rows at their setting), and none of those."""
+    the Table I and II campaigns (and of the extra rows and the baselines' retrained recipes at
+    their setting), and none of those."""
     def finished(campaign: str) -> set[Path]:
         return {p.parent.resolve() for p in (ROOT / "results" / campaign).rglob("metrics.json")}
 
@@ -109,7 +110,8 @@ def test_the_ledger_reads_one_setting_of_the_committed_runs():
     read = {(ROOT / d).resolve() for d in frame.loc[whole, "run_dir"]}
     assert finished("table1_core") and finished("table2_core")
     assert finished("table1_core") | finished("table2_core") | finished("sector_confirm") <= read
-    assert read <= finished("table1_core") | finished("table2_core") | finished("tables_extra") | finished("sector_confirm")
+    assert read <= (finished("table1_core") | finished("table2_core") | finished("tables_extra") | finished("sector_confirm")
+                    | finished("baseline_retrain"))  # Table I's rows of the screened baseline recipes
     assert not read & (finished("time_stride") | finished("mixed_autonomy"))
     # the runs on shares of the training vehicles are read as such, for our claim alone
     assert {(ROOT / d).resolve() for d in frame.loc[~whole, "run_dir"]} == finished("data_efficiency")
