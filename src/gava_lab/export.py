@@ -63,6 +63,7 @@ CHECK_CHUNK = 8  # scenes per ONNX Runtime call of the check (one GAVA scene's p
 MAX_BATCH = 4096  # the dynamic batch dimension's upper bound (torch.export needs one)
 OPTIONS = {"run_dir": None, "format": "onnx", "capacity": None, "out_dir": None, "checkpoint": "best"}
 TIER_FILE = "model-{slots}.onnx"  # a smaller capacity tier, beside model.onnx (the largest)
+TIER_FILE_PATTERN = re.compile(r"model-\d+\.onnx")
 _aten = torch.ops.aten
 
 
@@ -264,7 +265,6 @@ class TieredNetwork:
         tiers = sorted(tiers, key=lambda t: t[0])
         self.capacities = torch.tensor([int(c) for c, _ in tiers])
         self.networks = [net for _, net in tiers]
-        self.inputs = getattr(self.networks[-1], "inputs", None)
 
     def eval(self) -> "TieredNetwork":
         return self
@@ -325,8 +325,7 @@ def export_tiers(record: Mapping[str, Any]) -> list[dict[str, Any]]:
 
 def is_export_file(name: str) -> bool:
     """Whether ``name`` is a file an export writes: the record, ``model.onnx`` or a tier's file."""
-    return name in (MODEL_FILE, RECORD_FILE) or re.fullmatch(TIER_FILE.format(slots=r"\d+").replace(".", r"\."),
-                                                            name) is not None
+    return name in (MODEL_FILE, RECORD_FILE) or TIER_FILE_PATTERN.fullmatch(name) is not None
 
 
 def check_out_dir(out_dir: Path) -> None:

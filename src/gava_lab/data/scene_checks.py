@@ -133,7 +133,7 @@ def _check_steps(key: str, states: torch.Tensor, valid: torch.Tensor, features: 
     :data:`MAX_STATE_MAGNITUDE`."""
     if bool((states[valid].abs() <= MAX_STATE_MAGNITUDE).all()):  # NaN and inf compare False
         return
-    bad = valid[..., None] & ~(torch.isfinite(states) & (states.abs() <= MAX_STATE_MAGNITUDE))
+    bad = valid[..., None] & ~(states.abs() <= MAX_STATE_MAGNITUDE)
     where = [int(i) for i in torch.nonzero(bad)[0]]
     value = float(states[tuple(where)])
     *cell, step, feature = where
