@@ -12,7 +12,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from gava_lab.campaign import LOCK_FILE, CampaignRun, campaign_runs, changed_keys, load_campaign, run_state
+from gava_lab.campaign import (LOCK_FILE, CampaignRun, campaign_runs, changed_keys, load_campaign, reproduction_table,
+                               run_state)
 from gava_lab.data.synthetic import synthetic_ngsim, write_ngsim_txt
 from gava_lab.resume import resolve_ckpt_path
 from gava_lab.runs import LAST_CHECKPOINT
@@ -41,6 +42,38 @@ def test_only_narrows_the_campaign_to_some_experiments(tmp_path) -> None:
     assert len(campaign_runs(spec, ["gava", "no_vm"])) == 6
     with pytest.raises(ValueError, match="--only 'pairwise' matches no experiment; experiments: gava, no_vm"):
         campaign_runs(spec, ["pairwise"])
+
+
+def test_seeds_and_a_root_narrow_and_move_the_runs(tmp_path) -> None:
+    spec = load_campaign(str(write_campaign(tmp_path / "c.yaml", tmp_path / "out", [], seeds=(1, 2, 3))))
+    runs = campaign_runs(spec, ["gava"], [1, 3], root=tmp_path / "again")
+    assert [r.label for r in runs] == ["gava/seed1", "gava/seed3"]
+    assert runs[1].run_dir == tmp_path / "again" / "gava" / "seed3"
+    assert f"hydra.run.dir={runs[1].run_dir}" in runs[1].overrides
+    with pytest.raises(ValueError, match="--seeds 4 is not a seed of the campaign; seeds: 1, 2, 3"):
+        campaign_runs(spec, seeds=[4])
+
+
+def _finished(run_dir: Path, rmse_5s: float, step: int) -> None:
+    run_dir.mkdir(parents=True)
+    (run_dir / "metrics.json").write_text(json.dumps({
+        "model": "GAVA", "tested": {"global_step": step},
+        "models": {"GAVA": {"rmse_1s": 0.41, "rmse_5s": rmse_5s, "rmse_steps": [0.1]},
+                   "constant velocity": {"rmse_1s": 0.57, "rmse_5s": 7.4}}}))
+
+
+def test_the_reproduction_table_sets_each_rerun_beside_the_campaign_s_own_run(tmp_path) -> None:
+    spec = load_campaign(str(write_campaign(tmp_path / "c.yaml", tmp_path / "out", [], seeds=(1, 2))))
+    again = campaign_runs(spec, seeds=[1], root=tmp_path / "again")
+    _finished(tmp_path / "out" / "gava" / "seed1", 5.44, 1500)
+    _finished(tmp_path / "again" / "gava" / "seed1", 5.44, 1500)
+    _finished(tmp_path / "out" / "no_vm" / "seed1", 5.48, 2000)
+    _finished(tmp_path / "again" / "no_vm" / "seed1", 5.5, 1500)
+    lines = reproduction_table(spec, again).splitlines()[1:]
+    assert lines[0].split()[0] == "gava/seed1" and lines[0].endswith("tested step 1500 -> 1500: identical")
+    assert "5s 5.480 -> 5.500" in lines[1] and lines[1].endswith("tested step 2000 -> 1500: largest difference 0.0200 m")
+    (tmp_path / "again" / "no_vm" / "seed1" / "metrics.json").unlink()
+    assert reproduction_table(spec, again).splitlines()[2].split()[-2:] == ["not", "finished"]
 
 
 def test_bad_campaign_files_are_named(tmp_path) -> None:

@@ -1,5 +1,6 @@
-"""``gava-lab campaign <name> [--workers 2] [--status] [--dry-run] [--portable] [--only PATTERN ...]``:
-many training runs over several sittings, resumable by re-running the same command.
+"""``gava-lab campaign <name> [--workers 2] [--status] [--dry-run] [--portable] [--only PATTERN ...]
+[--seeds K ...] [--reproduce]``: many training runs over several sittings, resumable by re-running
+the same command.
 
 A campaign is ``conf/campaign/<name>.yaml``::
 
@@ -25,7 +26,11 @@ trained them. ``joblib`` runs up to ``--workers`` runs at a time, seeds outermos
 cut-off campaign has every experiment at its first seeds; ``--only`` (fnmatch patterns on the
 experiment names) narrows the command to some experiments, e.g. to finish every seed of a row
 of a campaign run "as the budget allows" before the next row starts. ``--dry-run`` prints every
-run's full command (:func:`dry_run`), the command to copy, not one typed elsewhere. A model's
+run's full command (:func:`dry_run`), the command to copy, not one typed elsewhere. ``--seeds``
+narrows it to some of the campaign's seeds. ``--reproduce`` trains the selected runs again from
+scratch under ``logs/reproduce/<campaign>/`` (never over the committed ones, resumable like any
+campaign) and prints each one's test RMSE beside the run it reproduces (:func:`reproduction_table`):
+a reproducibility check, and the way to get back a committed run's checkpoint. A model's
 own recipe at the campaign budget (STDAN's learning-rate decay) is ``conf/budget/model/``, read
 by ``+budget=campaign`` in a campaign and in a single run alike.
 """
@@ -115,21 +120,28 @@ def searchpath_override(spec: dict[str, Any]) -> list[str]:
     return [f"hydra.searchpath=[{','.join(f'file://{f}' for f in folders)}]"] if folders else []
 
 
-def campaign_runs(spec: dict[str, Any], only: list[str] | None = None) -> list[CampaignRun]:
+def campaign_runs(spec: dict[str, Any], only: list[str] | None = None, seeds: list[int] | None = None,
+                  root: Path | None = None) -> list[CampaignRun]:
     """The campaign's runs, seeds outermost; with ``only``, those of the experiments that match one
-    of its fnmatch patterns (a pattern that matches none is an error naming the experiments)."""
+    of its fnmatch patterns (a pattern that matches none is an error naming the experiments); with
+    ``seeds``, those of these seeds (each one of the campaign's); under ``root`` instead of the
+    campaign's own root when given."""
     experiments = spec["experiments"]
+    for seed in seeds or []:
+        if seed not in spec["seeds"]:
+            raise ValueError(f"{spec.get('path', 'campaign')}: --seeds {seed} is not a seed of the campaign; "
+                             f"seeds: {', '.join(map(str, spec['seeds']))}")
     if only:
         for pattern in only:
             if not any(fnmatch.fnmatchcase(e, pattern) for e in experiments):
                 raise ValueError(f"{spec.get('path', 'campaign')}: --only {pattern!r} matches no experiment; "
                                  f"experiments: {', '.join(experiments)}")
         experiments = {e: o for e, o in experiments.items() if any(fnmatch.fnmatchcase(e, p) for p in only)}
-    root = Path(spec["root"])
+    root = Path(spec["root"]) if root is None else Path(root)
     root = root if root.is_absolute() else REPO_ROOT / root
     searchpath = searchpath_override(spec)
     runs = []
-    for seed in spec["seeds"]:
+    for seed in (s for s in spec["seeds"] if not seeds or s in seeds):
         for exp, own in experiments.items():
             run_dir = root / exp / f"seed{seed}"
             overrides = (*spec.get("overrides", []), *searchpath, *own, f"seed={seed}", f"hydra.run.dir={run_dir}",
@@ -235,6 +247,45 @@ def status_table(spec: dict[str, Any], runs: list[CampaignRun], workers: int) ->
     return "\n".join(lines)
 
 
+def reproduction_root(spec: dict[str, Any]) -> Path:
+    """Where ``--reproduce`` trains a campaign's runs again: ``logs/reproduce/<campaign>``."""
+    return REPO_ROOT / "logs" / "reproduce" / spec["name"]
+
+
+def _test_rmse(run_dir: Path) -> tuple[dict[str, float], int | None] | None:
+    """(the trained model's test RMSE per horizon, the tested checkpoint's step) of a finished
+    run, None for an unfinished one."""
+    path = run_dir / METRICS_FILE
+    if not path.is_file():
+        return None
+    metrics = json.loads(path.read_text())
+    model = metrics.get("model")
+    scores = (metrics.get("models") or {}).get(model, {})
+    rmse = {k: float(v) for k, v in scores.items() if k.startswith("rmse_") and k.endswith("s") and k[5:-1].isdigit()}
+    return rmse, (metrics.get("tested") or {}).get("global_step")
+
+
+def reproduction_table(spec: dict[str, Any], runs: list[CampaignRun]) -> str:
+    """Each reproduced run's test RMSE per horizon beside the campaign's own run of the same
+    experiment and seed, the steps of their tested checkpoints and the largest difference (m):
+    ``identical`` where every RMSE agrees to 1e-6 m and both tested the same step."""
+    lines = [f"campaign {spec['name']}: {len(runs)} runs reproduced under {reproduction_root(spec).relative_to(REPO_ROOT)}, "
+             f"beside {spec['root']}"]
+    originals = {(r.experiment, r.seed): r.run_dir for r in campaign_runs(spec)}
+    for run in runs:
+        again, before = _test_rmse(run.run_dir), _test_rmse(originals[(run.experiment, run.seed)])
+        if again is None or before is None:
+            lines.append(f"  {run.label:<32} {'not finished' if again is None else 'no run to compare with'}")
+            continue
+        (new, new_step), (old, old_step) = again, before
+        keys = sorted(set(new) & set(old), key=lambda k: int(k[5:-1]))
+        diff = max((abs(new[k] - old[k]) for k in keys), default=float("nan"))
+        verdict = "identical" if diff <= 1e-6 and new_step == old_step else f"largest difference {diff:.4f} m"
+        cells = "  ".join(f"{k[5:]} {old[k]:.3f} -> {new[k]:.3f}" for k in keys)
+        lines.append(f"  {run.label:<32} {cells}  tested step {old_step} -> {new_step}: {verdict}")
+    return "\n".join(lines)
+
+
 def shell_command(run: CampaignRun, cwd: Path | None = None) -> str:
     """The run's full command as a shell line, its run directory relative to ``cwd`` (default: the
     current directory) when inside it: the campaign's shared overrides, then its experiment's own
@@ -307,13 +358,20 @@ def main(argv: list[str] | None = None) -> None:
                              "machine (done after each run anyway; for the logs of runs stopped by hand, before a commit)")
     parser.add_argument("--only", nargs="+", metavar="PATTERN",
                         help="only the experiments whose name matches one of these fnmatch patterns (e.g. no_pairwise)")
+    parser.add_argument("--seeds", nargs="+", type=int, metavar="K", help="only these of the campaign's seeds")
+    parser.add_argument("--reproduce", action="store_true",
+                        help="train the selected runs again under logs/reproduce/<campaign>/ and compare their test "
+                             "RMSE with the campaign's own runs (with --status: the comparison so far)")
     args = parser.parse_args(argv)
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     spec = load_campaign(args.name)
-    runs = campaign_runs(spec, args.only)
+    runs = campaign_runs(spec, args.only, args.seeds, reproduction_root(spec) if args.reproduce else None)
     if args.status:
-        print(status_table(spec, runs, args.workers))
+        shown = {**spec, "root": str(reproduction_root(spec).relative_to(REPO_ROOT))} if args.reproduce else spec
+        print(status_table(shown, runs, args.workers))
+        if args.reproduce:
+            print(reproduction_table(spec, runs))
         return
     if args.portable:
         idle = [run for run in runs if run.run_dir.is_dir() and not is_locked(run.run_dir)]
@@ -330,5 +388,7 @@ def main(argv: list[str] | None = None) -> None:
     codes = Parallel(n_jobs=args.workers, backend="threading")(delayed(execute)(run) for run in todo)
     failed = [run.label for run, code in zip(todo, codes) if code != 0]
     print(status_table(spec, runs, args.workers))
+    if args.reproduce:
+        print(reproduction_table(spec, runs))
     if failed:
         raise SystemExit(f"gava-lab campaign: {len(failed)} runs failed ({', '.join(failed)}); see their {LOG_FILE}")
