@@ -93,6 +93,39 @@ def node_scopes(path: Path) -> dict[str, str]:
     return scopes
 
 
+class RecurrentLayers(torch.nn.Module):
+    """The GAVA network's GRUs and decoder LSTM alone, each on its own input: (B N, T_h, e),
+    (B N, T', 2C), (B M, T_f, d) -> their outputs."""
+
+    def __init__(self, net: torch.nn.Module) -> None:
+        super().__init__()
+        self.context, self.interaction = net.context.gru, net.interaction.gru
+        self.decoder = net.priority.generator.lstm
+
+    def forward(self, context: torch.Tensor, interaction: torch.Tensor, decoder: torch.Tensor):
+        return self.context(context)[0], self.interaction(interaction)[1], self.decoder(decoder)[0]
+
+
+def recurrent_floor_ms(model: torch.nn.Module, nodes: int, batch: int, steps: int, repeats: int) -> float:
+    """Median ms per ONNX Runtime call of :class:`RecurrentLayers` of ``model``'s network for
+    ``batch`` scenes of ``nodes`` nodes over ``steps`` history steps (random inputs)."""
+    import contextlib
+    import io
+
+    net = static_networks(model)[0]
+    layers = RecurrentLayers(net).eval()
+    generator = net.priority.generator
+    inputs = (torch.randn(batch * nodes, steps, layers.context.input_size),
+              torch.randn(batch * nodes, steps, layers.interaction.input_size),
+              torch.randn(batch * generator.n_modes, generator.fut_steps, layers.decoder.input_size))
+    with tempfile.TemporaryDirectory() as tmp, contextlib.redirect_stdout(io.StringIO()):
+        path = Path(tmp) / "recurrent.onnx"
+        torch.onnx.export(layers, inputs, str(path), dynamo=True)
+        session = ort_session(path)
+    feeds = {i.name: x.numpy() for i, x in zip(session.get_inputs(), inputs)}
+    return median_ms(lambda: session.run(None, feeds), repeats)
+
+
 def ort_profile(path: Path, feeds: dict, runs: int, top: int) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         session = ort_session(path, str(Path(tmp) / "ort"))
@@ -123,6 +156,8 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--torch-slots", type=int, default=4000,
                         help="time torch's static path only where batch x capacity is at most this")
+    parser.add_argument("--recurrent-floor", action="store_true",
+                        help="also time the run's recurrent layers alone at each capacity and batch")
     parser.add_argument("--keep", type=Path, default=None,
                         help="write the exports here (default: a temporary directory)")
     args = parser.parse_args()
@@ -166,6 +201,10 @@ def main() -> None:
                 print(f"  capacity {capacity} batch {len(fits[:b])} (neighbours median "
                       f"{float(counts[fits[:b]].float().median()):.0f}): {torch_line}, ONNX Runtime {ort_ms:.2f} ms, "
                       f"max |diff| from the training path {diff:.1e}; load {os.getloadavg()[0]:.2f}", flush=True)
+                if args.recurrent_floor:
+                    floor = recurrent_floor_ms(model, capacity + 1, len(fits[:b]), pool["hist"].shape[1], args.repeats)
+                    print(f"    the recurrent layers alone (ONNX Runtime): {floor:.2f} ms per call, "
+                          f"{floor / len(fits[:b]):.2f} ms per scene; load {os.getloadavg()[0]:.2f}", flush=True)
                 ort_profile(path, feeds, max(args.repeats // 2, 2), args.top)
     static_shapes(model, enabled=False)
 
