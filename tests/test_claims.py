@@ -60,6 +60,26 @@ def test_a_claim_of_several_comparisons_needs_every_one():
     assert not claims.comparisons(unpaired).query("claim == 'no_iam_worst'")["paired"].any()
 
 
+def test_a_baseline_is_beaten_only_if_beaten_in_each_recipe_it_was_trained_with():
+    base = {"GAVA": [5.0, 5.1, 4.9], "STDAN": [6.0, 6.2, 5.9]}
+    assert verdicts(runs(base))["gava_below_stdan"] == claims.HOLDS  # no retrained STDAN: left out, not "not run"
+    retuned = runs({**base, "STDAN (lr 1e-3)": [4.8, 4.9, 4.7]})
+    assert verdicts(retuned)["gava_below_stdan"] == claims.FAILS
+    rows = claims.comparisons(retuned).query("claim == 'gava_below_stdan'").set_index("worse")
+    assert list(rows.index) == ["STDAN", "STDAN (lr 1e-3)"]
+    assert rows.loc["STDAN (lr 1e-3)", "paper_effect"] == pytest.approx(rows.loc["STDAN", "paper_effect"])
+    assert verdicts(runs({**base, "STDAN (lr 1e-3)": [5.9, 6.1, 5.8]}))["gava_below_stdan"] == claims.HOLDS
+    assert verdicts(runs({**base, "STDAN (lr 1e-3)": [5.5]}))["gava_below_stdan"] == claims.INCONCLUSIVE  # one seed
+
+
+def test_the_retrained_rows_are_the_experiments_model_names():
+    import yaml
+
+    names = {yaml.safe_load((ROOT / "conf" / "experiment" / f"{e}.yaml").read_text())["model"]["name"]
+             for e in ("table1_stdan_lr_double", "table1_cslstm_clip10")}
+    assert names == set(claims.RETRAINED)
+
+
 def test_the_paper_effect_comes_from_its_reported_tables():
     row = claims.comparisons(runs({})).set_index("claim").loc["gava_below_stdan"]
     assert row["paper_effect"] == pytest.approx((3.67 - 3.13) / 3.67)  # NGSIM, Table I, 5 s

@@ -17,6 +17,13 @@ A claim over several comparisons (``A`` worst of several, ``A`` best at every ho
 when each of its comparisons holds, does not hold when any does not, and is inconclusive
 otherwise.
 
+A baseline is compared in each recipe it was trained with: the recipe GAVA's screen chose
+(``STDAN``, ``CS-LSTM``) and, where its own recipe screen found a better one (issue 35,
+``baseline_retrain``), that one too (:data:`RETRAINED`: ``STDAN (lr 1e-3)``, ``CS-LSTM (clip
+10)``), against the paper's figure of the same model. A claim that GAVA beats a baseline must
+hold against the baseline as well trained as we could; a retrained row without runs (another
+dataset) is left out of its claim rather than counted as not run.
+
 One claim is ours, not the paper's: that GAVA's default visual sector (the paper's speed
 thresholds and end sectors, Sec. III-C) is as good as the best sector of the Optuna study
 (``sweeps/visual_sector.yaml``; its best trial trained at the campaign budget by the campaign
@@ -81,6 +88,7 @@ class Comparison:
     horizon_s: int = 5
     share: float = data_efficiency.WHOLE  # of the training vehicles both models trained on
     against: float | None = None  # another share: the claim is that the effect at ``share`` exceeds the one here
+    optional: bool = False  # left out of its claim where a model has no runs (a retrained baseline's recipe)
 
 
 @dataclass(frozen=True)
@@ -91,20 +99,32 @@ class Claim:
     ours: bool = False  # a claim of ours, not the paper's: no paper effect to set beside it
 
 
-def _every_horizon(better: str, others: tuple[str, ...]) -> tuple[Comparison, ...]:
-    return tuple(Comparison(better, other, h) for other in others for h in HORIZONS_S)
-
-
 BASELINES = ("STDAN", "CS-LSTM", "S-LSTM")
+# model.name of the Table I rows of the baselines' screened recipes (conf/experiment/table1_stdan_lr_double.yaml,
+# table1_cslstm_clip10.yaml; campaign baseline_retrain) -> the baseline whose paper figures they share
+RETRAINED = {"STDAN (lr 1e-3)": "STDAN", "CS-LSTM (clip 10)": "CS-LSTM"}
+
+
+def _every_horizon(better: str, others: tuple[str, ...]) -> tuple[Comparison, ...]:
+    return tuple(Comparison(better, other, h, optional=other in RETRAINED) for other in others for h in HORIZONS_S)
+
+
+def _against_each_recipe(better: str, baseline: str, horizon_s: int = 5) -> tuple[Comparison, ...]:
+    """``better`` against ``baseline`` in the inherited recipe and in each retrained one."""
+    return (Comparison(better, baseline, horizon_s),
+            *(Comparison(better, name, horizon_s, optional=True) for name, base in RETRAINED.items() if base == baseline))
+
+
 TUNED_SECTOR = "GAVA (tuned sector)"  # model.name of the visual-sector study's trials and best trial
 SCARCE = 0.05  # the share of the training vehicles our data-efficiency claim calls scarce
 CLAIMS = (
     Claim("gava_below_stdan", "GAVA's 5 s RMSE is below STDAN's, the best baseline (NGSIM: 15.2% in the text, "
-          "14.7% in Table I; Sec. V-A)", (Comparison("GAVA", "STDAN"),)),
+          "14.7% in Table I; Sec. V-A), in each recipe STDAN was trained with", _against_each_recipe("GAVA", "STDAN")),
     Claim("gava_best_every_horizon", "GAVA is more accurate than every baseline at every horizon (Sec. V-A)",
-          _every_horizon("GAVA", BASELINES)),
+          _every_horizon("GAVA", (*BASELINES, *RETRAINED))),
     Claim("slstm_worst", "S-LSTM, fully connected pooling, is the weakest of the baselines at 5 s (Sec. V-A)",
-          (Comparison("CS-LSTM", "S-LSTM"), Comparison("STDAN", "S-LSTM"))),
+          (Comparison("CS-LSTM", "S-LSTM"), Comparison("STDAN", "S-LSTM"),
+           *(Comparison(name, "S-LSTM", optional=True) for name in RETRAINED))),
     Claim("no_iam_worst", "GAVA (-IaM) is the weakest variant at 5 s (Sec. V-C, Table II)",
           (Comparison("GAVA", "GAVA (-IaM)"), Comparison("GAVA (-VM)", "GAVA (-IaM)"),
            Comparison("GAVA (+NVM)", "GAVA (-IaM)"))),
@@ -258,10 +278,10 @@ def _reported_ngsim() -> pd.DataFrame:
 def _paper_effect(comparison: Comparison, reported: pd.DataFrame) -> float:
     """The paper's relative effect on NGSIM from its reported tables (NaN where it has none)."""
     values = reported[horizon_column(comparison.horizon_s)]
-    if comparison.better not in values or comparison.worse not in values:
+    better, worse = (RETRAINED.get(m, m) for m in (comparison.better, comparison.worse))
+    if better not in values or worse not in values:
         return math.nan
-    worse = float(values[comparison.worse])
-    return (worse - float(values[comparison.better])) / worse
+    return (float(values[worse]) - float(values[better])) / float(values[worse])
 
 
 def comparisons(frame: pd.DataFrame) -> pd.DataFrame:
@@ -272,7 +292,9 @@ def comparisons(frame: pd.DataFrame) -> pd.DataFrame:
     p-value and verdict after Holm's correction over every comparison."""
     reported = _reported_ngsim()
     rows = [{"claim": claim.key, **comparison_row(frame, c, math.nan if claim.ours else _paper_effect(c, reported))}
-            for claim in CLAIMS for c in claim.comparisons]
+            for claim in CLAIMS for c in claim.comparisons
+            if not (c.optional and (per_seed(frame, c.better, horizon_column(c.horizon_s), c.share).empty
+                                    or per_seed(frame, c.worse, horizon_column(c.horizon_s), c.share).empty))]
     table = pd.DataFrame(rows)
     table["p_holm"] = holm_adjusted(table["p_value"])
     table["verdict_holm"] = [tested_verdict(e, p) for e, p in zip(table["effect"], table["p_holm"])]
@@ -387,7 +409,7 @@ def _paper_text(part: pd.DataFrame) -> str:
     effects = part["paper_effect"].dropna()
     if effects.empty:
         return "-"
-    if len(part) == 1:
+    if len(part) == 1 or effects.nunique() == 1:
         return f"{100 * effects.iloc[0]:+.1f}%"
     return f"{100 * effects.min():+.1f}% to {100 * effects.max():+.1f}%"
 
