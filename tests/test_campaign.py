@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from gava_lab.campaign import (LOCK_FILE, CampaignRun, campaign_runs, changed_keys, load_campaign, reproduction_table,
-                               run_state)
+from gava_lab.campaign import (LOCK_FILE, PROVENANCE_FILE, CampaignRun, adopt_checkpoints, campaign_runs, changed_keys,
+                               load_campaign, reproduction_table, run_state)
 from gava_lab.data.synthetic import synthetic_ngsim, write_ngsim_txt
 from gava_lab.resume import resolve_ckpt_path
 from gava_lab.runs import LAST_CHECKPOINT
@@ -74,6 +74,33 @@ def test_the_reproduction_table_sets_each_rerun_beside_the_campaign_s_own_run(tm
     assert "5s 5.480 -> 5.500" in lines[1] and lines[1].endswith("tested step 2000 -> 1500: largest difference 0.0200 m")
     (tmp_path / "again" / "no_vm" / "seed1" / "metrics.json").unlink()
     assert reproduction_table(spec, again).splitlines()[2].split()[-2:] == ["not", "finished"]
+
+
+def test_a_reproduction_gives_its_checkpoint_only_to_a_run_it_equals(tmp_path) -> None:
+    import torch
+
+    spec = load_campaign(str(write_campaign(tmp_path / "c.yaml", tmp_path / "out", [], seeds=(1,))))
+    again = campaign_runs(spec, root=tmp_path / "again")
+    record = {"model": "GAVA", "models": {"GAVA": {"rmse_5s": 5.44}}, "validation_history": [{"step": 500, "v": 6.1}],
+              "git": {"commit": "a"}}
+    for exp, history in (("gava", record["validation_history"]), ("no_vm", [{"step": 500, "v": 6.2}])):
+        (tmp_path / "out" / exp / "seed1").mkdir(parents=True)
+        (tmp_path / "out" / exp / "seed1" / "metrics.json").write_text(json.dumps(record))
+        rerun = tmp_path / "again" / exp / "seed1"
+        (rerun / "checkpoints").mkdir(parents=True)
+        (rerun / "metrics.json").write_text(json.dumps({**record, "validation_history": history, "git": {"commit": "b"}}))
+        torch.save({"state_dict": {"w": torch.ones(2)}, "global_step": 500, "optimizer_states": [{"m": 1}]},
+                   rerun / "checkpoints" / "best.ckpt")
+    lines = adopt_checkpoints(spec, again).splitlines()
+    assert lines[0].split()[1:] == ["checkpoint", "adopted"]
+    assert lines[1].endswith("not adopted: validation_history differ")
+    adopted = torch.load(tmp_path / "out" / "gava" / "seed1" / "checkpoints" / "best.ckpt", weights_only=True)
+    assert set(adopted) == {"state_dict", "global_step"}  # slim: no optimizer state
+    provenance = json.loads((tmp_path / "out" / "gava" / "seed1" / PROVENANCE_FILE).read_text())
+    assert provenance["metrics_equal"] and provenance["validation_history_equal"] and provenance["differing_keys"] == ["git"]
+    assert "hydra.run.dir=<another run dir>" in provenance["command"]
+    assert not (tmp_path / "out" / "no_vm" / "seed1" / "checkpoints").exists()
+    assert adopt_checkpoints(spec, again).splitlines()[0].endswith("already holds a checkpoint")
 
 
 def test_bad_campaign_files_are_named(tmp_path) -> None:

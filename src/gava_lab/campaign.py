@@ -30,7 +30,10 @@ run's full command (:func:`dry_run`), the command to copy, not one typed elsewhe
 narrows it to some of the campaign's seeds. ``--reproduce`` trains the selected runs again from
 scratch under ``logs/reproduce/<campaign>/`` (never over the committed ones, resumable like any
 campaign) and prints each one's test RMSE beside the run it reproduces (:func:`reproduction_table`):
-a reproducibility check, and the way to get back a committed run's checkpoint. A model's
+a reproducibility check; with ``--adopt-checkpoints`` too, each reproduced run whose test metrics
+and validation history equal the committed run's bit for bit gives it its slim best checkpoint
+and a ``checkpoint_provenance.json`` saying so (:func:`adopt_checkpoint`): the way a committed run
+whose checkpoint was not kept gets one back. A model's
 own recipe at the campaign budget (STDAN's learning-rate decay) is ``conf/budget/model/``, read
 by ``+budget=campaign`` in a campaign and in a single run alike.
 """
@@ -286,6 +289,61 @@ def reproduction_table(spec: dict[str, Any], runs: list[CampaignRun]) -> str:
     return "\n".join(lines)
 
 
+PROVENANCE_FILE = "checkpoint_provenance.json"
+COMPARED = ("models", "validation_history")  # what must be equal for a reproduced run's checkpoint to stand in
+
+
+def adopt_checkpoint(reproduced: CampaignRun, original_dir: Path) -> tuple[bool, list[str]]:
+    """Give the finished run ``original_dir`` the slim best checkpoint of its finished
+    reproduction when their :data:`COMPARED` records are equal; returns (adopted, the top-level
+    keys of ``metrics.json`` that differ). The checkpoint is written atomically beside a
+    ``checkpoint_provenance.json`` naming the command, both commits and the differing keys;
+    nothing is written when they differ or when the original already holds a checkpoint."""
+    from gava_lab.files import atomic_path, write_atomic
+    from gava_lab.runs import slim_checkpoint
+
+    new = json.loads((reproduced.run_dir / METRICS_FILE).read_text())
+    old = json.loads((original_dir / METRICS_FILE).read_text())
+    differing = sorted(k for k in set(new) | set(old) if new.get(k) != old.get(k))
+    target = original_dir / "checkpoints" / "best.ckpt"
+    if any(k in differing for k in COMPARED) or target.is_file():
+        return False, differing
+    source = reproduced.run_dir / (new.get("best_checkpoint") or "checkpoints/best.ckpt")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(target) as tmp:
+        tmp.write_bytes(source.read_bytes())
+    slim_checkpoint(target)
+    make_portable(original_dir, REPO_ROOT)
+    command = shell_command(reproduced, REPO_ROOT).replace(
+        f"hydra.run.dir={reproduced.run_dir.relative_to(REPO_ROOT) if reproduced.run_dir.is_relative_to(REPO_ROOT) else reproduced.run_dir}",
+        "hydra.run.dir=<another run dir>")
+    record = {"checkpoint": "checkpoints/best.ckpt",
+              "why": "the run's own best.ckpt was not kept; retrained with the same command to commit one "
+                     "(gava-lab campaign --reproduce --adopt-checkpoints, issue 37)",
+              "command": command, "retrained_at": new.get("git"), "run_trained_at": old.get("git"),
+              "metrics_equal": "models" not in differing, "validation_history_equal": "validation_history" not in differing,
+              "differing_keys": differing}
+    write_atomic(original_dir / PROVENANCE_FILE, json.dumps(record, indent=2) + "\n")
+    return True, differing
+
+
+def adopt_checkpoints(spec: dict[str, Any], runs: list[CampaignRun]) -> str:
+    """:func:`adopt_checkpoint` for every finished reproduction of ``runs``: one line each."""
+    originals = {(r.experiment, r.seed): r.run_dir for r in campaign_runs(spec)}
+    lines = []
+    for run in runs:
+        original = originals[(run.experiment, run.seed)]
+        if not (run.run_dir / METRICS_FILE).is_file() or not (original / METRICS_FILE).is_file():
+            lines.append(f"  {run.label:<32} not adopted: {'not reproduced yet' if original.is_dir() else 'no run to give it to'}")
+            continue
+        adopted, differing = adopt_checkpoint(run, original)
+        held = (original / "checkpoints" / "best.ckpt").is_file()
+        lines.append(f"  {run.label:<32} " + ("checkpoint adopted" if adopted else
+                     "already holds a checkpoint" if held and not any(k in differing for k in COMPARED) else
+                     f"not adopted: {', '.join(k for k in COMPARED if k in differing)} differ"))
+    return "\n".join(lines)
+
+
 def shell_command(run: CampaignRun, cwd: Path | None = None) -> str:
     """The run's full command as a shell line, its run directory relative to ``cwd`` (default: the
     current directory) when inside it: the campaign's shared overrides, then its experiment's own
@@ -362,9 +420,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--reproduce", action="store_true",
                         help="train the selected runs again under logs/reproduce/<campaign>/ and compare their test "
                              "RMSE with the campaign's own runs (with --status: the comparison so far)")
+    parser.add_argument("--adopt-checkpoints", action="store_true",
+                        help="with --reproduce: give each committed run the slim checkpoint of its reproduction where "
+                             "their test metrics and validation history are identical")
     args = parser.parse_args(argv)
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    if args.adopt_checkpoints and not args.reproduce:
+        raise ValueError("--adopt-checkpoints needs --reproduce (the runs whose checkpoints it adopts)")
     spec = load_campaign(args.name)
     runs = campaign_runs(spec, args.only, args.seeds, reproduction_root(spec) if args.reproduce else None)
     if args.status:
@@ -390,5 +453,7 @@ def main(argv: list[str] | None = None) -> None:
     print(status_table(spec, runs, args.workers))
     if args.reproduce:
         print(reproduction_table(spec, runs))
+    if args.adopt_checkpoints:
+        print(adopt_checkpoints(spec, runs))
     if failed:
         raise SystemExit(f"gava-lab campaign: {len(failed)} runs failed ({', '.join(failed)}); see their {LOG_FILE}")
