@@ -103,6 +103,16 @@ def test_a_reproduction_gives_its_checkpoint_only_to_a_run_it_equals(tmp_path) -
     assert adopt_checkpoints(spec, again).splitlines()[0].endswith("already holds a checkpoint")
 
 
+def test_a_committed_history_cut_at_its_tested_step_agrees_with_the_full_one_it_began() -> None:
+    from gava_lab.campaign import _cut_at_tested_step
+
+    full = {"tested": {"global_step": 1000}, "validation_history": [{"step": 500}, {"step": 1000}, {"step": 1500}]}
+    cut = {**full, "validation_history": full["validation_history"][:2]}
+    assert _cut_at_tested_step(cut, full)
+    assert not _cut_at_tested_step({**cut, "validation_history": full["validation_history"][:1]}, full)  # not its step
+    assert not _cut_at_tested_step({**cut, "validation_history": [{"step": 500, "v": 1}, {"step": 1000}]}, full)
+
+
 def test_bad_campaign_files_are_named(tmp_path) -> None:
     with pytest.raises(FileNotFoundError, match="known campaigns: .*recipe_screen"):
         load_campaign("no_such_campaign")

@@ -139,6 +139,25 @@ def test_resume_from_last_checkpoint(trained):
     assert (run_dir / "csv" / "version_1" / "metrics.csv").is_file()
 
 
+def test_the_record_keeps_every_validation_when_the_best_is_an_early_one(tmp_path):
+    """Testing the best checkpoint restores the callbacks' states saved with it; the record must
+    still hold the validations after it. A constant monitored figure (the majority-class
+    accuracy) keeps the first validation best: a tie never replaces it."""
+    from gava_lab.data.synthetic import synthetic_ngsim, write_ngsim_txt
+
+    write_ngsim_txt(synthetic_ngsim(n_vehicles=60, track_frames=200, seed=3), tmp_path / "synthetic.txt")
+    cfg = compose("train", overrides=[
+        "dataset=ngsim", f"dataset.paths=[{tmp_path / 'synthetic.txt'}]", "trainer.max_epochs=3",
+        "trainer.limit_train_batches=3", "trainer.limit_test_batches=2", "data.batch_size=16", "data.eval_batch_size=64",
+        "data.val_subset=128", "model.net.d_model=16", "callbacks.progress_bar.refresh_rate=0",
+        "callbacks.model_checkpoint.monitor=val/lat_acc_base", "callbacks.model_checkpoint.mode=max",
+        "~callbacks.early_stopping", f"paths.root_dir={tmp_path}", f"paths.output_dir={tmp_path / 'run'}"])
+    summary = train(cfg)
+    assert summary["tested"]["global_step"] == 3
+    assert [h["step"] for h in summary["validation_history"]] == [3, 6, 9]
+    assert summary["validation"] == summary["validation_history"][0]
+
+
 def test_resume_without_checkpoint_fails_clearly(tmp_path):
     cfg = compose("train", overrides=[*TINY, f"paths.output_dir={tmp_path}", "ckpt_path=last"])
     with pytest.raises(FileNotFoundError, match="last.ckpt"):

@@ -71,6 +71,12 @@ def set_rng_states(states: dict[str, Any]) -> None:
     random.setstate((version, tuple(internal), gauss_next))
 
 
+def validation_at_step(history: list[dict[str, float]], step: int) -> dict[str, float]:
+    """The entry of a :class:`ValidationHistory` history that scored the weights of global step
+    ``step`` ({} when none did)."""
+    return next((h for h in reversed(history) if h.get("step") == step), {})
+
+
 class ValidationHistory(L.Callback):
     """``history``: one entry per validation epoch (the sanity check excluded), its epoch, the
     global step of the weights it scored and every ``val/*`` scalar that validation logged, with
@@ -94,10 +100,6 @@ class ValidationHistory(L.Callback):
         values = {k: float(v) for k, v in trainer.callback_metrics.items()
                   if k.startswith(self.PREFIXES) and self._before.get(k) is not v}
         self.history.append({"epoch": trainer.current_epoch, "step": trainer.global_step, **values})
-
-    def at_step(self, step: int) -> dict[str, float]:
-        """The validation of the weights of global step ``step`` ({} when none scored them)."""
-        return next((h for h in reversed(self.history) if h.get("step") == step), {})
 
     def state_dict(self) -> dict[str, Any]:
         return {"history": list(self.history)}

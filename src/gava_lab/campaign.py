@@ -293,6 +293,15 @@ PROVENANCE_FILE = "checkpoint_provenance.json"
 COMPARED = ("models", "validation_history")  # what must be equal for a reproduced run's checkpoint to stand in
 
 
+def _cut_at_tested_step(old: dict[str, Any], new: dict[str, Any]) -> bool:
+    """Whether ``old``'s validation history is ``new``'s cut after ``old``'s tested step: how
+    runs recorded before the fix of 2026-12-24 kept it (testing the best checkpoint restored the
+    history saved with it)."""
+    before, after = old.get("validation_history") or [], new.get("validation_history") or []
+    tested = (old.get("tested") or {}).get("global_step")
+    return bool(before) and before == after[:len(before)] and before[-1].get("step") == tested
+
+
 def adopt_checkpoint(reproduced: CampaignRun, original_dir: Path) -> tuple[bool, list[str]]:
     """Give the finished run ``original_dir`` the slim best checkpoint of its finished
     reproduction when their :data:`COMPARED` records are equal; returns (adopted, the top-level
@@ -305,6 +314,10 @@ def adopt_checkpoint(reproduced: CampaignRun, original_dir: Path) -> tuple[bool,
     new = json.loads((reproduced.run_dir / METRICS_FILE).read_text())
     old = json.loads((original_dir / METRICS_FILE).read_text())
     differing = sorted(k for k in set(new) | set(old) if new.get(k) != old.get(k))
+    history = "equal"
+    if "validation_history" in differing and _cut_at_tested_step(old, new):
+        differing.remove("validation_history")
+        history = "the committed history is the reproduction's up to the committed run's tested step"
     target = original_dir / "checkpoints" / "best.ckpt"
     if any(k in differing for k in COMPARED) or target.is_file():
         return False, differing
@@ -321,7 +334,7 @@ def adopt_checkpoint(reproduced: CampaignRun, original_dir: Path) -> tuple[bool,
               "why": "the run's own best.ckpt was not kept; retrained with the same command to commit one "
                      "(gava-lab campaign --reproduce --adopt-checkpoints, issue 37)",
               "command": command, "retrained_at": new.get("git"), "run_trained_at": old.get("git"),
-              "metrics_equal": "models" not in differing, "validation_history_equal": "validation_history" not in differing,
+              "metrics_equal": "models" not in differing, "validation_history_equal": True, "validation_history": history,
               "differing_keys": differing}
     write_atomic(original_dir / PROVENANCE_FILE, json.dumps(record, indent=2) + "\n")
     return True, differing

@@ -23,7 +23,7 @@ from hydra.utils import instantiate
 from lightning.pytorch.callbacks import ModelCheckpoint
 from omegaconf import DictConfig, OmegaConf
 
-from gava_lab.callbacks import RandomStateInCheckpoint, RunConfigInCheckpoint, ValidationHistory
+from gava_lab.callbacks import RandomStateInCheckpoint, RunConfigInCheckpoint, ValidationHistory, validation_at_step
 from gava_lab.models.lit import TrajectoryPredictor
 from gava_lab.record import git_state, run_record, trainer_budget
 from gava_lab.resume import check_resume, resolve_ckpt_path
@@ -112,6 +112,9 @@ def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None, kind: str =
         raise ValueError(f"the run trained no step (trainer.max_epochs={cfg.trainer.get('max_epochs')}, "
                          f"limit_train_batches={cfg.trainer.get('limit_train_batches')}); nothing is recorded")
 
+    # every validation of the fit: testing the best checkpoint restores the callbacks' states as
+    # they were when it was saved, which would cut the history at the best step
+    validations = list(history.history)
     checkpoint = next((c for c in trainer.checkpoint_callbacks if isinstance(c, ModelCheckpoint)), None)
     best = tested_checkpoint(checkpoint) if trainable else None
     tested_step = read_checkpoint(best)["global_step"] if best else trainer.global_step
@@ -138,8 +141,8 @@ def train(cfg: DictConfig, extra_callbacks: list[Any] | None = None, kind: str =
         train_time_s=round(train_time, 2),  # this invocation's: its trained_steps, validation included
         trained_steps=trainer.global_step - resumed_step,
         resumed_from_step=resumed_step,
-        validation=history.at_step(tested_step) if trainable else {},
-        validation_history=history.history if trainable else [],
+        validation=validation_at_step(validations, tested_step) if trainable else {},
+        validation_history=validations if trainable else [],
         detection_area=datamodule.dataset("test").detection_area.to_dict() if hasattr(datamodule, "dataset") else None,
         **({LEARNED_SECTOR: sector} if sector is not None else {}),
     )
