@@ -1,0 +1,4 @@
+- +budget=campaign
+- experiment=table1_stdan_lr_double
+- seed=3
+- ckpt_path=auto
