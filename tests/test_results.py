@@ -379,3 +379,20 @@ def test_the_provenance_names_the_step_each_run_was_tested_at(tmp_path):
     assert provenance_note(frame).endswith(note)
     _write_run(tmp_path / "old" / "a")  # written before runs recorded their tested step
     assert checkpoint_steps_note(collect(tmp_path / "old")) is None
+
+
+def test_seed_1_of_every_committed_row_holds_its_slim_checkpoint():
+    """Issue 37: the explorer, probes, calibration and export compare any two rows of Table I
+    and II on a fresh clone, so seed 1 of every trained row the ledger reads (each model, each
+    share of the training vehicles) commits its slim best checkpoint."""
+    from gava_lab.reporting import claims
+    from gava_lab.runs import read_checkpoint
+
+    root = Path(__file__).resolve().parents[1]
+    frame = claims.default_runs(root / "results")
+    first = frame[frame["seed"] == 1]
+    assert {"GAVA", "STDAN", "CS-LSTM", "S-LSTM", "GAVA (-IaM)", "GAVA (-VM)", "GAVA (+NVM)"} <= set(first["model"])
+    missing = sorted(d for d in first["run_dir"] if not (root / d / "checkpoints" / "best.ckpt").is_file())
+    assert not missing, f"seed-1 runs without checkpoints/best.ckpt: {missing}"
+    for run_dir in first["run_dir"]:
+        assert "optimizer_states" not in read_checkpoint(root / run_dir / "checkpoints" / "best.ckpt")  # slim

@@ -1,0 +1,4 @@
+- +budget=campaign
+- experiment=table1_cslstm_clip10
+- seed=3
+- ckpt_path=auto
