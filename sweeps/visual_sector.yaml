@@ -3,8 +3,8 @@
 # defaults: 2 epochs of 250 steps, the first MSE pre-training, validation on the fixed 10,240
 # samples after each), validation only. Trial 0 is GAVA's default sector; from the seventh
 # finished trial on, one whose first validation is above the median of the earlier trials' there is
-# pruned. The journal, each trial's config.yaml, metrics.json and learning curves (not its
-# checkpoints) and the best trial's experiment config are committed under sweep_dir; rerunning
+# pruned. The journal, each trial's config.yaml, metrics.json, learning curves and slim best
+# checkpoint and the best trial's experiment config are committed under sweep_dir; rerunning
 # the command resumes the study until 24 trials are complete or pruned.
 #   gava-lab sweep sweeps/visual_sector.yaml --workers 2
 # The best trial at the campaign budget, seeds 1-3, beside table1_core's GAVA (the claims ledger):
