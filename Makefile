@@ -20,12 +20,13 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/gava-lab demo
 
-# one test process per core (pytest-xdist -n auto), each at one thread
+# one test process per core (pytest-xdist -n auto), each at one thread; tests marked with one
+# xdist_group share a worker, and so the module fixture they share is built once
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n auto
+	$(BIN)/python -m pytest -q -n auto --dist loadgroup
 
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -q -m "not slow" -n auto
+	$(BIN)/python -m pytest -q -m "not slow" -n auto --dist loadgroup
 
 # The notebooks are jupytext py:percent files, not paired with .ipynb: jupytext's contents
 # manager (a server extension of the lab extra) opens each .py as a notebook, listed once; the

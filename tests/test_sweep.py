@@ -16,7 +16,7 @@ from optuna.trial import TrialState
 
 from gava_lab.config import CONF_DIR, compose
 from gava_lab.results import collect
-from gava_lab.sweep import SweepSpec, check_sweep, run_sweep, suggest_overrides
+from gava_lab.sweep import WORKER_ATTR, SweepSpec, check_sweep, run_sweep, suggest_overrides
 
 SPEC = Path(__file__).parent / "data" / "tiny_sweep.yaml"
 # each file's first line: "# refused: <regex of the error>"
@@ -167,6 +167,16 @@ def test_two_workers_share_one_storage(tmp_path, cleanup_best):
     assert len(run_dirs) == 4 and all((Path(d) / "metrics.json").is_file() for d in run_dirs)
 
 
+def exited_process() -> dict:
+    """The worker record of a process that has exited (a killed sweep's)."""
+    from gava_lab.sweep import process_identity
+
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    identity = process_identity(child.pid)  # before it is reaped: a zombie still has its /proc entry
+    child.wait()
+    return identity
+
+
 def test_interrupted_trials_are_recorded_or_retried_once(tmp_path):
     import json
 
@@ -185,6 +195,7 @@ def test_interrupted_trials_are_recorded_or_retried_once(tmp_path):
         (run_dir / "config.yaml").write_text("seed: 1\n")
         (run_dir / "checkpoints" / "last.ckpt").write_bytes(b"weights")
         trial.set_user_attr("run_dir", str(run_dir))
+        trial.set_user_attr(WORKER_ATTR, exited_process())
     (tmp_path / "trials" / "0000" / "metrics.json").write_text("{}")
     # killed between writing metrics.json and Optuna recording the trial
     (tmp_path / "trials" / "0002" / "metrics.json").write_text(json.dumps({"validation": {"val/rmse_5s": 2.5}}))
@@ -201,8 +212,43 @@ def test_interrupted_trials_are_recorded_or_retried_once(tmp_path):
     assert recover_interrupted_trials(study, "val/rmse_5s") == (0, 0)
     again = study.ask(space)  # the retry runs (Optuna hands out the waiting trial) and is killed too
     assert again.number == retry.number and again.params == trials[killed.number].params
+    again.set_user_attr(WORKER_ATTR, exited_process())
     assert recover_interrupted_trials(study, "val/rmse_5s") == (0, 1)
     assert not study.get_trials(states=(TrialState.WAITING,)), "a retry is retried only once"
+
+
+def test_a_trial_a_live_process_runs_is_left_to_it(tmp_path, monkeypatch):
+    """A second ``gava-lab sweep`` of a running study fails only the trials of gone processes: a
+    live worker's trial stays RUNNING with its run directory; a dead pid, a pid a later process
+    took (another start time), a worker of another machine (a journal carried here) and, past the
+    setup grace, a trial with no worker record are failed."""
+    from optuna.distributions import FloatDistribution
+    from optuna.storages.journal import JournalFileBackend
+
+    from gava_lab import sweep
+
+    storage = optuna.storages.JournalStorage(JournalFileBackend(str(tmp_path / "study.journal")))
+    study = optuna.create_study(study_name="s", storage=storage)
+    space = {"lr": FloatDistribution(1e-4, 1e-2, log=True)}
+    me = sweep.process_identity()
+    workers = {"live": me, "exited": exited_process(), "pid_taken_later": {**me, "started": (me["started"] or 0) + 1},
+               "other_machine": {**me, "machine": "0" * 12}, "no_record": None}
+    trials = {}
+    for name, worker in workers.items():
+        trial = trials[name] = study.ask(space)
+        (tmp_path / name).mkdir()
+        trial.set_user_attr("run_dir", str(tmp_path / name))
+        if worker is not None:
+            trial.set_user_attr(sweep.WORKER_ATTR, worker)
+    assert sweep.recover_interrupted_trials(study, "val/rmse_5s") == (0, 3)  # no record: inside the grace
+    state = {name: study.get_trials()[t.number].state for name, t in trials.items()}
+    assert state == {"live": TrialState.RUNNING, "exited": TrialState.FAIL, "pid_taken_later": TrialState.FAIL,
+                     "other_machine": TrialState.FAIL, "no_record": TrialState.RUNNING}
+    assert (tmp_path / "live").is_dir() and not (tmp_path / "exited").exists()
+    monkeypatch.setattr(sweep, "SETUP_GRACE_S", 0.0)
+    assert sweep.recover_interrupted_trials(study, "val/rmse_5s") == (0, 1)
+    assert study.get_trials()[trials["no_record"].number].state == TrialState.FAIL
+    assert study.get_trials()[trials["live"].number].state == TrialState.RUNNING
 
 
 @pytest.mark.slow

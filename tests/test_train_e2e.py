@@ -61,6 +61,11 @@ def learning_figures(run_dir, summary) -> dict[str, float]:
     return figures
 
 
+# The tests of the trained run go to one xdist worker (`--dist loadgroup`, the README's test
+# command), which trains it once; they run in file order there, as without xdist.
+SHARES_THE_TRAINED_RUN = pytest.mark.xdist_group("train_e2e_trained_run")
+
+
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
     run_dir = tmp_path_factory.mktemp("run")
@@ -80,6 +85,7 @@ LAST_OVER_FIRST_MAX = {"nll_mixture": 0.8, "rmse_1s": 0.75}
 GAVA_OVER_CV_MAX = 1.4  # at every horizon
 
 
+@SHARES_THE_TRAINED_RUN
 def test_training_learns(trained):
     run_dir, _, summary = trained
     on_disk = json.loads((run_dir / "metrics.json").read_text())
@@ -98,6 +104,7 @@ def test_training_learns(trained):
         assert figures[f"gava_over_cv_{s}s"] < GAVA_OVER_CV_MAX, (s, figures)
 
 
+@SHARES_THE_TRAINED_RUN
 def test_load_run_and_evaluate_reproduce_the_test(trained, tmp_path):
     run_dir, cfg, summary = trained
     model, run_cfg = load_run(run_dir)
@@ -122,6 +129,7 @@ def test_load_run_and_evaluate_reproduce_the_test(trained, tmp_path):
     )
 
 
+@SHARES_THE_TRAINED_RUN
 def test_resume_from_last_checkpoint(trained):
     run_dir, cfg, summary = trained
     resumed = compose(
@@ -164,6 +172,7 @@ def test_resume_without_checkpoint_fails_clearly(tmp_path):
         train(cfg)
 
 
+@SHARES_THE_TRAINED_RUN
 def test_an_eval_logged_to_a_file_reads_well_and_holds_the_rmse_table(trained, tmp_path):
     import subprocess
     import sys

@@ -15,7 +15,9 @@ with heartbeats so that trials of a killed worker are failed and redone. Rerunni
 command resumes the study until ``n_trials`` trials are complete or pruned (the study records
 that target, so a partial study says "n of N"): a trial killed after
 its run wrote ``metrics.json`` is recorded from it, one killed earlier is marked FAIL and its
-parameters are tried once more (journal storage). A sweep in which no trial completed exits
+parameters are tried once more (journal storage); a trial that another live ``gava-lab sweep``
+of the same study is running (each trial records its worker process) is left to it, so a second
+command joins a running study. A sweep in which no trial completed exits
 with status 1. The best trial is exported as an experiment config under the study's own directory,
 ``<sweep_dir>/conf/experiment/best/<study>.yaml`` (never into the source tree), that Hydra finds
 through its search path: ``gava-lab train 'hydra.searchpath=[file://<sweep_dir>/conf]'
@@ -39,13 +41,16 @@ from __future__ import annotations
 
 import argparse
 import functools
+import hashlib
 import json
 import logging
 import math
 import multiprocessing as mp
 import os
 import shutil
+import socket
 from dataclasses import dataclass, field
+from datetime import datetime
 from pathlib import Path
 from typing import Any
 
@@ -300,6 +305,53 @@ def suggest_overrides(trial: optuna.Trial, space: dict[str, dict[str, Any]]) -> 
     return overrides
 
 
+WORKER_ATTR = "worker"  # a trial's user attribute: the process running it (process_identity)
+# A RUNNING trial with no worker record younger than this is taken as one whose objective has not
+# started yet (Optuna creates the trial, then calls the objective), not as a killed one.
+SETUP_GRACE_S = 60.0
+
+
+def process_identity(pid: int | None = None) -> dict[str, Any]:
+    """This machine (:func:`machine_id`), a process id (default: this process) and the process's
+    start time in clock ticks after boot (from /proc; None without /proc or without that process): what tells
+    a trial's live worker from a killed one whose id a later process took."""
+    pid = os.getpid() if pid is None else int(pid)
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+        started = int(stat.rsplit(")", 1)[1].split()[19])  # field 22; the fields after ")" start at 3
+    except (OSError, IndexError, ValueError):
+        started = None
+    return {"machine": machine_id(), "pid": pid, "started": started}
+
+
+def machine_id() -> str:
+    """A short hash of this machine's host name: which machine's process ids a record holds,
+    without writing the name into a committed journal."""
+    return hashlib.sha256(socket.gethostname().encode()).hexdigest()[:12]
+
+
+def held_by_a_live_process(trial: optuna.trial.FrozenTrial) -> bool:
+    """Whether a RUNNING trial is being run now: its worker (:data:`WORKER_ATTR`) is a live process
+    of this machine with the recorded start time. A journal file is for the processes of one
+    machine (an RDB storage, with heartbeats, is for several), so a worker of another machine is
+    one whose journal was carried here (a clone of a committed study): not live. A trial without
+    a worker record (a journal from before it) is live only within :data:`SETUP_GRACE_S` of its
+    start."""
+    worker = trial.user_attrs.get(WORKER_ATTR)
+    if not worker:
+        started = trial.datetime_start
+        return started is not None and (datetime.now() - started).total_seconds() < SETUP_GRACE_S
+    if worker.get("machine") != machine_id():
+        return False
+    try:
+        os.kill(int(worker["pid"]), 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # alive, another user's
+        pass
+    return process_identity(worker["pid"])["started"] == worker.get("started")
+
+
 def _objective(spec: SweepSpec, directory: Path):
     from optuna_integration import PyTorchLightningPruningCallback
 
@@ -307,6 +359,7 @@ def _objective(spec: SweepSpec, directory: Path):
     from gava_lab.train import train
 
     def objective(trial: optuna.Trial) -> float:
+        trial.set_user_attr(WORKER_ATTR, process_identity())
         overrides = spec.base_overrides + suggest_overrides(trial, spec.search_space)
         run_dir = directory / "trials" / f"{trial.number:04d}"
         cfg = compose(spec.config_name, overrides + spec.trial_overrides + [f"paths.output_dir={run_dir}"])
@@ -380,13 +433,16 @@ def finished_value(run_dir: Path, objective: str) -> float | None:
 
 
 def recover_interrupted_trials(study: optuna.Study, objective: str) -> tuple[int, int]:
-    """Settle the trials left RUNNING by a killed process (local journal storage only: no other
-    process may be running them). A trial whose run finished (``metrics.json`` holds the
+    """Settle the trials left RUNNING by a killed process (local journal storage). A trial that a
+    live process is running (:func:`held_by_a_live_process`: another ``gava-lab sweep`` of the
+    same study) is left alone. Of the others, one whose run finished (``metrics.json`` holds the
     objective) is recorded COMPLETE with that value, not redone; any other is marked FAIL, its
     run directory marked interrupted, and its parameters enqueued once more (a retry that is
     interrupted too is not retried again). Returns (recorded, failed)."""
     recorded = failed = 0
     for trial in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+        if held_by_a_live_process(trial):
+            continue
         run_dir = recorded_location(trial.user_attrs["run_dir"]) if trial.user_attrs.get("run_dir") else None
         value = finished_value(run_dir, objective) if run_dir is not None else None
         if value is not None:
