@@ -347,3 +347,22 @@ def test_paths_inside_the_checkout_are_recorded_relative_to_it(tmp_path):
     assert recorded_path(inside) == "results/optuna/visual_sector/trials/0000"
     assert recorded_location(recorded_path(inside)) == inside
     assert recorded_path(tmp_path) == str(tmp_path) and recorded_location(str(tmp_path)) == tmp_path
+
+
+def test_each_study_figure_has_one_centred_title_naming_the_study_and_its_progress():
+    """Optuna titles the importances plot at the left; that title is folded into the centred one,
+    which would otherwise be drawn over it."""
+    from gava_lab.reporting.study import TARGET_ATTR, study_figures
+
+    study = optuna.create_study(study_name="titled")
+    study.set_user_attr(TARGET_ATTR, 4)
+    for x in (0.1, 0.5, 0.9, 0.3):
+        study.add_trial(optuna.trial.create_trial(params={"x": x, "y": 1 - x}, value=x * x, distributions={
+            "x": optuna.distributions.FloatDistribution(0, 1), "y": optuna.distributions.FloatDistribution(0, 1)}))
+    drawn = study_figures(study, importance_trees=4)
+    assert set(drawn.figures) == {"history", "importances", "parallel_coordinate"}, drawn.skipped
+    for name, fig in drawn.figures.items():
+        ax = fig.axes[0]
+        assert (ax.get_title("left"), ax.get_title("right")) == ("", ""), name
+        assert ax.get_title().startswith("titled, ") and ax.get_title().count("\n") == 1, (name, ax.get_title())
+    assert "Hyperparameter Importances" in drawn.figures["importances"].axes[0].get_title()

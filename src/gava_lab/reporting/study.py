@@ -153,7 +153,11 @@ def study_figures(study: optuna.Study, importance_trees: int = 64, seed: int = 0
             ax = ax.flat[0] if hasattr(ax, "flat") else ax
             ax.figure.set_size_inches(7, 4.2)
             suffix = f" ({evaluator_name})" if name == "importances" else ""
-            ax.set_title(f"{study.study_name}, {done.text}\n{ax.get_title() or name}{suffix}", fontsize=9)
+            # Optuna titles some plots at the left (importances): one centred title takes them all
+            own = " ".join(filter(None, (ax.get_title(loc) for loc in ("left", "center", "right")))) or name
+            for loc in ("left", "right"):
+                ax.set_title("", loc=loc)
+            ax.set_title(f"{study.study_name}, {done.text}\n{own}{suffix}", fontsize=9)
             ax.figure.tight_layout()
             out.figures[name] = ax.figure
     return out
