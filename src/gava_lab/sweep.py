@@ -313,8 +313,8 @@ SETUP_GRACE_S = 60.0
 
 def process_identity(pid: int | None = None) -> dict[str, Any]:
     """This machine (:func:`machine_id`), a process id (default: this process) and the process's
-    start time in clock ticks after boot (from /proc; None without /proc or without that process): what tells
-    a trial's live worker from a killed one whose id a later process took."""
+    start time in clock ticks after boot (from /proc; None without /proc or without that
+    process): what tells a trial's live worker from a killed one whose id a later process took."""
     pid = os.getpid() if pid is None else int(pid)
     try:
         stat = Path(f"/proc/{pid}/stat").read_text()
