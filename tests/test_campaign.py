@@ -332,6 +332,8 @@ def test_committed_runs_name_no_path_of_a_machine() -> None:
             text = (REPO_ROOT / name).read_text(encoding="utf-8")
         except (UnicodeDecodeError, FileNotFoundError):
             continue
+        if name.endswith(".yaml"):  # a Hydra defaults entry (`- /experiment/gava_sumo`) names a config group, not a file
+            text = re.sub(r"(?m)^\s*-\s*/[\w/]+\s*$", "", text)
         if "\0" not in text and (paths := ABSOLUTE_PATH.findall(text)):
             found[name] = paths[:3]
     assert not found, f"committed run records with absolute paths (gava-lab campaign <name> --portable): {found}"
