@@ -200,6 +200,28 @@ if learned_run is not None:
                     f"training logged them).")
 
 # %% [markdown]
+# ### The learned sector across seeds
+#
+# One run's sector may have moved by chance. Its sibling seeds (the other `seed<k>` folders beside
+# it, e.g. the `tables_extra` campaign's `learned_vm` row) say whether the move is beyond what the
+# training seeds disagree on: per bin, each seed's radius and half-angle at its best checkpoint,
+# their shift from the initial sector and its 95% t interval; "moved" where the interval excludes
+# no shift (`gava-lab curves <seed dirs> --table` prints the same).
+
+# %%
+if learned_run is not None:
+    siblings = runinfo.learned_seeds_beside(learned_run)
+    if len(siblings) >= 2:
+        movement = runinfo.learned_sector_across_seeds(siblings)
+        out.table(movement, "fig1_learned_sector_seeds", floatfmt=".2f",
+                  title=f"Learned visual sector across {len(siblings)} seeds of {learned_run.parent.name}")
+        display(movement)
+    else:
+        out.missing("the learned sector across seeds", "gava-lab campaign tables_extra --only learned_vm",
+                    f"{learned_run.parent}: {len(siblings)} finished seed(s) with a learned_sector record; "
+                    f"the spread across seeds needs two or more.")
+
+# %% [markdown]
 # ## What a trained GAVA does with V: probes
 #
 # `gava-lab probe <run>` (`gava_lab.reporting.probes`) changes one input of a trained run at test

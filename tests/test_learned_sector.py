@@ -183,3 +183,72 @@ def test_notebook_01_draws_a_learned_run_without_its_checkpoint(runs, tmp_path) 
     np.testing.assert_allclose(shown[list(SECTOR_QUANTITIES)], recorded[list(SECTOR_QUANTITIES)], rtol=1e-9)
     over_training = pd.read_csv(out / "fig1_learned_sector_training.csv")
     assert len(over_training) == 2 * len(BIN_SPEEDS_KMH)
+
+
+def _fake_learned_run(root: Path, seed: int, radius_shift: float, angle_shift: float, record: bool = True) -> Path:
+    """A finished learned-sector run's records (config and metrics.json) without training: its
+    sector is the initial one moved by the given shifts."""
+    import yaml
+
+    run = root / f"seed{seed}"
+    run.mkdir(parents=True)
+    vm_config = {"_target_": runinfo.LEARNED_VISUAL_MATRIX, "central_radii_m": [30.0, 50.0, 70.0, 90.0]}
+    (run / "config.yaml").write_text(yaml.safe_dump({"seed": seed, "model": {"net": {"visual_matrix": vm_config}}}))
+    sector = pd.DataFrame(sector_geometry(LearnedVisualMatrix()))
+    sector["central_radius_m"] += radius_shift
+    sector["central_half_angle_deg"] += angle_shift
+    metrics = {"test": {}, **({"learned_sector": sector.to_dict("records")} if record else {})}
+    (run / "metrics.json").write_text(json.dumps(metrics))
+    return run
+
+
+def test_the_learned_sector_across_seeds_says_whether_it_moved_beyond_their_spread(tmp_path) -> None:
+    # every seed's radius grew by 10 +- 0.5 m while the half-angles scattered around their start
+    moved = [_fake_learned_run(tmp_path / "a", k, radius_shift=10 + d, angle_shift=a)
+             for k, d, a in ((1, -0.5, -8.0), (2, 0.0, 1.0), (3, 0.5, 7.0))]
+    table = runinfo.learned_sector_across_seeds(moved)
+    initial = pd.DataFrame(sector_geometry(LearnedVisualMatrix()))
+    radius = table[table["quantity"] == "central_radius_m"].reset_index(drop=True)
+    angle = table[table["quantity"] == "central_half_angle_deg"].reset_index(drop=True)
+    assert len(radius) == len(angle) == len(initial)
+    np.testing.assert_allclose(radius["initial"], initial["central_radius_m"])
+    np.testing.assert_allclose(radius["shift"], 10.0, atol=1e-9)
+    np.testing.assert_allclose(radius["sd"], 0.5, atol=1e-9)
+    half = 4.302653 * 0.5 / np.sqrt(3)  # t(0.975, 2 dof) * sd / sqrt(n)
+    np.testing.assert_allclose(radius["shift_high"] - radius["shift"], half, rtol=1e-5)
+    assert set(radius["verdict"]) == {runinfo.MOVED}
+    np.testing.assert_allclose(angle["shift"], 0.0, atol=1e-9)
+    assert set(angle["verdict"]) == {runinfo.WITHIN_SPREAD}
+    assert {"seed1", "seed2", "seed3"} <= set(table.columns)
+    # a seed still training (no metrics.json yet) is not one of the experiment's finished seeds
+    (tmp_path / "a" / "seed4").mkdir()
+    assert runinfo.learned_seeds_beside(moved[1]) == moved
+
+
+def test_the_learned_sector_across_seeds_refuses_what_it_cannot_compare(tmp_path) -> None:
+    one = _fake_learned_run(tmp_path / "a", 1, 0.0, 0.0)
+    with pytest.raises(ValueError, match="at least two"):
+        runinfo.learned_sector_across_seeds([one])
+    unfinished = _fake_learned_run(tmp_path / "b", 2, 0.0, 0.0, record=False)
+    with pytest.raises(FileNotFoundError, match="learned_sector"):
+        runinfo.learned_sector_across_seeds([one, unfinished])
+    other_start = _fake_learned_run(tmp_path / "c", 3, 0.0, 0.0)
+    config = (other_start / "config.yaml").read_text().replace("- 30.0", "- 40.0")
+    (other_start / "config.yaml").write_text(config)
+    with pytest.raises(ValueError, match="another sector"):
+        runinfo.learned_sector_across_seeds([one, other_start])
+
+
+def test_curves_table_prints_the_learned_sector_across_seeds(tmp_path, capsys) -> None:
+    seeds = [_fake_learned_run(tmp_path / "learned_vm", k, radius_shift=10 + d, angle_shift=0.0)
+             for k, d in ((1, -0.5), (2, 0.0), (3, 0.5))]
+    for run in seeds:  # a validation log, for the curves themselves
+        (run / "csv" / "version_0").mkdir(parents=True)
+        (run / "csv" / "version_0" / "metrics.csv").write_text("step,val/rmse_5s\n500,6.0\n1000,5.5\n")
+    curves.main([*map(str, seeds), "--out", str(tmp_path / "c.png"), "--table"])
+    printed = capsys.readouterr().out
+    assert "learned sector across seeds (best checkpoints of 3 runs" in printed
+    assert printed.count(f"| {runinfo.MOVED} |") == len(BIN_SPEEDS_KMH)  # the radii, each bin's
+    assert printed.count(f"| {runinfo.WITHIN_SPREAD} |") == len(BIN_SPEEDS_KMH)  # the half-angles
+    curves.main([str(seeds[0]), "--out", str(tmp_path / "one.png"), "--table"])
+    assert "across seeds" not in capsys.readouterr().out

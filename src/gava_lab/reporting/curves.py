@@ -9,7 +9,9 @@ overlap, as they belong to the weights that went on).
   clipping (with the clip); the training loss and learning rate. A run with a learned visual
   sector gets a row of two more: its central radius and half-angle per speed bin.
 - :func:`study_figure`, :func:`study_table`: several runs (a recipe study) side by side.
-- :func:`sector_over_training`, :func:`sector_table`: the learned sector's logged geometry.
+- :func:`sector_over_training`, :func:`sector_table`: the learned sector's logged geometry; ``--table``
+  over several seeds of a learned run also prints whether it moved beyond their spread
+  (:func:`~gava_lab.reporting.runinfo.learned_sector_across_seeds`).
 
 ``gava-lab curves <run> [<run> ...] [--out PNG] [--table]`` draws them from the command line.
 """
@@ -256,6 +258,8 @@ def main(argv: list[str] | None = None) -> None:
     if args.labels and len(args.labels) != len(args.runs):
         raise ValueError(f"--labels: {len(args.labels)} labels for {len(args.runs)} runs")
     from gava_lab.reporting.outputs import save_figure, to_markdown
+    from gava_lab.reporting.runinfo import learned_sector_across_seeds
+    from gava_lab.runs import METRICS_FILE, RunDir
 
     if len(args.runs) == 1:
         fig = run_figure(args.runs[0])
@@ -270,3 +274,13 @@ def main(argv: list[str] | None = None) -> None:
         sectors = sector_table(args.runs, args.labels)
         if len(sectors):
             print(f"learned sector at the last validation:\n\n{to_markdown(sectors, floatfmt='.2f')}")
+        recorded = [run for run in args.runs
+                    if (Path(run) / METRICS_FILE).is_file() and RunDir(run).learned_sector]
+        if len(recorded) >= 2:
+            try:
+                movement = learned_sector_across_seeds(recorded)
+            except ValueError as reason:
+                print(f"learned sector across seeds: not compared ({reason})")
+            else:
+                print(f"learned sector across seeds (best checkpoints of {len(recorded)} runs; shift = mean minus "
+                      f"the initial sector, 95% t interval):\n\n{to_markdown(movement, floatfmt='.2f')}")
