@@ -48,3 +48,11 @@ def test_figures_of_a_missing_root_is_one_line(tmp_path):
     result = run_cli("figures", str(tmp_path / "nowhere"), "--out", str(tmp_path / "figs"), timeout=120)
     assert result.returncode == 1 and "Traceback" not in result.stderr
     assert result.stderr.strip().splitlines()[-1] == f"gava-lab figures: error: {tmp_path / 'nowhere'}: no such results root"
+
+
+def test_only_narrows_the_figures_to_the_notebooks_named():
+    assert figures.select(None) == figures.DOC_FIGURES
+    assert figures.select(["06_*"]) == {"06_mixed_autonomy": figures.DOC_FIGURES["06_mixed_autonomy"]}
+    assert list(figures.select(["01_visual_sector", "02_*"])) == ["02_main_results", "01_visual_sector"]
+    with pytest.raises(ValueError, match="--only 99_nothing: no such notebook; the figures' notebooks are 02_main_results"):
+        figures.select(["06_*", "99_nothing"])
