@@ -1,0 +1,6 @@
+- +budget=campaign
+- data.min_epoch_batches=500
+- experiment=table1_gava
+- data.train_fraction=0.2
+- seed=3
+- ckpt_path=auto
