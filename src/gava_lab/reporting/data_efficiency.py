@@ -113,11 +113,13 @@ def _n_label(n: int, seeds: int) -> str:
 
 
 def _draw(ax, x, mean, half, n: int, seeds: int, colour, label=None, offset: float = 1.0) -> None:
-    """One cell: a point with its interval where it has one, its seed count beside it."""
+    """One cell: a point with its interval where it has one, its seed count beside it, on the
+    side the point is offset to (so that two models' labels at one share do not overlap)."""
     ax.errorbar([x * offset], [mean], yerr=None if math.isnan(half) else [half], marker="o", capsize=3,
                 color=colour, label=label, linestyle="none")
-    ax.annotate(_n_label(n, seeds), (x * offset, mean), textcoords="offset points", xytext=(7, -2), fontsize=6,
-                color=colour)
+    left = offset < 1.0
+    ax.annotate(_n_label(n, seeds), (x * offset, mean), textcoords="offset points", xytext=(-7 if left else 7, -2),
+                ha="right" if left else "left", fontsize=6, color=colour)
 
 
 def _share_axis(ax, shares) -> None:
@@ -147,7 +149,7 @@ def figure(summary: pd.DataFrame, gains: pd.DataFrame, metric: str):
     left.set_ylabel(f"RMSE at {horizon_label(metric)} (m)")
     left.set_title(f"test RMSE at {horizon_label(metric)} ({results.ci_scope(summary['n'])})", fontsize=9)
     if len(summary):
-        left.legend(fontsize=7, loc="lower left")
+        left.legend(fontsize=7, loc="upper right")  # the RMSE falls with the share: that corner is empty
     for row in gains.itertuples():
         _draw(right, row.train_fraction, row.gain, row.gain_ci95, int(row.pairs), seeds, "black")
     right.axhline(0, color="black", linewidth=0.8)
