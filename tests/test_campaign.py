@@ -447,3 +447,32 @@ def test_the_sector_confirmation_reads_the_study_s_best_and_pairs_with_table1_co
         assert model == OmegaConf.to_container(gava[seed].model, resolve=True)
     shown = dry_run(campaign_runs(spec), cwd=tmp_path)
     assert f"'hydra.searchpath=[file://conf]' experiment=best/visual_sector seed=1" in shown
+
+
+def test_a_run_that_starts_afresh_clears_an_earlier_attempt_without_a_checkpoint(tmp_path, monkeypatch) -> None:
+    import sys
+
+    import torch
+
+    from gava_lab.campaign import execute
+
+    spec = load_campaign(str(write_campaign(tmp_path / "c.yaml", tmp_path / "out", [], seeds=[1])))
+    stopped, resumable = campaign_runs(spec)
+    monkeypatch.setattr(CampaignRun, "command", lambda self: [sys.executable, "-c", "pass"])
+    for run in (stopped, resumable):  # each stopped before it finished: logs of steps 0-1,200
+        (run.run_dir / "csv" / "version_0").mkdir(parents=True)
+        (run.run_dir / "csv" / "version_0" / "metrics.csv").write_text("step,val/rmse_5s\n1200,6.0\n")
+        (run.run_dir / "config.yaml").write_text("seed: 1\n")
+        (run.run_dir / "campaign.log").write_text("# an attempt of a week ago\n")
+    (resumable.run_dir / "checkpoints").mkdir()
+    torch.save({"global_step": 500, "state_dict": {}}, resumable.run_dir / "checkpoints" / LAST_CHECKPOINT)  # one to resume
+
+    assert execute(stopped) == 0
+    assert sorted(p.name for p in stopped.run_dir.iterdir()) == [LOCK_FILE, "campaign.log"]
+    log = (stopped.run_dir / "campaign.log").read_text()
+    assert "a week ago" not in log and "an earlier attempt left no checkpoint to resume; cleared its campaign.log, " \
+                                      "config.yaml, csv" in log
+    assert execute(resumable) == 0  # its attempt resumes: nothing of it is removed
+    assert (resumable.run_dir / "csv" / "version_0" / "metrics.csv").is_file()
+    assert (resumable.run_dir / "campaign.log").read_text().startswith("# an attempt of a week ago\n")
+    assert "cleared" not in (resumable.run_dir / "campaign.log").read_text()

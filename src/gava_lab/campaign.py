@@ -18,7 +18,8 @@ Each run (experiment x seed) is ``gava-lab train`` in its own single-thread proc
 config differs from what the campaign now composes, in any key that shapes a run, the trainer's
 budget included, :mod:`gava_lab.run_settings`, it is reported as ``changed`` and left alone,
 never overwritten), one with a ``last.ckpt`` resumes exactly from it (refused when its settings
-changed, :mod:`gava_lab.resume`), any other starts afresh. A run a worker holds has a lock
+changed, :mod:`gava_lab.resume`), any other starts afresh (in a directory emptied of an earlier
+attempt's records: :func:`clear_abandoned_attempt`). A run a worker holds has a lock
 (``.campaign.lock``) so that a second invocation does not start it again. When a run's process
 ends, its records are rewritten to name paths relative to the checkout
 (:func:`gava_lab.runs.make_portable`), so committed runs hold no path of the machine that
@@ -45,6 +46,7 @@ import fcntl
 import fnmatch
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -395,8 +397,27 @@ def dry_run(runs: list[CampaignRun], cwd: Path | None = None) -> str:
     return "\n".join(lines)
 
 
+def clear_abandoned_attempt(run_dir: Path) -> list[str]:
+    """Remove what an earlier attempt at a run left in its directory when it left nothing to
+    resume (no ``last.ckpt``) and did not finish (no ``metrics.json``): its logs, config and any
+    other checkpoint, so that the run starting afresh there holds only its own records (the
+    learning curves would otherwise join the two attempts' logs, and a commit would carry a
+    stopped run's log beside a finished one). The lock file stays. Returns the names removed."""
+    if (run_dir / METRICS_FILE).is_file() or last_checkpoint(run_dir).is_file():
+        return []
+    removed = []
+    for path in sorted(run_dir.iterdir()):
+        if path.name == LOCK_FILE:
+            continue
+        shutil.rmtree(path) if path.is_dir() and not path.is_symlink() else path.unlink()
+        removed.append(path.name)
+    return removed
+
+
 def execute(run: CampaignRun) -> int:
-    """Train one run in a single-thread child process, holding its lock; the exit status."""
+    """Train one run in a single-thread child process, holding its lock; the exit status. A run
+    without a checkpoint to resume starts afresh in an emptied directory
+    (:func:`clear_abandoned_attempt`)."""
     run.run_dir.mkdir(parents=True, exist_ok=True)
     with (run.run_dir / LOCK_FILE).open("a") as lock:
         try:
@@ -405,9 +426,13 @@ def execute(run: CampaignRun) -> int:
             return 0  # another invocation holds it
         if (run.run_dir / METRICS_FILE).is_file():
             return 0
+        cleared = clear_abandoned_attempt(run.run_dir)
         env = {**os.environ, **SINGLE_THREAD}
         start = time.time()
         with (run.run_dir / LOG_FILE).open("a") as log:
+            if cleared:
+                log.write(f"# {time.strftime('%Y-%m-%d %H:%M:%S')} an earlier attempt left no checkpoint to resume; "
+                          f"cleared its {', '.join(cleared)}\n")
             log.write(f"# {time.strftime('%Y-%m-%d %H:%M:%S')} {' '.join(run.command()[3:])}\n")
             log.flush()
             code = subprocess.run(run.command(), cwd=REPO_ROOT, env=env, stdout=log, stderr=subprocess.STDOUT).returncode
