@@ -1,7 +1,7 @@
 paths:
   root_dir: .
-  data_dir: ./data
-  log_dir: ./logs
+  data_dir: data
+  log_dir: logs
   output_dir: results/tables_extra/learned_vm/seed2
 simulation:
   name: default
@@ -270,7 +270,7 @@ dataset:
     lane_change:
       duration_s: 3.0
       lateral_resolution_m: null
-  out_dir: ./data/sumo
+  out_dir: data/sumo
 preprocessing:
   detection_area:
     name: wide
@@ -306,6 +306,9 @@ data:
   mmap: true
   val_subset: 10240
   val_subset_seed: 0
+  train_fraction: null
+  train_subset_seed: null
+  min_epoch_batches: null
 model:
   net:
     interaction:

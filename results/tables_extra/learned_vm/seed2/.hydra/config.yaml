@@ -175,6 +175,9 @@ data:
   mmap: true
   val_subset: 10240
   val_subset_seed: 0
+  train_fraction: null
+  train_subset_seed: null
+  min_epoch_batches: null
 model:
   net:
     interaction:

@@ -106,7 +106,9 @@ hydra:
   env: {}
   mode: RUN
   searchpath: []
-  callbacks: {}
+  callbacks:
+    check_resume:
+      _target_: gava_lab.cli.CheckResume
   output_subdir: .hydra
   overrides:
     hydra:
@@ -168,6 +170,8 @@ hydra:
       simulation: default
       hydra: default
       paths: default
+      budget/model: campaign_gava
+      experiment_recipe: table2_learned_vm
       hydra/env: default
       hydra/callbacks: null
       hydra/job_logging: default
