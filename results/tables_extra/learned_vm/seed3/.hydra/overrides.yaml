@@ -1,0 +1,4 @@
+- +budget=campaign
+- experiment=table2_learned_vm
+- seed=3
+- ckpt_path=auto
