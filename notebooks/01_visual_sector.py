@@ -55,7 +55,7 @@ from gava_lab.data import grid
 from gava_lab.data.datamodule import store_detection_area
 from gava_lab.data.store import SampleStore
 from gava_lab.models.gava import compose_net_config
-from gava_lab.reporting import experiments, probes, runinfo, scenes, sector, sector_stats
+from gava_lab.reporting import experiments, probes, runinfo, scenes, sector, sector_seeds, sector_stats
 from gava_lab.reporting.curves import sector_training_figure
 from gava_lab.reporting.outputs import NotebookOutputs
 
@@ -210,9 +210,9 @@ if learned_run is not None:
 
 # %%
 if learned_run is not None:
-    siblings = runinfo.learned_seeds_beside(learned_run)
+    siblings = sector_seeds.learned_seeds_beside(learned_run)
     if len(siblings) >= 2:
-        movement = runinfo.learned_sector_across_seeds(siblings)
+        movement = sector_seeds.learned_sector_across_seeds(siblings)
         out.table(movement, "fig1_learned_sector_seeds", floatfmt=".2f",
                   title=f"Learned visual sector across {len(siblings)} seeds of {learned_run.parent.name}")
         display(movement)

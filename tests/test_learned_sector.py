@@ -22,7 +22,7 @@ from gava_lab.modules.vision import (
     sector_geometry,
     sector_metric_key,
 )
-from gava_lab.reporting import curves, runinfo
+from gava_lab.reporting import curves, runinfo, sector_seeds
 from gava_lab.runs import RunDir, load_run
 from gava_lab.train import train
 from helpers import TINY_GAVA
@@ -192,7 +192,7 @@ def _fake_learned_run(root: Path, seed: int, radius_shift: float, angle_shift: f
 
     run = root / f"seed{seed}"
     run.mkdir(parents=True)
-    vm_config = {"_target_": runinfo.LEARNED_VISUAL_MATRIX, "central_radii_m": [30.0, 50.0, 70.0, 90.0]}
+    vm_config = {"_target_": sector_seeds.LEARNED_VISUAL_MATRIX, "central_radii_m": [30.0, 50.0, 70.0, 90.0]}
     (run / "config.yaml").write_text(yaml.safe_dump({"seed": seed, "model": {"net": {"visual_matrix": vm_config}}}))
     sector = pd.DataFrame(sector_geometry(LearnedVisualMatrix()))
     sector["central_radius_m"] += radius_shift
@@ -206,7 +206,7 @@ def test_the_learned_sector_across_seeds_says_whether_it_moved_beyond_their_spre
     # every seed's radius grew by 10 +- 0.5 m while the half-angles scattered around their start
     moved = [_fake_learned_run(tmp_path / "a", k, radius_shift=10 + d, angle_shift=a)
              for k, d, a in ((1, -0.5, -8.0), (2, 0.0, 1.0), (3, 0.5, 7.0))]
-    table = runinfo.learned_sector_across_seeds(moved)
+    table = sector_seeds.learned_sector_across_seeds(moved)
     initial = pd.DataFrame(sector_geometry(LearnedVisualMatrix()))
     radius = table[table["quantity"] == "central_radius_m"].reset_index(drop=True)
     angle = table[table["quantity"] == "central_half_angle_deg"].reset_index(drop=True)
@@ -216,27 +216,27 @@ def test_the_learned_sector_across_seeds_says_whether_it_moved_beyond_their_spre
     np.testing.assert_allclose(radius["sd"], 0.5, atol=1e-9)
     half = 4.302653 * 0.5 / np.sqrt(3)  # t(0.975, 2 dof) * sd / sqrt(n)
     np.testing.assert_allclose(radius["shift_high"] - radius["shift"], half, rtol=1e-5)
-    assert set(radius["verdict"]) == {runinfo.MOVED}
+    assert set(radius["verdict"]) == {sector_seeds.MOVED}
     np.testing.assert_allclose(angle["shift"], 0.0, atol=1e-9)
-    assert set(angle["verdict"]) == {runinfo.WITHIN_SPREAD}
+    assert set(angle["verdict"]) == {sector_seeds.WITHIN_SPREAD}
     assert {"seed1", "seed2", "seed3"} <= set(table.columns)
     # a seed still training (no metrics.json yet) is not one of the experiment's finished seeds
     (tmp_path / "a" / "seed4").mkdir()
-    assert runinfo.learned_seeds_beside(moved[1]) == moved
+    assert sector_seeds.learned_seeds_beside(moved[1]) == moved
 
 
 def test_the_learned_sector_across_seeds_refuses_what_it_cannot_compare(tmp_path) -> None:
     one = _fake_learned_run(tmp_path / "a", 1, 0.0, 0.0)
     with pytest.raises(ValueError, match="at least two"):
-        runinfo.learned_sector_across_seeds([one])
+        sector_seeds.learned_sector_across_seeds([one])
     unfinished = _fake_learned_run(tmp_path / "b", 2, 0.0, 0.0, record=False)
     with pytest.raises(FileNotFoundError, match="learned_sector"):
-        runinfo.learned_sector_across_seeds([one, unfinished])
+        sector_seeds.learned_sector_across_seeds([one, unfinished])
     other_start = _fake_learned_run(tmp_path / "c", 3, 0.0, 0.0)
     config = (other_start / "config.yaml").read_text().replace("- 30.0", "- 40.0")
     (other_start / "config.yaml").write_text(config)
     with pytest.raises(ValueError, match="another sector"):
-        runinfo.learned_sector_across_seeds([one, other_start])
+        sector_seeds.learned_sector_across_seeds([one, other_start])
 
 
 def test_curves_table_prints_the_learned_sector_across_seeds(tmp_path, capsys) -> None:
@@ -248,7 +248,7 @@ def test_curves_table_prints_the_learned_sector_across_seeds(tmp_path, capsys) -
     curves.main([*map(str, seeds), "--out", str(tmp_path / "c.png"), "--table"])
     printed = capsys.readouterr().out
     assert "learned sector across seeds (best checkpoints of 3 runs" in printed
-    assert printed.count(f"| {runinfo.MOVED} |") == len(BIN_SPEEDS_KMH)  # the radii, each bin's
-    assert printed.count(f"| {runinfo.WITHIN_SPREAD} |") == len(BIN_SPEEDS_KMH)  # the half-angles
+    assert printed.count(f"| {sector_seeds.MOVED} |") == len(BIN_SPEEDS_KMH)  # the radii, each bin's
+    assert printed.count(f"| {sector_seeds.WITHIN_SPREAD} |") == len(BIN_SPEEDS_KMH)  # the half-angles
     curves.main([str(seeds[0]), "--out", str(tmp_path / "one.png"), "--table"])
     assert "across seeds" not in capsys.readouterr().out

@@ -11,7 +11,7 @@ overlap, as they belong to the weights that went on).
 - :func:`study_figure`, :func:`study_table`: several runs (a recipe study) side by side.
 - :func:`sector_over_training`, :func:`sector_table`: the learned sector's logged geometry; ``--table``
   over several seeds of a learned run also prints whether it moved beyond their spread
-  (:func:`~gava_lab.reporting.runinfo.learned_sector_across_seeds`).
+  (:func:`~gava_lab.reporting.sector_seeds.learned_sector_across_seeds`).
 
 ``gava-lab curves <run> [<run> ...] [--out PNG] [--table]`` draws them from the command line.
 """
@@ -258,7 +258,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.labels and len(args.labels) != len(args.runs):
         raise ValueError(f"--labels: {len(args.labels)} labels for {len(args.runs)} runs")
     from gava_lab.reporting.outputs import save_figure, to_markdown
-    from gava_lab.reporting.runinfo import learned_sector_across_seeds
+    from gava_lab.reporting.sector_seeds import learned_sector_across_seeds
     from gava_lab.runs import METRICS_FILE, RunDir
 
     if len(args.runs) == 1:

@@ -10,10 +10,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from gava_lab.runs import METRICS_FILE, NOT_A_SETTING, NOT_A_SETTING_PREFIXES, RunDir
+from gava_lab.reporting.sector_seeds import LEARNED_VISUAL_MATRIX, VISUAL_MATRIX_TARGET_KEY
+from gava_lab.runs import NOT_A_SETTING, NOT_A_SETTING_PREFIXES, RunDir
 
 THRESHOLDS_KEY = "model.net.visual_matrix.speed_thresholds_kmh"
-VISUAL_MATRIX_TARGET_KEY = "model.net.visual_matrix._target_"
 AV_PENETRATION_KEY = "simulation.vehicles.av_penetration"
 TRAIN_FRACTION_KEY = "data.train_fraction"
 # what makes a run's share of the training vehicles: the share, and the epochs kept as long as the
@@ -215,7 +215,6 @@ def runs_of_variant(frame: pd.DataFrame, setting: str | None, override: str) -> 
     return frame[frame["setting"].map(lambda s: isinstance(s, str) and set(s.split()) == wanted)].reset_index(drop=True)
 
 
-LEARNED_VISUAL_MATRIX = "gava_lab.modules.vision.LearnedVisualMatrix"
 
 
 def newest_learned_run(roots) -> Path | None:
@@ -385,68 +384,3 @@ def say_left_out(left_out: pd.DataFrame, what: str = "with other overrides") -> 
         print(f"left out {left_out['run_dir'].nunique()} run(s) {what}:",
               left_out.groupby("setting")["run_dir"].nunique().to_dict())
 
-
-LEARNED_SECTOR_MOVEMENT_QUANTITIES = ("central_radius_m", "central_half_angle_deg")  # the fringe follows them
-MOVED = "moved"
-WITHIN_SPREAD = "not beyond the seeds' spread"
-
-
-def initial_learned_sector(run_dir) -> pd.DataFrame:
-    """The sector a learned run started from (its configured knots, before any step), per speed
-    bin: :func:`~gava_lab.modules.vision.sector_geometry` of the visual matrix its config builds."""
-    from hydra.utils import instantiate
-
-    from gava_lab.modules.vision import sector_geometry
-
-    run = RunDir(run_dir)
-    if run.value(VISUAL_MATRIX_TARGET_KEY) != LEARNED_VISUAL_MATRIX:
-        raise ValueError(f"{run_dir}: model.net.visual_matrix is {run.value(VISUAL_MATRIX_TARGET_KEY)!r}, "
-                         f"not the learned sector ({LEARNED_VISUAL_MATRIX})")
-    return pd.DataFrame(sector_geometry(instantiate(run.value("model.net.visual_matrix"))))
-
-
-def learned_seeds_beside(run_dir) -> list[Path]:
-    """The finished seeds of a learned run's experiment: the ``seed<k>`` folders beside ``run_dir``
-    (itself included) whose ``metrics.json`` records the learned sector, in seed order."""
-    found = [d for d in Path(run_dir).parent.glob("seed*") if (d / METRICS_FILE).is_file() and RunDir(d).learned_sector]
-    return sorted(found, key=lambda d: int(d.name.removeprefix("seed")) if d.name[4:].isdigit() else 0)
-
-
-def learned_sector_across_seeds(run_dirs, confidence: float = 0.95) -> pd.DataFrame:
-    """Whether the learned sector moved from where it started by more than its training seeds
-    disagree. ``run_dirs``: finished runs of one learned-sector experiment (one per seed, at least
-    two, all started from the same sector). One row per speed bin and quantity (central radius and
-    half-angle): ``initial``, each seed's value at its best checkpoint (``seed<k>``, from
-    ``metrics.json``'s ``learned_sector``), ``mean``, ``sd`` across seeds, ``shift`` (mean minus
-    initial) with its t interval (``shift_low``, ``shift_high``), and ``verdict``: ``moved`` where
-    the interval excludes 0, else ``not beyond the seeds' spread``."""
-    from scipy import stats
-
-    runs = [RunDir(d) for d in run_dirs]
-    if len(runs) < 2:
-        raise ValueError(f"{len(runs)} run(s): the spread across seeds needs at least two learned-sector runs")
-    initial = initial_learned_sector(runs[0].path)
-    finals = {}
-    for run in runs:
-        if not run.learned_sector:
-            raise FileNotFoundError(f"{run.path / 'metrics.json'}: no learned_sector record (an unfinished run, "
-                                    f"or one trained without visual_matrix=learned)")
-        start = initial_learned_sector(run.path)
-        quantities = list(LEARNED_SECTOR_MOVEMENT_QUANTITIES)
-        if not np.allclose(start[quantities], initial[quantities]):
-            raise ValueError(f"{run.path}: starts from another sector than {runs[0].path}; "
-                             f"compare the seeds of one experiment")
-        finals[f"seed{run.value('seed')}"] = pd.DataFrame(run.learned_sector).set_index("speed_bin")
-    n = len(finals)
-    critical = float(stats.t.ppf(0.5 + confidence / 2, n - 1))
-    rows = []
-    for _, start in initial.iterrows():
-        for quantity in LEARNED_SECTOR_MOVEMENT_QUANTITIES:
-            values = {seed: float(frame.loc[start["speed_bin"], quantity]) for seed, frame in finals.items()}
-            mean, sd = float(np.mean(list(values.values()))), float(np.std(list(values.values()), ddof=1))
-            shift, half = mean - float(start[quantity]), critical * sd / np.sqrt(n)
-            rows.append({"speed_bin": start["speed_bin"], "speed_kmh": float(start["speed_kmh"]), "quantity": quantity,
-                         "initial": float(start[quantity]), **values, "mean": mean, "sd": sd, "shift": shift,
-                         "shift_low": shift - half, "shift_high": shift + half,
-                         "verdict": MOVED if shift - half > 0 or shift + half < 0 else WITHIN_SPREAD})
-    return pd.DataFrame(rows)
