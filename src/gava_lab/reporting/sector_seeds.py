@@ -14,7 +14,7 @@ from gava_lab.runs import METRICS_FILE, RunDir
 
 VISUAL_MATRIX_TARGET_KEY = "model.net.visual_matrix._target_"
 LEARNED_VISUAL_MATRIX = "gava_lab.modules.vision.LearnedVisualMatrix"
-
+VISUAL_MATRIX_KEY = "model.net.visual_matrix"
 
 LEARNED_SECTOR_MOVEMENT_QUANTITIES = ("central_radius_m", "central_half_angle_deg")  # the fringe follows them
 MOVED = "moved"
@@ -32,7 +32,7 @@ def initial_learned_sector(run_dir) -> pd.DataFrame:
     if run.value(VISUAL_MATRIX_TARGET_KEY) != LEARNED_VISUAL_MATRIX:
         raise ValueError(f"{run_dir}: model.net.visual_matrix is {run.value(VISUAL_MATRIX_TARGET_KEY)!r}, "
                          f"not the learned sector ({LEARNED_VISUAL_MATRIX})")
-    return pd.DataFrame(sector_geometry(instantiate(run.value("model.net.visual_matrix"))))
+    return pd.DataFrame(sector_geometry(instantiate(run.value(VISUAL_MATRIX_KEY))))
 
 
 def learned_seeds_beside(run_dir) -> list[Path]:
@@ -50,7 +50,7 @@ def learned_sector_across_seeds(run_dirs, confidence: float = 0.95) -> pd.DataFr
     ``metrics.json``'s ``learned_sector``), ``mean``, ``sd`` across seeds, ``shift`` (mean minus
     initial) with its t interval (``shift_low``, ``shift_high``), and ``verdict``: ``moved`` where
     the interval excludes 0, else ``not beyond the seeds' spread``."""
-    from scipy import stats
+    from gava_lab.results import mean_ci
 
     runs = [RunDir(d) for d in run_dirs]
     if len(runs) < 2:
@@ -61,20 +61,17 @@ def learned_sector_across_seeds(run_dirs, confidence: float = 0.95) -> pd.DataFr
         if not run.learned_sector:
             raise FileNotFoundError(f"{run.path / 'metrics.json'}: no learned_sector record (an unfinished run, "
                                     f"or one trained without visual_matrix=learned)")
-        start = initial_learned_sector(run.path)
-        quantities = list(LEARNED_SECTOR_MOVEMENT_QUANTITIES)
-        if not np.allclose(start[quantities], initial[quantities]):
+        if run.value(VISUAL_MATRIX_KEY) != runs[0].value(VISUAL_MATRIX_KEY):
             raise ValueError(f"{run.path}: starts from another sector than {runs[0].path}; "
                              f"compare the seeds of one experiment")
         finals[f"seed{run.value('seed')}"] = pd.DataFrame(run.learned_sector).set_index("speed_bin")
-    n = len(finals)
-    critical = float(stats.t.ppf(0.5 + confidence / 2, n - 1))
     rows = []
     for _, start in initial.iterrows():
         for quantity in LEARNED_SECTOR_MOVEMENT_QUANTITIES:
             values = {seed: float(frame.loc[start["speed_bin"], quantity]) for seed, frame in finals.items()}
-            mean, sd = float(np.mean(list(values.values()))), float(np.std(list(values.values()), ddof=1))
-            shift, half = mean - float(start[quantity]), critical * sd / np.sqrt(n)
+            mean, half, _ = mean_ci(values.values(), confidence)
+            sd = float(np.std(list(values.values()), ddof=1))
+            shift = mean - float(start[quantity])
             rows.append({"speed_bin": start["speed_bin"], "speed_kmh": float(start["speed_kmh"]), "quantity": quantity,
                          "initial": float(start[quantity]), **values, "mean": mean, "sd": sd, "shift": shift,
                          "shift_low": shift - half, "shift_high": shift + half,
