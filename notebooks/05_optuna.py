@@ -38,7 +38,7 @@ from pathlib import Path
 import pandas as pd
 from IPython.display import display
 
-from gava_lab.reporting import experiments, runinfo, study
+from gava_lab.reporting import claims, experiments, runinfo, study
 from gava_lab.reporting.outputs import NotebookOutputs
 
 SWEEP = experiments.sweep_command()
@@ -93,6 +93,37 @@ if rows:
     out.table(studies, "optuna_studies", floatfmt=".4g",
               title="Optuna studies: trials finished (complete + pruned) of the target each study recorded")
     display(studies)
+
+# %% [markdown]
+# ## The best trial at the campaign budget
+#
+# A study ranks sectors by single runs at the demo budget, so its best trial is a lead, not a
+# result. `gava-lab campaign sector_confirm` trains the best trial of the visual-sector study (its
+# exported `experiment=best/visual_sector`) at the campaign budget, seeds 1-3; here it is set
+# beside GAVA's default sector (`table1_core`'s GAVA), paired by seed, at every horizon, as the
+# claims ledger's row "the paper's speed thresholds are as good as the best found" does at 5 s
+# (`gava_lab.reporting.claims`; difference = tuned minus default, m, with its 95% t interval).
+
+# %%
+confirm_runs = claims.default_runs(ROOTS[0])  # the first root's runs, as the ledger reads them
+at_5s = claims.Comparison("GAVA", claims.TUNED_SECTOR)
+by_seed = claims.paired_seeds(confirm_runs, at_5s)
+if by_seed[claims.TUNED_SECTOR].notna().any():
+    out.table(by_seed, "sector_confirm_seeds", floatfmt=".3f",
+              title=f"5 s test RMSE (m) by seed: GAVA's default sector and {claims.TUNED_SECTOR}")
+    display(by_seed)
+    horizons = pd.DataFrame([claims.comparison_row(confirm_runs, claims.Comparison("GAVA", claims.TUNED_SECTOR, h))
+                             for h in (1, 2, 3, 4, 5)])
+    horizons = horizons[["horizon_s", "seeds", "paired", "difference_m", "difference_ci95", "effect",
+                         "effect_ci95", "detectable", "p_value", "verdict"]]
+    out.table(horizons, "sector_confirm", floatfmt=".3g",
+              title=f"{claims.TUNED_SECTOR} against GAVA's default sector: the difference (tuned minus default, m; "
+                    "above 0: the default sector is better) and the relative effect over the tuned sector's mean, "
+                    "with 95% t intervals over the paired seeds")
+    display(horizons)
+else:
+    out.missing(f"runs of {claims.TUNED_SECTOR}", "gava-lab campaign sector_confirm",
+                f"No finished run of {claims.TUNED_SECTOR} under {ROOTS[0]}.")
 
 # %%
 manifest = out.finish()

@@ -215,6 +215,18 @@ def test_the_tuned_sector_claim_fails_when_the_study_s_best_beats_gava_and_is_no
     assert row["effect"] == pytest.approx((4.6 - 5.0) / 4.6)
 
 
+def test_the_paired_seeds_set_each_seed_s_two_runs_side_by_side_and_leave_a_lone_seed_unpaired():
+    frame = runs({"GAVA": [5.0, 5.1, 4.9], claims.TUNED_SECTOR: [4.6, 4.7]})
+    table = claims.paired_seeds(frame, claims.Comparison("GAVA", claims.TUNED_SECTOR))
+    assert list(table["seed"]) == [1, 2, 3]
+    assert list(table["GAVA"]) == [5.0, 5.1, 4.9]
+    np.testing.assert_allclose(table[f"{claims.TUNED_SECTOR} - GAVA"], [-0.4, -0.4, np.nan])
+    at_1s = claims.paired_seeds(frame, claims.Comparison("GAVA", claims.TUNED_SECTOR, horizon_s=1))
+    np.testing.assert_allclose(at_1s["GAVA"], [1.0, 1.02, 0.98])
+    assert claims.paired_seeds(runs({"GAVA": [5.0]}), claims.Comparison("GAVA", claims.TUNED_SECTOR))[
+        claims.TUNED_SECTOR].isna().all()
+
+
 def test_the_tuned_sector_claim_is_not_run_until_the_confirmation_runs_exist():
     line = claims.ledger(claims.default_runs(ROOT / "results")).iloc[-1]
     assert line["claim"].startswith("The paper's speed thresholds are as good as the best found")

@@ -194,6 +194,9 @@ def test_05_optuna(tiny_results):
     assert (shown["study"], shown["target"], shown["finished"], shown["state"]) == ("tiny_sweep_test", 3, 3, "complete")
     assert shown["complete"] == (trials["state"] == "COMPLETE").sum()
     assert not any("unfinished trials" in m["piece"] for m in manifest["missing"])
+    # the tiny results have no run of the study's best trial at the campaign budget: it says how to train them
+    assert any(m["piece"] == f"runs of {claims.TUNED_SECTOR}" and "gava-lab campaign sector_confirm" in m["command"]
+               for m in manifest["missing"])
 
 
 def test_06_mixed_autonomy(tiny_results):

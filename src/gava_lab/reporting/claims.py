@@ -24,18 +24,19 @@ A baseline is compared in each recipe it was trained with: the recipe GAVA's scr
 hold against the baseline as well trained as we could; a retrained row without runs (another
 dataset) is left out of its claim rather than counted as not run.
 
-One claim is ours, not the paper's: that GAVA's default visual sector (the paper's speed
-thresholds and end sectors, Sec. III-C) is as good as the best sector of the Optuna study
-(``sweeps/visual_sector.yaml``; its best trial trained at the campaign budget by the campaign
-``sector_confirm``, model :data:`TUNED_SECTOR`), paired by seed with ``table1_core``'s GAVA. As
-every comparison it is judged by the sign of the interval: it does not hold when the tuned sector
-is better, holds when it is worse, and an inconclusive verdict says that these seeds see no
-difference, within the minimum detectable effect beside it. Beside that verdict:
-A comparison may be of runs trained on a share of the training vehicles (``data.train_fraction``,
-:mod:`gava_lab.reporting.data_efficiency`; the paper's claims are all on the whole split), or a
-contrast of two shares: each seed's relative effect at a share is its ``B - A`` over B's mean
-at that share (over the seeds where both models ran there, so that their mean is the
-comparison's effect), and the contrast is the effects at one share minus those at the other,
+Two claims are ours, not the paper's (no paper effect is set beside them). One is that GAVA's
+default visual sector (the paper's speed thresholds and end sectors, Sec. III-C) is as good as
+the best sector of the Optuna study (``sweeps/visual_sector.yaml``; its best trial trained at
+the campaign budget by the campaign ``sector_confirm``, model :data:`TUNED_SECTOR`), paired by
+seed with ``table1_core``'s GAVA. As every comparison it is judged by the sign of the interval:
+it does not hold when the tuned sector is better, holds when it is worse, and an inconclusive
+verdict says that these seeds see no difference, within the minimum detectable effect beside it.
+The other is that the visual matrix helps most when data is scarce. Its comparisons are of runs
+trained on a share of the training vehicles (``data.train_fraction``,
+:mod:`gava_lab.reporting.data_efficiency`; the paper's claims are all on the whole split), and
+one of them is a contrast of two shares: each seed's relative effect at a share is its ``B - A``
+over B's mean at that share (over the seeds where both models ran there, so that their mean is
+the comparison's effect), and the contrast is the effects at one share minus those at the other,
 paired by seed where both shares have the same seeds (Welch's interval otherwise); it holds when
 that interval lies above 0. Beside the verdict:
 
@@ -142,7 +143,7 @@ CLAIMS = (
            Comparison("GAVA", "GAVA (-VM)", share=SCARCE, against=data_efficiency.WHOLE)), ours=True),
     Claim("paper_sector_as_good", "The paper's speed thresholds are as good as the best found: GAVA (tuned sector), "
           "the best trial of the Optuna study of the visual sector, is no better than GAVA at 5 s (ours; Sec. III-C)",
-          (Comparison("GAVA", TUNED_SECTOR),)),
+          (Comparison("GAVA", TUNED_SECTOR),), ours=True),
 )
 
 
@@ -324,6 +325,17 @@ def comparison_row(frame: pd.DataFrame, c: Comparison, paper_effect: float = mat
             "seeds": d.seeds, "paired": d.paired, "p_value": d.p_value, "verdict": verdict(d.mean, half)}
 
 
+def paired_seeds(frame: pd.DataFrame, c: Comparison) -> pd.DataFrame:
+    """Per seed where either model ran (on ``c.share``): both models' test RMSE at ``c``'s
+    horizon and ``worse - better`` (m; NaN where one of them has no run of that seed)."""
+    metric = horizon_column(c.horizon_s)
+    better, worse = per_seed(frame, c.better, metric, c.share), per_seed(frame, c.worse, metric, c.share)
+    table = pd.DataFrame({c.better: better, c.worse: worse}).rename_axis("seed").reset_index()
+    table["seed"] = table["seed"].astype(int)
+    table[f"{c.worse} - {c.better}"] = table[c.worse] - table[c.better]
+    return table
+
+
 def ledger(frame: pd.DataFrame) -> pd.DataFrame:
     """One line per claim: the claim, our effect (the first comparison's, or the range over its
     comparisons), the paper's and whether our interval rejects it, the minimum detectable
@@ -435,8 +447,9 @@ def ledger_markdown(frame: pd.DataFrame, dataset: str, scenario: str | None = No
                "detectable: the smallest true effect a two-sided test at 5% on these seeds finds with 80% power "
                "(noncentral t times the standard error of the difference, Cohen 1988); Holm: the verdict after "
                f"Holm's correction (Holm 1979) over the {family} comparisons with an interval, family-wise 5%. "
-               "A claim marked ours is not the paper's: it has no paper effect, and its cells give each share of "
-               "the training vehicles (`data.train_fraction`) with the seeds done of those its campaign plans.")
+               "A claim marked ours is not the paper's: it has no paper effect; one that compares shares of the "
+               "training vehicles (`data.train_fraction`) gives each share in its cells with the seeds done of "
+               "those its campaign plans.")
     return "\n\n".join([caption, to_markdown(ledger(frame)).rstrip("\n"), *ledger_notes(frame)])
 
 

@@ -319,8 +319,8 @@ def claims_section(root: Path) -> str:
         return ", ".join(f"{verdict} {int(values[verdict])}" for verdict in [*known, *sorted(set(values.index) - set(known))])
 
     ours = sum(claim.ours for claim in claims.CLAIMS)
-    return (f"**Claims ledger** (`gava-lab claims`, the Table I and II runs, and for ours the runs on shares of the "
-            f"training vehicles): {len(ledger) - ours} claims of the paper and {ours} of ours; verdicts, each from its "
+    return (f"**Claims ledger** (`gava-lab claims`, the Table I and II runs and, for ours, the runs on shares of the "
+            f"training vehicles and of the visual-sector study's best trial): {len(ledger) - ours} claims of the paper and {ours} of ours; verdicts, each from its "
             f"own interval: {counts('verdict')}. Each claim, its effect, interval and what else the ledger says of it: "
             f"`{root.name}/README.md`, \"Claims ledger\".")
 
