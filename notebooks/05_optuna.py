@@ -119,7 +119,9 @@ if by_seed[claims.TUNED_SECTOR].notna().any():
     out.table(horizons, "sector_confirm", floatfmt=".3g",
               title=f"{claims.TUNED_SECTOR} against GAVA's default sector: the difference (tuned minus default, m; "
                     "above 0: the default sector is better) and the relative effect over the tuned sector's mean, "
-                    "with 95% t intervals over the paired seeds")
+                    "with 95% t intervals over the seeds (paired by seed where both have the same seeds, "
+                    "Welch's otherwise); verdict as the ledger's: holds where the default sector is better, "
+                    "does not hold where the tuned one is")
     display(horizons)
 else:
     out.missing(f"runs of {claims.TUNED_SECTOR}", "gava-lab campaign sector_confirm",

@@ -1,0 +1,4 @@
+- +budget=campaign
+- experiment=best/visual_sector
+- seed=3
+- ckpt_path=auto
