@@ -33,6 +33,7 @@ STORAGE_PATH = None  # one journal file or RDB URL instead of searching RESULTS_
 STUDIES = None  # study names to show (None: all in each storage)
 
 # %%
+from dataclasses import replace
 from pathlib import Path
 
 import pandas as pd
@@ -107,15 +108,14 @@ if rows:
 # %%
 confirm_runs = claims.default_runs(ROOTS[0])  # the first root's runs, as the ledger reads them
 at_5s = claims.Comparison("GAVA", claims.TUNED_SECTOR)
-by_seed = claims.paired_seeds(confirm_runs, at_5s)
+by_seed = claims.paired_seeds(confirm_runs, at_5s)  # at 5 s
 if by_seed[claims.TUNED_SECTOR].notna().any():
     out.table(by_seed, "sector_confirm_seeds", floatfmt=".3f",
               title=f"5 s test RMSE (m) by seed: GAVA's default sector and {claims.TUNED_SECTOR}")
     display(by_seed)
-    horizons = pd.DataFrame([claims.comparison_row(confirm_runs, claims.Comparison("GAVA", claims.TUNED_SECTOR, h))
-                             for h in (1, 2, 3, 4, 5)])
+    horizons = pd.DataFrame([claims.comparison_row(confirm_runs, replace(at_5s, horizon_s=h)) for h in (1, 2, 3, 4, 5)])
     horizons = horizons[["horizon_s", "seeds", "paired", "difference_m", "difference_ci95", "effect",
-                         "effect_ci95", "detectable", "p_value", "verdict"]]
+                         "effect_ci95", "detectable_m", "detectable", "p_value", "verdict"]]
     out.table(horizons, "sector_confirm", floatfmt=".3g",
               title=f"{claims.TUNED_SECTOR} against GAVA's default sector: the difference (tuned minus default, m; "
                     "above 0: the default sector is better) and the relative effect over the tuned sector's mean, "

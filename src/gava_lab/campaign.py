@@ -409,7 +409,10 @@ def clear_abandoned_attempt(run_dir: Path) -> list[str]:
     for path in sorted(run_dir.iterdir()):
         if path.name == LOCK_FILE:
             continue
-        shutil.rmtree(path) if path.is_dir() and not path.is_symlink() else path.unlink()
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path)
+        else:
+            path.unlink()
         removed.append(path.name)
     return removed
 
